@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# One bootstrap for both README commands: creates .venv, installs the pinned requirements (ROS 2
+# Kilted wheels included), installs trc_monitor in editable mode and, when msg_defs/ holds an
+# interface package, builds it into the venv. Idempotent: with nothing changed it only compares
+# a hash and returns.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+VENV=${TRC_VENV:-.venv}
+PYTHON=${PYTHON:-python3.11}
+command -v "$PYTHON" >/dev/null 2>&1 || PYTHON=python3
+
+inputs() {
+  cat requirements.txt setup.py setup.cfg pyproject.toml package.xml tools/bootstrap.sh
+  find msg_defs -type f \( -name '*.msg' -o -name 'CMakeLists.txt' -o -name 'package.xml' \) \
+    -print0 2>/dev/null | sort -z | xargs -0 -r cat
+  "$PYTHON" --version
+}
+want=$(inputs | sha256sum | cut -d' ' -f1)
+stamp="$VENV/.trc-bootstrap"
+if [ -x "$VENV/bin/python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
+  echo "bootstrap: $VENV is up to date" >&2
+  exit 0
+fi
+
+echo "bootstrap: setting up $VENV" >&2
+[ -x "$VENV/bin/python" ] || "$PYTHON" -m venv "$VENV"
+pip=("$VENV/bin/python" -m pip --disable-pip-version-check -q)
+"${pip[@]}" install -r requirements.txt 2> >(grep -v "^WARNING: Location" >&2)
+"${pip[@]}" install --no-deps --no-build-isolation -e . 2> >(grep -v "^WARNING: Location" >&2)
+
+if [ -f msg_defs/CMakeLists.txt ]; then
+  echo "bootstrap: building the interfaces in msg_defs/" >&2
+  venv_abs=$(cd "$VENV" && pwd)
+  build=$(mktemp -d)
+  AMENT_PREFIX_PATH="$venv_abs" PATH="$venv_abs/bin:$PATH" cmake -S msg_defs -B "$build" \
+    -DCMAKE_PREFIX_PATH="$venv_abs" -DCMAKE_INSTALL_PREFIX="$venv_abs" \
+    -DPython3_EXECUTABLE="$venv_abs/bin/python" -DBUILD_TESTING=OFF >"$build/cmake.log" 2>&1 \
+    || { cat "$build/cmake.log" >&2; exit 1; }
+  AMENT_PREFIX_PATH="$venv_abs" cmake --build "$build" --target install -j2 \
+    >"$build/build.log" 2>&1 || { tail -50 "$build/build.log" >&2; exit 1; }
+  rm -rf "$build"
+fi
+echo "$want" >"$stamp"
+echo "bootstrap: done" >&2

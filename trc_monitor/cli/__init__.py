@@ -1,0 +1,38 @@
+"""The ``trc`` command line. Each command is a function that returns an exit code."""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Sequence
+
+from trc_monitor import __version__
+from trc_monitor.cli import wz
+from trc_monitor.errors import TrcError
+
+COMMANDS = {'wz': wz}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='trc', description='Train ride comfort on slab track: measure and predict.')
+    parser.add_argument('--version', action='version', version=f'trc_monitor {__version__}')
+    sub = parser.add_subparsers(dest='command', required=True)
+    for name, mod in COMMANDS.items():
+        mod.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; print ``error: ...`` on stderr and return non-zero on bad input."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(COMMANDS[args.command].run(args))
+    except TrcError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == '__main__':  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,94 @@
+"""``trc wz FILE``: Sperling W_z (paper eq. 7) of a CSV acceleration record, overall and rolling."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from trc_monitor.comfort.resample import resample_uniform
+from trc_monitor.comfort.rolling import WindowSettings, rolling_comfort
+from trc_monitor.comfort.sperling import MIN_FS_HZ, check_rate_and_length, sperling_wz
+from trc_monitor.errors import InputError
+from trc_monitor.io.csv_accel import read_accel_csv
+from trc_monitor.resources import comfort_defaults
+
+NS = 1e9
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser('wz', help='Sperling W_z of a CSV record (time s, acceleration m/s^2)',
+                       description=__doc__)
+    p.add_argument('file', help='CSV with a header; time in s, acceleration in m/s^2')
+    p.add_argument('--fs', type=float, default=None, metavar='HZ',
+                   help='grid rate in Hz (default: from the median sample interval; >= 60)')
+    p.add_argument('--axis', choices=('vertical', 'lateral'), default='vertical',
+                   help="Sperling's B(f) curve (default vertical)")
+    p.add_argument('--window-s', type=float, default=None, metavar='S',
+                   help='rolling window in s (default: config/comfort.yaml, 5 s)')
+    p.add_argument('--hop-s', type=float, default=None, metavar='S',
+                   help='hop between windows in s (default: config/comfort.yaml, 1 s)')
+    p.add_argument('--time-col', default=None, help='time column name (default: first)')
+    p.add_argument('--accel-col', default=None, help='acceleration column (default: second)')
+    p.add_argument('--json', action='store_true', help='print JSON instead of a table')
+
+
+def _round_fs(fs: float) -> float:
+    """A rate read off jittered stamps: the nearest whole Hz when within 0.1 % of it."""
+    whole = float(round(fs))
+    return whole if whole > 0 and abs(fs - whole) <= 1e-3 * whole else fs
+
+
+def run(args: argparse.Namespace) -> int:
+    rec = read_accel_csv(args.file, time_column=args.time_col, accel_column=args.accel_col)
+    if rec.t_ns.size < 2:
+        raise InputError(f'{rec.path}: {rec.t_ns.size} samples; need a record of at least 2 s')
+    fs = args.fs if args.fs is not None else _round_fs(rec.median_rate_hz())
+    if not math.isfinite(fs) or fs < MIN_FS_HZ:
+        raise InputError(f'{rec.path}: fs={fs:g} Hz must be >= {MIN_FS_HZ:g} Hz '
+                         '(the Sperling band reaches 30 Hz)')
+    conf = comfort_defaults()
+    for key in ('window_s', 'hop_s'):
+        if getattr(args, key) is not None:
+            conf[key] = getattr(args, key)
+    settings = WindowSettings(fs_hz=fs, direction=args.axis, **conf)
+    pieces = resample_uniform(rec.t_ns, rec.accel_mps2, settings.grid)
+    n_grid = sum(c.values.size for c in pieces)
+    check_rate_and_length(fs, n_grid, min_window_s=settings.window_s)
+    series = rolling_comfort(rec.t_ns, rec.accel_mps2, settings)
+    has_gap = len(pieces) > 1 or any(bool(c.gap.any()) for c in pieces)
+    overall = None if has_gap else float(sperling_wz(pieces[0].values, fs, direction=args.axis))
+    t0 = int(rec.t_ns[0])
+    windows = [{'t_start_s': (w.t_start_ns - t0) / NS, 't_end_s': (w.t_end_ns - t0) / NS,
+                'wz': w.wz, 'valid': w.valid, 'reason': w.reason, 'cc_mps2': w.cc_mps2,
+                'iso_aw_mps2': w.iso_aw_mps2} for w in series.records()]
+    report = {
+        'file': str(rec.path), 'axis': args.axis, 'fs_hz': fs, 'samples': int(rec.t_ns.size),
+        'duration_s': (int(rec.t_ns[-1]) - t0) / NS, 'index': 'sperling_rms_eq7',
+        'wz': overall, 'wz_reason': 'gap' if has_gap else '',
+        'window_s': settings.window_s, 'hop_s': settings.hop_s,
+        'valid_windows': int(np.count_nonzero(series.valid)), 'windows': windows,
+    }
+    if args.json:
+        json.dump(report, sys.stdout, indent=1)
+        sys.stdout.write('\n')
+        return 0
+    out = sys.stdout
+    out.write(f"{report['file']}: {report['samples']} samples, {report['duration_s']:.2f} s, "
+              f"grid {fs:g} Hz, axis {args.axis}\n")
+    if overall is None:
+        out.write('W_z (whole record): not computed - the record has a gap; see the windows\n')
+    else:
+        out.write(f'W_z (whole record, RMS form of eq. 7): {overall:.3f}\n')
+    out.write(f'\n{"t_start_s":>10} {"t_end_s":>9} {"W_z":>6} {"C_c m/s2":>9} '
+              f'{"a_w m/s2":>9}  valid\n')
+    for w in windows:
+        if w['valid']:
+            out.write(f"{w['t_start_s']:10.2f} {w['t_end_s']:9.2f} {w['wz']:6.3f} "
+                      f"{w['cc_mps2']:9.4f} {w['iso_aw_mps2']:9.4f}  yes\n")
+        else:
+            out.write(f"{w['t_start_s']:10.2f} {w['t_end_s']:9.2f} {'-':>6} {'-':>9} "
+                      f"{'-':>9}  no ({w['reason']})\n")
+    return 0

@@ -1,0 +1,331 @@
+"""Comfort per stretch of track: the W_z of each traverse of a chainage interval.
+
+This is the per-segment value of the paper's Figure 9 and Table 7: the Sperling index (eq. 7) of
+the carbody acceleration recorded while the train was inside one segment. The computation is
+told where the train is by position fixes ``(t_ns, chainage_m)``; it never reads a clock. A grid
+sample's chainage is the linear interpolation between the two fixes around its stamp; samples
+before the first fix or after the last have no position and are counted, not used.
+
+A traverse is one maximal run of consecutive grid samples inside the same interval, so a train
+may cross segments in either direction. It is ``complete`` when the run was entered from, and
+left to, a known position. It is invalid (``wz=None`` with a reason) when shorter than 2 s
+(``'too_short'``: one period of the 0.5 Hz band edge), when it contains a gap (``'gap'``), or when
+it exceeds ``max_traverse_s`` (``'too_long'``, a standing train; memory stays bounded).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trc_monitor._validate import choice, finite_array, positive
+from trc_monitor.comfort.resample import (NS_PER_S, GridChunk, GridSettings, UniformResampler,
+                                          as_stamps, grid_time_ns, resample_uniform)
+from trc_monitor.comfort.sperling import MIN_WINDOW_S, wz_from_rms
+from trc_monitor.comfort.spectral import DETRENDS, sperling_weighting, weighted_mean_squares
+from trc_monitor.comfort.weighting import DIRECTIONS
+from trc_monitor.errors import InputError
+
+UNKNOWN = -2   # no position for this sample
+OUTSIDE = -1   # a known position outside every interval
+
+
+@dataclass(frozen=True, kw_only=True)
+class Interval:
+    """A stretch of track ``[start_m, end_m)`` in chainage metres."""
+
+    segment_id: str
+    start_m: float
+    end_m: float
+
+    def __post_init__(self) -> None:
+        finite_array('start_m', self.start_m)
+        finite_array('end_m', self.end_m)
+        if not self.end_m > self.start_m:
+            raise InputError(f'segment {self.segment_id!r}: end_m={self.end_m!r} must be > '
+                             f'start_m={self.start_m!r}')
+
+
+@dataclass(frozen=True, kw_only=True)
+class TraverseSettings:
+    """Grid and limits of a per-distance computation."""
+
+    fs_hz: float
+    direction: str = 'vertical'
+    detrend: str = 'linear'
+    min_traverse_s: float = MIN_WINDOW_S
+    max_traverse_s: float = 600.0
+    max_gap_s: float = 0.05
+    restart_gap_s: float = 10.0
+    reorder_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        choice('direction', self.direction, DIRECTIONS)
+        choice('detrend', self.detrend, DETRENDS)
+        if positive('min_traverse_s', self.min_traverse_s) < MIN_WINDOW_S:
+            raise InputError(f'min_traverse_s={self.min_traverse_s!r} must be >= '
+                             f'{MIN_WINDOW_S:g} s')
+        if positive('max_traverse_s', self.max_traverse_s) < self.min_traverse_s:
+            raise InputError(f'max_traverse_s={self.max_traverse_s!r} must be >= '
+                             f'min_traverse_s={self.min_traverse_s!r}')
+        self.grid  # validates the rate and gap settings
+
+    @property
+    def grid(self) -> GridSettings:
+        return GridSettings(fs_hz=self.fs_hz, max_gap_s=self.max_gap_s,
+                            restart_gap_s=self.restart_gap_s, reorder_s=self.reorder_s)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TraverseResult:
+    """One traverse of one interval."""
+
+    segment_id: str
+    t_start_ns: int
+    t_end_ns: int
+    entry_chainage_m: float
+    exit_chainage_m: float
+    n_samples: int
+    complete: bool
+    valid: bool
+    reason: str
+    wz: float | None
+    a_w_rms_mps2: float | None
+
+
+class _Intervals:
+    def __init__(self, intervals: list[Interval]) -> None:
+        if not intervals:
+            raise InputError('intervals is empty: give at least one segment')
+        order = sorted(intervals, key=lambda i: i.start_m)
+        for a, b in zip(order, order[1:]):
+            if b.start_m < a.end_m:
+                raise InputError(f'segments {a.segment_id!r} and {b.segment_id!r} overlap: '
+                                 f'{b.start_m!r} < {a.end_m!r}')
+        self.items = order
+        self.starts = np.array([i.start_m for i in order])
+        self.ends = np.array([i.end_m for i in order])
+
+    def index(self, chainage_m: NDArray[np.float64]) -> NDArray[np.int64]:
+        idx = np.searchsorted(self.starts, chainage_m, side='right') - 1
+        inside = (idx >= 0) & (chainage_m < self.ends[np.maximum(idx, 0)])
+        return np.where(inside, idx, OUTSIDE).astype(np.int64)
+
+
+@dataclass
+class _Run:
+    idx: int
+    piece: int
+    entered: bool
+    t_start_ns: int
+    entry_m: float
+    parts: list[NDArray[np.float64]] = field(default_factory=list)
+    n: int = 0
+    gap: bool = False
+    overflow: bool = False
+    t_last_ns: int = 0
+    exit_m: float = 0.0
+
+
+class SegmentAccumulator:
+    """Streaming per-interval comfort. Feed grid chunks and position fixes; get traverses.
+
+    Grid samples wait until a fix at or after their stamp arrives (about one odometry period),
+    then get their chainage. Memory is bounded by ``max_traverse_s`` of samples per open run,
+    plus the samples waiting for a fix (at most ``max_pending_s``, beyond which the oldest are
+    counted in ``no_position`` and dropped).
+    """
+
+    def __init__(self, intervals: list[Interval], settings: TraverseSettings, *,
+                 max_pending_s: float = 5.0) -> None:
+        self.settings = settings
+        self._iv = _Intervals(intervals)
+        self._p = settings.grid.period_ns
+        self._max_n = int(round(settings.max_traverse_s * settings.fs_hz))
+        self._max_pending = int(round(positive('max_pending_s', max_pending_s) * settings.fs_hz))
+        self._fix_t = np.empty(0, dtype=np.int64)
+        self._fix_c = np.empty(0)
+        self._pending: list[tuple[NDArray[np.float64], NDArray[np.float64],
+                                  NDArray[np.bool_], int]] = []
+        self._run: _Run | None = None
+        self._prev: tuple[int, int] | None = None   # (piece, idx) of the last sample placed
+        self._first_fix_ns: int | None = None
+        self._placed_until: float | None = None
+        self.no_position = 0
+        self.late_fixes = 0
+
+    def push_position(self, t_ns: ArrayLike, chainage_m: ArrayLike) -> list[TraverseResult]:
+        """Add position fixes (increasing stamps; an older one is counted and dropped)."""
+        t = np.atleast_1d(as_stamps(t_ns, 'position t_ns'))
+        c = np.atleast_1d(finite_array('chainage_m', chainage_m))
+        if t.shape != c.shape:
+            raise InputError(f'position t_ns shape {t.shape} != chainage_m shape {c.shape}')
+        last = int(self._fix_t[-1]) if self._fix_t.size else None
+        keep = np.ones(t.size, dtype=bool)
+        for k, tk in enumerate(t.tolist()):
+            if last is not None and tk <= last:
+                keep[k] = False
+            else:
+                last = tk
+        self.late_fixes += int((~keep).sum())
+        if self._first_fix_ns is None and keep.any():
+            self._first_fix_ns = int(t[keep][0])
+        self._fix_t = np.r_[self._fix_t, t[keep]]
+        self._fix_c = np.r_[self._fix_c, c[keep]]
+        return self._drain(final=False)
+
+    def consume_grid(self, chunks: list[GridChunk]) -> list[TraverseResult]:
+        """Add grid samples from a resampler."""
+        for ch in chunks:
+            tk = ch.origin_ns + (np.arange(ch.k0, ch.k0 + ch.values.size) * self._p)
+            self._pending.append((tk, ch.values, ch.gap, ch.piece))
+        out = self._drain(final=False)
+        total = sum(p[0].size for p in self._pending)
+        while total > self._max_pending and self._pending:
+            drop = self._pending.pop(0)
+            self.no_position += drop[0].size
+            total -= drop[0].size
+        return out
+
+    def finish(self) -> list[TraverseResult]:
+        """End of stream: samples after the last fix have no position; close the open run."""
+        out = self._drain(final=True)
+        if self._run is not None:
+            out.append(self._close(exited=False))
+        return out
+
+    def _drain(self, *, final: bool) -> list[TraverseResult]:
+        out: list[TraverseResult] = []
+        if not self._fix_t.size:
+            if final:
+                self.no_position += sum(p[0].size for p in self._pending)
+                self._pending.clear()
+            return out
+        base = int(self._fix_t[0])
+        t_first = float(self._first_fix_ns - base)
+        last = float(self._fix_t[-1] - base)
+        ft = (self._fix_t - base).astype(np.float64)
+        while self._pending:
+            tk, v, g, piece = self._pending[0]
+            rel = tk - base
+            ready = rel <= last
+            if not ready.all() and not final:
+                n = int(ready.sum())
+                if n == 0:
+                    break
+                self._pending[0] = (tk[n:], v[n:], g[n:], piece)
+                tk, v, g, rel = tk[:n], v[:n], g[:n], rel[:n]
+            else:
+                self._pending.pop(0)
+            ch = np.interp(rel, ft, self._fix_c)
+            idx = self._iv.index(ch)
+            idx[(rel < t_first) | (rel > last)] = UNKNOWN
+            out.extend(self._place(tk, v, g, piece, ch, idx))
+            self._placed_until = float(tk[-1])
+        # keep only the fixes still needed: from the last one at or before the last placed sample
+        if self._placed_until is not None and self._fix_t.size > 2:
+            j = int(np.searchsorted(self._fix_t, self._placed_until, side='right')) - 1
+            if j > 0:
+                self._fix_t, self._fix_c = self._fix_t[j:], self._fix_c[j:]
+        return out
+
+    def _place(self, tk: NDArray[np.float64], v: NDArray[np.float64], g: NDArray[np.bool_],
+               piece: int, ch: NDArray[np.float64], idx: NDArray[np.int64]
+               ) -> list[TraverseResult]:
+        out: list[TraverseResult] = []
+        self.no_position += int(np.count_nonzero(idx == UNKNOWN))
+        cuts = np.flatnonzero(np.diff(idx)) + 1
+        for a, b in zip(np.r_[0, cuts], np.r_[cuts, idx.size]):
+            k = int(idx[a])
+            run = self._run
+            if run is not None and (run.piece != piece or run.idx != k):
+                same_piece = run.piece == piece
+                out.append(self._close(exited=same_piece and k != UNKNOWN))
+                run = None
+            if k >= 0 and run is None:
+                prev = self._prev
+                entered = prev is not None and prev[0] == piece and prev[1] != UNKNOWN
+                run = self._run = _Run(idx=k, piece=piece, entered=entered,
+                                       t_start_ns=int(round(tk[a])), entry_m=float(ch[a]))
+            if run is not None:
+                take = min(b - a, self._max_n - run.n)
+                if take < b - a:
+                    run.overflow = True
+                if take > 0:
+                    run.parts.append(v[a:a + take])
+                    run.gap = run.gap or bool(g[a:a + take].any())
+                run.n += take
+                run.t_last_ns = int(round(tk[b - 1]))
+                run.exit_m = float(ch[b - 1])
+            self._prev = (piece, k)
+        return out
+
+    def _close(self, *, exited: bool) -> TraverseResult:
+        run = self._run
+        assert run is not None
+        self._run = None
+        s = self.settings
+        seg = self._iv.items[run.idx]
+        reason = ''
+        if run.overflow:
+            reason = 'too_long'
+        elif run.gap:
+            reason = 'gap'
+        elif run.n < int(np.ceil(s.min_traverse_s * s.fs_hz - 1e-9)):
+            reason = 'too_short'
+        wz = a = None
+        if not reason:
+            x = np.concatenate(run.parts)
+            ms = weighted_mean_squares(x[None, :], s.fs_hz, (sperling_weighting(s.direction),),
+                                       detrend_kind=s.detrend)
+            a = float(np.sqrt(ms[0, 0]))
+            wz = float(wz_from_rms(a))
+        return TraverseResult(
+            segment_id=seg.segment_id, t_start_ns=run.t_start_ns,
+            t_end_ns=run.t_last_ns + int(round(self._p)), entry_chainage_m=run.entry_m,
+            exit_chainage_m=run.exit_m, n_samples=run.n, complete=run.entered and exited,
+            valid=not reason, reason=reason, wz=wz, a_w_rms_mps2=a)
+
+
+def segment_comfort(t_ns: ArrayLike, x: ArrayLike, pos_t_ns: ArrayLike, chainage_m: ArrayLike,
+                    intervals: list[Interval], settings: TraverseSettings
+                    ) -> list[TraverseResult]:
+    """Per-traverse W_z of a whole record (batch), the same as :class:`SegmentAccumulator`.
+
+    Parameters
+    ----------
+    t_ns, x : array_like
+        Acceleration samples (integer ns, m/s^2).
+    pos_t_ns, chainage_m : array_like
+        Position fixes (integer ns, increasing; chainage in m).
+    intervals : list of Interval
+        Non-overlapping stretches of track.
+    settings : TraverseSettings
+        Grid rate, direction and limits.
+    """
+    acc = SegmentAccumulator(intervals, settings, max_pending_s=1e9)
+    out = acc.push_position(pos_t_ns, chainage_m)
+    out += acc.consume_grid(resample_uniform(t_ns, x, settings.grid))
+    return out + acc.finish()
+
+
+class DistanceComfort:
+    """Convenience stream: raw samples and fixes in, traverses out (own resampler)."""
+
+    def __init__(self, intervals: list[Interval], settings: TraverseSettings) -> None:
+        self.resampler = UniformResampler(settings.grid)
+        self.accumulator = SegmentAccumulator(intervals, settings)
+
+    def push(self, t_ns: ArrayLike, x: ArrayLike) -> list[TraverseResult]:
+        return self.accumulator.consume_grid(self.resampler.push(t_ns, x))
+
+    def push_position(self, t_ns: ArrayLike, chainage_m: ArrayLike) -> list[TraverseResult]:
+        return self.accumulator.push_position(t_ns, chainage_m)
+
+    def finish(self) -> list[TraverseResult]:
+        return self.accumulator.consume_grid(self.resampler.flush()) + self.accumulator.finish()
+
+
+__all__ = ['Interval', 'TraverseSettings', 'TraverseResult', 'SegmentAccumulator',
+           'segment_comfort', 'DistanceComfort', 'NS_PER_S', 'grid_time_ns']

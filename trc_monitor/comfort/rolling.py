@@ -1,0 +1,282 @@
+"""Rolling comfort indices over windows of a stream, and the same over a whole record.
+
+Each window of ``window_s`` (default 5 s) is computed every ``hop_s`` (default 1 s) from one rFFT,
+giving at once Sperling's W_z (paper eq. 7), the EN 12299 continuous comfort C_c (the 5 s RMS of
+the Wb- or Wd-weighted acceleration) and the ISO 2631-1 weighted RMS (Wk or Wd). Why 5 s and
+1 s: 5 s is the EN 12299 C_c interval and gives 0.2 Hz resolution, so the 0.5 Hz band edge is
+resolved; 1 s keeps a segment of 40 m at 100 km/h (1.4 s) visible in the series while the FFT
+cost stays at five transforms per sample.
+
+:func:`rolling_comfort` (batch) and :class:`RollingComfort` (stream) share the resampling kernel
+and :func:`~trc_monitor.comfort.spectral.weighted_mean_squares`, so they agree to rounding.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trc_monitor._validate import choice, positive
+from trc_monitor.comfort.resample import (GridChunk, GridSettings, UniformResampler,
+                                          grid_time_ns, resample_uniform)
+from trc_monitor.comfort.sperling import (MIN_FS_HZ, MIN_WINDOW_S, check_rate_and_length,
+                                          wz_from_rms)
+from trc_monitor.comfort.spectral import (DETRENDS, Weighting, sperling_weighting,
+                                          weighted_mean_squares)
+from trc_monitor.comfort.weighting import DIRECTIONS
+from trc_monitor.errors import InputError
+
+_BLOCK = 256  # windows per FFT call in batch: bounds the memory of one call
+
+
+def direction_weightings(direction: str) -> tuple[Weighting, ...]:
+    """(Sperling, EN 12299 C_c, ISO 2631-1 a_w) weightings of one direction."""
+    choice('direction', direction, DIRECTIONS)
+    cc, iso = ('Wb', 'Wk') if direction == 'vertical' else ('Wd', 'Wd')
+    return (sperling_weighting(direction), Weighting(kind='iso', curve=cc),
+            Weighting(kind='iso', curve=iso))
+
+
+@dataclass(frozen=True, kw_only=True)
+class WindowSettings:
+    """Window, hop and grid of a rolling computation."""
+
+    fs_hz: float
+    window_s: float = 5.0
+    hop_s: float = 1.0
+    direction: str = 'vertical'
+    detrend: str = 'linear'
+    max_gap_s: float = 0.05
+    restart_gap_s: float = 10.0
+    reorder_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        fs = positive('fs_hz', self.fs_hz)
+        if fs < MIN_FS_HZ:
+            raise InputError(f'fs_hz={self.fs_hz!r} must be >= {MIN_FS_HZ:g} Hz')
+        positive('window_s', self.window_s)
+        positive('hop_s', self.hop_s)
+        if self.window_s < MIN_WINDOW_S:
+            raise InputError(f'window_s={self.window_s!r} must be >= {MIN_WINDOW_S:g} s '
+                             '(one period of the 0.5 Hz band edge)')
+        for name, v in (('window_s', self.window_s), ('hop_s', self.hop_s)):
+            if abs(v * fs - round(v * fs)) > 1e-6 * max(1.0, v * fs):
+                raise InputError(f'{name}={v!r} is not a whole number of samples at '
+                                 f'fs_hz={fs:g}')
+        if self.hop_s > self.window_s:
+            raise InputError(f'hop_s={self.hop_s!r} must be <= window_s={self.window_s!r}')
+        choice('direction', self.direction, DIRECTIONS)
+        choice('detrend', self.detrend, DETRENDS)
+        self.grid  # validates the gap settings
+
+    @property
+    def window_n(self) -> int:
+        return int(round(self.window_s * self.fs_hz))
+
+    @property
+    def hop_n(self) -> int:
+        return int(round(self.hop_s * self.fs_hz))
+
+    @property
+    def grid(self) -> GridSettings:
+        return GridSettings(fs_hz=self.fs_hz, max_gap_s=self.max_gap_s,
+                            restart_gap_s=self.restart_gap_s, reorder_s=self.reorder_s)
+
+
+@dataclass(frozen=True, kw_only=True)
+class WindowResult:
+    """One window. Invalid windows carry ``None`` values and the reason, never a NaN."""
+
+    t_start_ns: int
+    t_end_ns: int
+    valid: bool
+    reason: str
+    wz: float | None
+    a_w_rms_mps2: float | None
+    cc_mps2: float | None
+    iso_aw_mps2: float | None
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class WindowSeries:
+    """Columns of many windows (batch output). ``valid`` is the mask: invalid rows hold NaN in
+    the value columns, and :meth:`records` turns them into ``None`` with their reason."""
+
+    t_start_ns: NDArray[np.int64]
+    t_end_ns: NDArray[np.int64]
+    valid: NDArray[np.bool_]
+    wz: NDArray[np.float64]
+    a_w_rms_mps2: NDArray[np.float64]
+    cc_mps2: NDArray[np.float64]
+    iso_aw_mps2: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return int(self.valid.size)
+
+    def records(self) -> list[WindowResult]:
+        """One :class:`WindowResult` per row."""
+        out = []
+        cols = zip(self.t_start_ns.tolist(), self.t_end_ns.tolist(), self.valid.tolist(),
+                   self.wz.tolist(), self.a_w_rms_mps2.tolist(), self.cc_mps2.tolist(),
+                   self.iso_aw_mps2.tolist())
+        for t0, t1, ok, wz, a, cc, iso in cols:
+            if ok:
+                out.append(WindowResult(t_start_ns=t0, t_end_ns=t1, valid=True, reason='',
+                                        wz=wz, a_w_rms_mps2=a, cc_mps2=cc, iso_aw_mps2=iso))
+            else:
+                out.append(_gap_result(t0, t1))
+        return out
+
+    @staticmethod
+    def concat(parts: list[WindowSeries]) -> WindowSeries:
+        """Rows of several series, in order."""
+        if not parts:
+            e = np.empty(0)
+            ei = np.empty(0, dtype=np.int64)
+            return WindowSeries(t_start_ns=ei, t_end_ns=ei, valid=np.empty(0, dtype=bool),
+                                wz=e, a_w_rms_mps2=e, cc_mps2=e, iso_aw_mps2=e)
+        return WindowSeries(**{f: np.concatenate([getattr(p, f) for p in parts])
+                               for f in WindowSeries.__dataclass_fields__})
+
+
+def _series(ms: NDArray[np.float64], starts: NDArray[np.int64], gaps: NDArray[np.bool_],
+            origin: int, s: WindowSettings) -> WindowSeries:
+    p = s.grid.period_ns
+    rms = np.sqrt(ms)
+    rms[gaps] = np.nan
+    return WindowSeries(
+        t_start_ns=origin + np.round(starts * p).astype(np.int64),
+        t_end_ns=origin + np.round((starts + s.window_n) * p).astype(np.int64),
+        valid=~gaps, wz=np.asarray(wz_from_rms(rms[:, 0]), dtype=np.float64),
+        a_w_rms_mps2=rms[:, 0], cc_mps2=rms[:, 1], iso_aw_mps2=rms[:, 2])
+
+
+def _gap_series(t0: int, t1: int) -> WindowSeries:
+    nan = np.array([np.nan])
+    return WindowSeries(t_start_ns=np.array([t0]), t_end_ns=np.array([t1]),
+                        valid=np.array([False]), wz=nan, a_w_rms_mps2=nan, cc_mps2=nan,
+                        iso_aw_mps2=nan)
+
+
+def _gap_result(t0: int, t1: int) -> WindowResult:
+    return WindowResult(t_start_ns=t0, t_end_ns=t1, valid=False, reason='gap', wz=None,
+                        a_w_rms_mps2=None, cc_mps2=None, iso_aw_mps2=None)
+
+
+def _window_block(windows: NDArray[np.float64], s: WindowSettings) -> NDArray[np.float64]:
+    return weighted_mean_squares(windows, s.fs_hz, direction_weightings(s.direction),
+                                 detrend_kind=s.detrend)
+
+
+def rolling_comfort(t_ns: ArrayLike, x: ArrayLike, settings: WindowSettings) -> WindowSeries:
+    """Every window of a whole record (batch). Equal to :class:`RollingComfort` fed the same data.
+
+    Parameters
+    ----------
+    t_ns : array_like of int
+        Sample stamps in integer nanoseconds (any order; duplicates keep their first sample).
+    x : array_like
+        Acceleration in m/s^2 along the chosen direction, gravity included or not.
+    settings : WindowSettings
+        Sample rate of the grid, window, hop, direction and gap limits.
+
+    Returns
+    -------
+    WindowSeries
+        One row per window, plus one invalid row for each hole longer than ``restart_gap_s``.
+    """
+    s = settings
+    parts: list[WindowSeries] = []
+    last_end: int | None = None
+    for chunk in resample_uniform(t_ns, x, s.grid):
+        if last_end is not None:
+            parts.append(_gap_series(last_end, chunk.origin_ns))
+        n = chunk.values.size
+        if n >= s.window_n:
+            starts = np.arange(0, n - s.window_n + 1, s.hop_n)
+            view = np.lib.stride_tricks.sliding_window_view(chunk.values, s.window_n)
+            gapc = np.r_[0, np.cumsum(chunk.gap)]
+            for b in range(0, starts.size, _BLOCK):
+                st = starts[b:b + _BLOCK]
+                ms = _window_block(view[st], s)
+                gaps = (gapc[st + s.window_n] - gapc[st]) > 0
+                parts.append(_series(ms, st, gaps, chunk.origin_ns, s))
+        last_end = grid_time_ns(chunk.origin_ns, n, s.grid.period_ns)
+    return WindowSeries.concat(parts)
+
+
+class RollingComfort:
+    """Streaming rolling comfort: push stamped samples, get each window as it completes.
+
+    The cost per sample is amortised O(1): a ring buffer of ``2 * window_n`` grid samples, moved
+    once per ``window_n`` samples, and one rFFT of ``window_n`` per hop. Memory does not grow
+    with the length of the stream. No clock is read: only the stamps count.
+    """
+
+    def __init__(self, settings: WindowSettings) -> None:
+        self.settings = settings
+        self.resampler = UniformResampler(settings.grid)
+        n = settings.window_n
+        self._buf = np.empty(2 * n)
+        self._gap = np.zeros(2 * n, dtype=bool)
+        self._end = 0          # fill level of the ring
+        self._count = 0        # grid samples of the current piece seen so far
+        self._piece = -1
+        self._origin = 0
+        self._last_end_ns: int | None = None
+
+    @property
+    def counters(self):  # noqa: ANN201 - StreamCounters
+        return self.resampler.counters
+
+    def push(self, t_ns: ArrayLike, x: ArrayLike) -> list[WindowResult]:
+        """Add samples (scalars or arrays); return the windows they completed."""
+        return self._consume(self.resampler.push(t_ns, x))
+
+    def flush(self) -> list[WindowResult]:
+        """End of stream: release the samples held for reordering."""
+        return self._consume(self.resampler.flush())
+
+    def consume_grid(self, chunks: list[GridChunk]) -> list[WindowResult]:
+        """Feed grid chunks from a resampler shared with other consumers."""
+        return self._consume(chunks)
+
+    def _consume(self, chunks: list[GridChunk]) -> list[WindowResult]:
+        out: list[WindowResult] = []
+        for c in chunks:
+            if c.piece != self._piece:
+                if self._piece >= 0 and self._last_end_ns is not None:
+                    out.append(_gap_result(self._last_end_ns, c.origin_ns))
+                self._piece, self._origin, self._count, self._end = c.piece, c.origin_ns, 0, 0
+            n = self.settings.window_n
+            for a in range(0, c.values.size, n):
+                out.extend(self._append(c.values[a:a + n], c.gap[a:a + n]))
+            self._last_end_ns = grid_time_ns(self._origin, self._count,
+                                             self.settings.grid.period_ns)
+        return out
+
+    def _append(self, v: NDArray[np.float64], g: NDArray[np.bool_]) -> list[WindowResult]:
+        s = self.settings
+        n, h, m = s.window_n, s.hop_n, v.size
+        if self._end + m > self._buf.size:
+            keep = min(self._end, n)
+            self._buf[:keep] = self._buf[self._end - keep:self._end]
+            self._gap[:keep] = self._gap[self._end - keep:self._end]
+            self._end = keep
+        self._buf[self._end:self._end + m] = v
+        self._gap[self._end:self._end + m] = g
+        self._end += m
+        first, last = self._count + 1, self._count + m  # counts after each new sample
+        self._count = last
+        # windows end when the count reaches n + j*h
+        j0 = max(0, -(-(first - n) // h))
+        ends = [n + j * h for j in range(j0, (last - n) // h + 1)] if last >= n else []
+        if not ends:
+            return []
+        pos = [self._end - (last - e) for e in ends]
+        win = np.stack([self._buf[p - n:p] for p in pos])
+        gaps = np.array([self._gap[p - n:p].any() for p in pos])
+        ms = _window_block(win, s)
+        starts = np.array([e - n for e in ends], dtype=np.int64)
+        return _series(ms, starts, gaps, self._origin, s).records()

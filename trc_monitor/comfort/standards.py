@@ -1,0 +1,63 @@
+"""EN 12299 and ISO 2631-1 indices from the same spectra as W_z.
+
+* EN 12299 continuous comfort ``C_c``: the RMS over 5 s of the Wb-weighted vertical (or
+  Wd-weighted lateral) acceleration. :class:`~trc_monitor.comfort.rolling.WindowResult` carries it
+  as ``cc_mps2`` for every window; with the default 5 s window it *is* C_c.
+* EN 12299 mean comfort, simplified method:
+  ``N_MV = 6 sqrt((a_XP95^Wd)^2 + (a_YP95^Wd)^2 + (a_ZP95^Wb)^2)``, each term the 95th percentile of
+  the 5 s RMS values over 5 minutes.
+* ISO 2631-1 overall weighted RMS ``a_w`` (Wk vertical, Wd horizontal).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trc_monitor._validate import choice, finite_array
+from trc_monitor.comfort.spectral import Weighting, weighted_rms
+from trc_monitor.errors import InputError
+
+NMV_SCALE = ((1.0, 'very comfortable'), (2.0, 'comfortable'), (4.0, 'medium'),
+             (5.0, 'uncomfortable'), (float('inf'), 'very uncomfortable'))
+"""Upper bounds of the EN 12299 N_MV classes (facts file; check against the standard)."""
+
+
+def _p95(name: str, values: ArrayLike) -> float:
+    a = finite_array(name, values)
+    if a.ndim != 1 or a.size == 0:
+        raise InputError(f'{name} must be a non-empty 1-D array of 5 s RMS values, '
+                         f'got shape {a.shape}')
+    if np.any(a < 0):
+        raise InputError(f'{name} holds a negative RMS value: {a[a < 0][0]!r}')
+    return float(np.percentile(a, 95.0))
+
+
+def mean_comfort_nmv(cc_x_mps2: ArrayLike, cc_y_mps2: ArrayLike, cc_z_mps2: ArrayLike) -> float:
+    """EN 12299 mean comfort N_MV by the simplified method.
+
+    Parameters
+    ----------
+    cc_x_mps2, cc_y_mps2 : array_like
+        5 s RMS values of the Wd-weighted longitudinal and lateral acceleration over 5 minutes.
+    cc_z_mps2 : array_like
+        5 s RMS values of the Wb-weighted vertical acceleration over the same 5 minutes.
+    """
+    px = _p95('cc_x_mps2', cc_x_mps2)
+    py = _p95('cc_y_mps2', cc_y_mps2)
+    pz = _p95('cc_z_mps2', cc_z_mps2)
+    return float(6.0 * np.sqrt(px * px + py * py + pz * pz))
+
+
+def nmv_class(nmv: float) -> str:
+    """The EN 12299 comfort class of an N_MV value."""
+    v = float(finite_array('nmv', nmv))
+    if v < 0:
+        raise InputError(f'{nmv=} must be >= 0')
+    return next(label for bound, label in NMV_SCALE if v < bound)
+
+
+def iso2631_aw(x: ArrayLike, fs: float, *, axis: int = -1, curve: str = 'Wk'
+               ) -> float | NDArray[np.float64]:
+    """ISO 2631-1 frequency-weighted RMS acceleration ``a_w`` in m/s^2 (Wk vertical, Wd lateral)."""
+    choice('curve', curve, ('Wk', 'Wd', 'Wb'))
+    return weighted_rms(x, fs, axis=axis, weighting=Weighting(kind='iso', curve=curve))

@@ -1,0 +1,1 @@
+"""Readers of recorded data (CSV now; rosbag2 in a later module)."""
