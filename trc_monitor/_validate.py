@@ -58,7 +58,7 @@ def finite_array(name: str, x: ArrayLike) -> NDArray[np.float64]:
         bad = np.flatnonzero(~np.isfinite(a.reshape(-1)))[0]
         idx = np.unravel_index(bad, a.shape)
         where = idx[0] if a.ndim == 1 else idx
-        raise InputError(f'{name}[{where}]={a.reshape(-1)[bad]!r} is not finite')
+        raise InputError(f'{name}[{where}]={float(a.reshape(-1)[bad])!r} is not finite')
     return a
 
 

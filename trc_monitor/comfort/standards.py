@@ -56,8 +56,9 @@ def nmv_class(nmv: float) -> str:
     return next(label for bound, label in NMV_SCALE if v < bound)
 
 
-def iso2631_aw(x: ArrayLike, fs: float, *, axis: int = -1, curve: str = 'Wk'
-               ) -> float | NDArray[np.float64]:
+def iso2631_aw(x: ArrayLike, fs: float, *, axis: int = -1, curve: str = 'Wk',
+               detrend: str = 'linear') -> float | NDArray[np.float64]:
     """ISO 2631-1 frequency-weighted RMS acceleration ``a_w`` in m/s^2 (Wk vertical, Wd lateral)."""
     choice('curve', curve, ('Wk', 'Wd', 'Wb'))
-    return weighted_rms(x, fs, axis=axis, weighting=Weighting(kind='iso', curve=curve))
+    return weighted_rms(x, fs, axis=axis, weighting=Weighting(kind='iso', curve=curve),
+                        detrend_kind=detrend)

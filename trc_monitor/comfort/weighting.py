@@ -83,7 +83,9 @@ def iso_weighting(f_hz: ArrayLike, *, curve: str = 'Wk') -> NDArray[np.float64]:
     ``H = K * H_h * H_l * H_t * H_s`` with the band-limiting high-pass ``H_h`` (f1, Q=1/sqrt 2),
     low-pass ``H_l`` (f2, Q=1/sqrt 2), the acceleration-velocity transition
     ``H_t = (1 + s/w3) / (1 + s/(Q4 w4) + s^2/w4^2)`` and the upward step
-    ``H_s = (1 + s/(Q5 w5) + s^2/w5^2) / (1 + s/(Q6 w6) + s^2/w6^2)``.
+    ``H_s = (s^2 + s w5/Q5 + w5^2) / (s^2 + s w6/Q6 + w6^2)``. The step has gain ``(w5/w6)^2``
+    at low frequency and 1 at high frequency: that is what the ISO 2631-1 Table 3 factors show
+    (Wk = 0.482 at 1 Hz), and it is checked against them in the tests.
 
     Parameters
     ----------
@@ -104,5 +106,5 @@ def iso_weighting(f_hz: ArrayLike, *, curve: str = 'Wk') -> NDArray[np.float64]:
         h = h * (1 + s / w3) / (1 + s / (c.q4 * w4) + (s / w4) ** 2)
     if c.f5_hz is not None and c.f6_hz is not None and c.q5 is not None and c.q6 is not None:
         w5, w6 = 2 * math.pi * c.f5_hz, 2 * math.pi * c.f6_hz
-        h = h * (1 + s / (c.q5 * w5) + (s / w5) ** 2) / (1 + s / (c.q6 * w6) + (s / w6) ** 2)
+        h = h * (s * s + w5 * s / c.q5 + w5 * w5) / (s * s + w6 * s / c.q6 + w6 * w6)
     return np.asarray(c.gain * np.abs(h), dtype=np.float64)
