@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
 from reference import b_vertical, weighted_rms_full_fft, wz_reference
+
 from trc_monitor.comfort.spectral import Weighting, weighted_rms
 from trc_monitor.comfort.sperling import sperling_wz
 from trc_monitor.comfort.standards import iso2631_aw

@@ -1,9 +1,9 @@
 """Weightings against their published definitions and tables."""
 import numpy as np
 import pytest
+from reference import b_vertical
 from scipy import signal
 
-from reference import b_vertical
 from trc_monitor.comfort.sperling import classical_wz_sine, wz_from_rms
 from trc_monitor.comfort.weighting import iso_weighting, sperling_b
 from trc_monitor.errors import InputError

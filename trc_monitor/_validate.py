@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -68,5 +68,6 @@ def band(name: str, value: tuple[float, float], fs: float) -> tuple[float, float
     if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi <= lo:
         raise InputError(f'{name}={value!r} must satisfy 0 <= low < high')
     if hi > fs / 2.0 + 1e-9:
-        raise InputError(f'{name}={value!r}: high edge exceeds the Nyquist frequency fs/2={fs / 2:g} Hz')
+        raise InputError(f'{name}={value!r}: the high edge exceeds the Nyquist frequency '
+                         f'fs/2={fs / 2:g} Hz')
     return lo, hi

@@ -68,4 +68,7 @@ def comfort_defaults(path: Path | None = None) -> dict[str, float]:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise CatalogError(f'{p}: key {k!r}: {v!r} is not a number')
         out[k] = float(v)
+    missing = [k for k in COMFORT_KEYS if k not in data]
+    if missing:
+        raise CatalogError(f'{p}: missing key {missing[0]!r}')
     return out

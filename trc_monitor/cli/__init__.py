@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from trc_monitor import __version__
 from trc_monitor.cli import wz
@@ -17,7 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog='trc', description='Train ride comfort on slab track: measure and predict.')
     parser.add_argument('--version', action='version', version=f'trc_monitor {__version__}')
     sub = parser.add_subparsers(dest='command', required=True)
-    for name, mod in COMMANDS.items():
+    for mod in COMMANDS.values():
         mod.add_parser(sub)
     return parser
 

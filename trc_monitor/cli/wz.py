@@ -1,4 +1,4 @@
-"""``trc wz FILE``: Sperling W_z (paper eq. 7) of a CSV acceleration record, overall and rolling."""
+"""``trc wz FILE``: Sperling W_z (paper eq. 7) of a CSV acceleration record, whole and rolling."""
 from __future__ import annotations
 
 import argparse
@@ -18,7 +18,7 @@ from trc_monitor.resources import comfort_defaults
 NS = 1e9
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('wz', help='Sperling W_z of a CSV record (time s, acceleration m/s^2)',
                        description=__doc__)
     p.add_argument('file', help='CSV with a header; time in s, acceleration in m/s^2')
@@ -53,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
     for key in ('window_s', 'hop_s'):
         if getattr(args, key) is not None:
             conf[key] = getattr(args, key)
-    settings = WindowSettings(fs_hz=fs, direction=args.axis, **conf)
+    settings = WindowSettings(fs_hz=fs, direction=args.axis, window_s=conf['window_s'],
+                              hop_s=conf['hop_s'], max_gap_s=conf['max_gap_s'],
+                              restart_gap_s=conf['restart_gap_s'], reorder_s=conf['reorder_s'])
     pieces = resample_uniform(rec.t_ns, rec.accel_mps2, settings.grid)
     n_grid = sum(c.values.size for c in pieces)
     check_rate_and_length(fs, n_grid, min_window_s=settings.window_s)

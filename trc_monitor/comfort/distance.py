@@ -20,10 +20,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trc_monitor._validate import choice, finite_array, positive
-from trc_monitor.comfort.resample import (NS_PER_S, GridChunk, GridSettings, UniformResampler,
-                                          as_stamps, grid_time_ns, resample_uniform)
-from trc_monitor.comfort.sperling import MIN_WINDOW_S, wz_from_rms
+from trc_monitor.comfort.resample import (
+    NS_PER_S,
+    GridChunk,
+    GridSettings,
+    UniformResampler,
+    as_stamps,
+    grid_time_ns,
+    resample_uniform,
+)
 from trc_monitor.comfort.spectral import DETRENDS, sperling_weighting, weighted_mean_squares
+from trc_monitor.comfort.sperling import MIN_WINDOW_S, wz_from_rms
 from trc_monitor.comfort.weighting import DIRECTIONS
 from trc_monitor.errors import InputError
 
@@ -69,7 +76,7 @@ class TraverseSettings:
         if positive('max_traverse_s', self.max_traverse_s) < self.min_traverse_s:
             raise InputError(f'max_traverse_s={self.max_traverse_s!r} must be >= '
                              f'min_traverse_s={self.min_traverse_s!r}')
-        self.grid  # validates the rate and gap settings
+        _ = self.grid  # validates the rate and gap settings
 
     @property
     def grid(self) -> GridSettings:
@@ -178,7 +185,8 @@ class SegmentAccumulator:
     def consume_grid(self, chunks: list[GridChunk]) -> list[TraverseResult]:
         """Add grid samples from a resampler."""
         for ch in chunks:
-            tk = ch.origin_ns + (np.arange(ch.k0, ch.k0 + ch.values.size) * self._p)
+            tk = np.asarray(ch.origin_ns + np.arange(ch.k0, ch.k0 + ch.values.size) * self._p,
+                            dtype=np.float64)
             self._pending.append((tk, ch.values, ch.gap, ch.piece))
         out = self._drain(final=False)
         total = sum(p[0].size for p in self._pending)
@@ -203,7 +211,8 @@ class SegmentAccumulator:
                 self._pending.clear()
             return out
         base = int(self._fix_t[0])
-        t_first = float(self._first_fix_ns - base)
+        first = base if self._first_fix_ns is None else self._first_fix_ns
+        t_first = float(first - base)
         last = float(self._fix_t[-1] - base)
         ft = (self._fix_t - base).astype(np.float64)
         while self._pending:

@@ -18,12 +18,24 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trc_monitor._validate import choice, positive
-from trc_monitor.comfort.resample import (GridChunk, GridSettings, UniformResampler,
-                                          grid_time_ns, resample_uniform)
-from trc_monitor.comfort.sperling import (MIN_FS_HZ, MIN_WINDOW_S, check_rate_and_length,
-                                          wz_from_rms)
-from trc_monitor.comfort.spectral import (DETRENDS, Weighting, sperling_weighting,
-                                          weighted_mean_squares)
+from trc_monitor.comfort.resample import (
+    GridChunk,
+    GridSettings,
+    UniformResampler,
+    grid_time_ns,
+    resample_uniform,
+)
+from trc_monitor.comfort.spectral import (
+    DETRENDS,
+    Weighting,
+    sperling_weighting,
+    weighted_mean_squares,
+)
+from trc_monitor.comfort.sperling import (
+    MIN_FS_HZ,
+    MIN_WINDOW_S,
+    wz_from_rms,
+)
 from trc_monitor.comfort.weighting import DIRECTIONS
 from trc_monitor.errors import InputError
 
@@ -68,7 +80,7 @@ class WindowSettings:
             raise InputError(f'hop_s={self.hop_s!r} must be <= window_s={self.window_s!r}')
         choice('direction', self.direction, DIRECTIONS)
         choice('detrend', self.detrend, DETRENDS)
-        self.grid  # validates the gap settings
+        _ = self.grid  # validates the gap settings
 
     @property
     def window_n(self) -> int:

@@ -63,7 +63,7 @@ def sperling_weighting(direction: str = 'vertical') -> Weighting:
 @lru_cache(maxsize=128)
 def power_weights(n: int, fs: float, weightings: tuple[Weighting, ...]) -> NDArray[np.float64]:
     """Matrix ``(n//2 + 1, len(weightings))`` mapping ``|X_k|^2`` to weighted mean squares."""
-    f = np.fft.rfftfreq(n, d=1.0 / fs)
+    f = np.asarray(np.fft.rfftfreq(n, d=1.0 / fs), dtype=np.float64)
     c = np.full(f.size, 2.0)
     c[0] = 1.0
     if n % 2 == 0:

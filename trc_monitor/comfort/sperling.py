@@ -10,8 +10,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trc_monitor._validate import at_least, choice, finite_array, positive
-from trc_monitor.comfort.spectral import (DETRENDS, SPERLING_BAND_HZ, sperling_weighting,
-                                          weighted_mean_squares)
+from trc_monitor.comfort.spectral import (
+    DETRENDS,
+    SPERLING_BAND_HZ,
+    sperling_weighting,
+    weighted_mean_squares,
+)
 from trc_monitor.comfort.weighting import DIRECTIONS
 from trc_monitor.errors import InputError
 
@@ -81,7 +85,8 @@ def sperling_wz(
     at_least('min_window_s', min_window_s, MIN_WINDOW_S, ' s')
     a = np.moveaxis(finite_array('x', x), axis, -1)
     fs = check_rate_and_length(fs, a.shape[-1], min_window_s=min_window_s)
-    ms = weighted_mean_squares(np.ascontiguousarray(a), fs, (sperling_weighting(direction),), detrend_kind=detrend)
+    ms = weighted_mean_squares(np.ascontiguousarray(a), fs, (sperling_weighting(direction),),
+                               detrend_kind=detrend)
     return wz_from_rms(np.sqrt(ms[..., 0]))
 
 

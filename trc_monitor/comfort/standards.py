@@ -4,8 +4,8 @@
   Wd-weighted lateral) acceleration. :class:`~trc_monitor.comfort.rolling.WindowResult` carries it
   as ``cc_mps2`` for every window; with the default 5 s window it *is* C_c.
 * EN 12299 mean comfort, simplified method:
-  ``N_MV = 6 sqrt((a_XP95^Wd)^2 + (a_YP95^Wd)^2 + (a_ZP95^Wb)^2)``, each term the 95th percentile of
-  the 5 s RMS values over 5 minutes.
+  ``N_MV = 6 sqrt((a_XP95^Wd)^2 + (a_YP95^Wd)^2 + (a_ZP95^Wb)^2)``, each term the 95th
+  percentile of the 5 s RMS values over 5 minutes.
 * ISO 2631-1 overall weighted RMS ``a_w`` (Wk vertical, Wd horizontal).
 """
 from __future__ import annotations
@@ -58,7 +58,7 @@ def nmv_class(nmv: float) -> str:
 
 def iso2631_aw(x: ArrayLike, fs: float, *, axis: int = -1, curve: str = 'Wk',
                detrend: str = 'linear') -> float | NDArray[np.float64]:
-    """ISO 2631-1 frequency-weighted RMS acceleration ``a_w`` in m/s^2 (Wk vertical, Wd lateral)."""
+    """ISO 2631-1 frequency-weighted RMS ``a_w`` in m/s^2 (Wk vertical, Wd lateral)."""
     choice('curve', curve, ('Wk', 'Wd', 'Wb'))
     return weighted_rms(x, fs, axis=axis, weighting=Weighting(kind='iso', curve=curve),
                         detrend_kind=detrend)

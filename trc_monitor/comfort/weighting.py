@@ -27,8 +27,8 @@ DIRECTIONS = ('vertical', 'lateral')
 def sperling_b(f_hz: ArrayLike, *, direction: str = 'vertical') -> NDArray[np.float64]:
     """Sperling's frequency weighting B(f).
 
-    ``B_v(f) = 0.588 sqrt((1.911 f^2 + (0.25 f^2)^2) / ((1 - 0.277 f^2)^2 + (1.563 f - 0.0368 f^3)^2))``
-    and ``B_h(f) = 1.25 B_v(f)``.
+    ``B_v(f) = 0.588 sqrt((1.911 f^2 + (0.25 f^2)^2)
+    / ((1 - 0.277 f^2)^2 + (1.563 f - 0.0368 f^3)^2))`` and ``B_h(f) = 1.25 B_v(f)``.
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Acceleration records as CSV: a header row, a time column in s, an acceleration column in m/s^2."""
+"""Acceleration records as CSV: a header, a time column in s, an acceleration column in m/s^2."""
 from __future__ import annotations
 
 import csv
@@ -40,11 +40,12 @@ def read_accel_csv(path: str | Path, *, time_column: str | None = None,
     except OSError as err:
         raise InputError(f'{p}: cannot open: {err.strerror or err}') from err
     with fh:
-        rows = csv.reader(line for line in fh if line.strip() and not line.startswith('#'))
-        header = next(rows, None)
-        if header is None:
+        lines = ((n, line) for n, line in enumerate(fh, start=1)
+                 if line.strip() and not line.lstrip().startswith('#'))
+        first = next(lines, None)
+        if first is None:
             raise InputError(f'{p}: the file is empty')
-        header = [h.strip() for h in header]
+        header = [h.strip() for h in next(csv.reader([first[1]]))]
         tcol = time_column if time_column is not None else header[0]
         if accel_column is not None:
             acol = accel_column
@@ -59,23 +60,26 @@ def read_accel_csv(path: str | Path, *, time_column: str | None = None,
         ti, ai = header.index(tcol), header.index(acol)
         ts: list[float] = []
         xs: list[float] = []
-        for n, row in enumerate(rows, start=2):
+        line_no: list[int] = []
+        for n, line in lines:
+            row = next(csv.reader([line]))
             try:
                 tv, xv = float(row[ti]), float(row[ai])
             except (IndexError, ValueError) as err:
                 raise InputError(f'{p}: line {n}: cannot read {tcol!r}/{acol!r} from {row!r}') \
                     from err
             if not (math.isfinite(tv) and math.isfinite(xv)):
-                raise InputError(f'{p}: line {n}: {tcol}={row[ti]!r}, {acol}={row[ai]!r} '
-                                 'is not finite')
+                raise InputError(f'{p}: line {n}: {tcol}={row[ti].strip()!r}, '
+                                 f'{acol}={row[ai].strip()!r} is not finite')
             ts.append(tv)
             xs.append(xv)
+            line_no.append(n)
     t = np.round(np.asarray(ts) * 1e9).astype(np.int64)
     if t.size >= 2:
         bad = np.flatnonzero(np.diff(t) <= 0)
         if bad.size:
             k = int(bad[0])
-            raise InputError(f'{p}: line {k + 3}: time {ts[k + 1]!r} s does not increase after '
-                             f'{ts[k]!r} s')
+            raise InputError(f'{p}: line {line_no[k + 1]}: time {ts[k + 1]!r} s does not '
+                             f'increase after {ts[k]!r} s')
     return AccelRecord(path=p, time_column=tcol, accel_column=acol, t_ns=t,
                        accel_mps2=np.asarray(xs))
