@@ -221,15 +221,21 @@ class UniformResampler:
             self._start_piece(int(t[0]), float(x[0]))
             i = 1
         while i < t.size:
-            big = np.flatnonzero(np.diff(np.r_[self._prev_t, t[i:]]) > restart_ns)
+            steps = np.diff(t[i:], prepend=self._prev_t)
+            big = np.flatnonzero(steps > restart_ns)
             if big.size and big[0] == 0:
                 self.counters.restarts += 1
                 self._start_piece(int(t[i]), float(x[i]))
                 i += 1
                 continue
             b = i + int(big[0]) if big.size else t.size
-            off = (np.r_[self._prev_t, t[i:b]] - self._origin).astype(np.float64)
-            out.append(self._emit(off, np.r_[self._prev_x, x[i:b]]))
+            off = np.empty(b - i + 1)
+            off[0] = self._prev_t - self._origin
+            off[1:] = t[i:b] - self._origin
+            xs = np.empty(b - i + 1)
+            xs[0] = self._prev_x
+            xs[1:] = x[i:b]
+            out.append(self._emit(off, xs))
             self._prev_t, self._prev_x = int(t[b - 1]), float(x[b - 1])
             i = b
         return [c for c in out if c.values.size]
