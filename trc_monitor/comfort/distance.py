@@ -21,12 +21,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from trc_monitor._validate import choice, finite_array, positive
 from trc_monitor.comfort.resample import (
-    NS_PER_S,
     GridChunk,
     GridSettings,
     UniformResampler,
     as_stamps,
-    grid_time_ns,
     resample_uniform,
 )
 from trc_monitor.comfort.spectral import DETRENDS, sperling_weighting, weighted_mean_squares
@@ -337,4 +335,4 @@ class DistanceComfort:
 
 
 __all__ = ['Interval', 'TraverseSettings', 'TraverseResult', 'SegmentAccumulator',
-           'segment_comfort', 'DistanceComfort', 'NS_PER_S', 'grid_time_ns']
+           'segment_comfort', 'DistanceComfort']

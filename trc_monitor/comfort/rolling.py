@@ -21,6 +21,7 @@ from trc_monitor._validate import choice, positive
 from trc_monitor.comfort.resample import (
     GridChunk,
     GridSettings,
+    StreamCounters,
     UniformResampler,
     grid_time_ns,
     resample_uniform,
@@ -239,7 +240,8 @@ class RollingComfort:
         self._last_end_ns: int | None = None
 
     @property
-    def counters(self):  # noqa: ANN201 - StreamCounters
+    def counters(self) -> StreamCounters:
+        """Late and duplicate samples dropped, and grid restarts, so far."""
         return self.resampler.counters
 
     def push(self, t_ns: ArrayLike, x: ArrayLike) -> list[WindowResult]:
