@@ -5,7 +5,7 @@ giving at once Sperling's W_z (paper eq. 7), the EN 12299 continuous comfort C_c
 the Wb- or Wd-weighted acceleration) and the ISO 2631-1 weighted RMS (Wk or Wd). Why 5 s and
 1 s: 5 s is the EN 12299 C_c interval and gives 0.2 Hz resolution, so the 0.5 Hz band edge is
 resolved; 1 s keeps a segment of 40 m at 100 km/h (1.4 s) visible in the series while the FFT
-cost stays at five transforms per sample.
+cost stays at each sample entering five transforms.
 
 :func:`rolling_comfort` (batch) and :class:`RollingComfort` (stream) share the resampling kernel
 and :func:`~trc_monitor.comfort.spectral.weighted_mean_squares`, so they agree to rounding.
