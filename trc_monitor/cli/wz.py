@@ -9,7 +9,7 @@ import sys
 import numpy as np
 
 from trc_monitor.comfort.resample import resample_uniform
-from trc_monitor.comfort.rolling import WindowSettings, rolling_comfort
+from trc_monitor.comfort.rolling import WindowSettings, rolling_comfort_grid
 from trc_monitor.comfort.sperling import MIN_FS_HZ, check_rate_and_length, sperling_wz
 from trc_monitor.errors import InputError
 from trc_monitor.io.csv_accel import read_accel_csv
@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     pieces = resample_uniform(rec.t_ns, rec.accel_mps2, settings.grid)
     n_grid = sum(c.values.size for c in pieces)
     check_rate_and_length(fs, n_grid, min_window_s=settings.window_s)
-    series = rolling_comfort(rec.t_ns, rec.accel_mps2, settings)
+    series = rolling_comfort_grid(pieces, settings)
     has_gap = len(pieces) > 1 or any(bool(c.gap.any()) for c in pieces)
     overall = None if has_gap else float(sperling_wz(pieces[0].values, fs, direction=args.axis))
     t0 = int(rec.t_ns[0])

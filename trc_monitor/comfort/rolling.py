@@ -199,10 +199,15 @@ def rolling_comfort(t_ns: ArrayLike, x: ArrayLike, settings: WindowSettings) -> 
     WindowSeries
         One row per window, plus one invalid row for each hole longer than ``restart_gap_s``.
     """
+    return rolling_comfort_grid(resample_uniform(t_ns, x, settings.grid), settings)
+
+
+def rolling_comfort_grid(chunks: list[GridChunk], settings: WindowSettings) -> WindowSeries:
+    """:func:`rolling_comfort` on chunks already resampled with ``settings.grid``."""
     s = settings
     parts: list[WindowSeries] = []
     last_end: int | None = None
-    for chunk in resample_uniform(t_ns, x, s.grid):
+    for chunk in chunks:
         if last_end is not None:
             parts.append(_gap_series(last_end, chunk.origin_ns))
         n = chunk.values.size
