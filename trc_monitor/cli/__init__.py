@@ -6,10 +6,10 @@ import sys
 from collections.abc import Sequence
 
 from trc_monitor import __version__
-from trc_monitor.cli import wz
+from trc_monitor.cli import catalog, predict, wz
 from trc_monitor.errors import TrcError
 
-COMMANDS = {'wz': wz}
+COMMANDS = {'wz': wz, 'catalog': catalog, 'predict': predict}
 
 
 def build_parser() -> argparse.ArgumentParser:

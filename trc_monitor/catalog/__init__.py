@@ -1,0 +1,1 @@
+"""Typed catalogs of vehicles, track systems and lines, loaded from ``config/`` YAML files."""
