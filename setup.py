@@ -24,6 +24,8 @@ setup(
     entry_points={
         'console_scripts': [
             'trc = trc_monitor.cli:main',
+            'comfort_monitor = trc_monitor.ros.comfort_monitor:main',
+            'trc_launch = trc_monitor.ros.launch:main',
         ],
     },
 )

@@ -1,0 +1,61 @@
+"""Sensor axes to track axes: a mounted IMU in any orientation, with gravity removed.
+
+An axis is written ``'+z'``, ``'-x'`` and so on: the sensor axis, and the sign that turns it into
+the track axis (vertical up, lateral to the left). An accelerometer at rest reads +g along the
+upward axis (specific force), so ``gravity_mps2`` is subtracted from the mapped vertical axis.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from trc_monitor._validate import non_negative
+from trc_monitor.errors import InputError
+
+AXES = ('x', 'y', 'z')
+STANDARD_GRAVITY_MPS2 = 9.80665   # CGPM 1901
+
+
+def parse_axis(name: str, spec: str) -> tuple[int, float]:
+    """``'+z'`` -> (2, +1.0); ``'-x'`` -> (0, -1.0)."""
+    s = spec.strip().lower()
+    if len(s) == 2 and s[0] in '+-' and s[1] in AXES:
+        return AXES.index(s[1]), (1.0 if s[0] == '+' else -1.0)
+    raise InputError(f'{name}={spec!r} must be a signed sensor axis: +x, -x, +y, -y, +z or -z')
+
+
+@dataclass(frozen=True, kw_only=True)
+class AxisMap:
+    """Which signed sensor axis is track-vertical (up) and which is lateral (or none)."""
+
+    vertical: str = '+z'
+    lateral: str = '+y'          # '' or 'none' disables the lateral index
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2
+
+    def __post_init__(self) -> None:
+        v = parse_axis('vertical_axis', self.vertical)
+        if self.lateral_enabled:
+            lat = parse_axis('lateral_axis', self.lateral)
+            if lat[0] == v[0]:
+                raise InputError(f'lateral_axis={self.lateral!r} must differ from '
+                                 f'vertical_axis={self.vertical!r}')
+        non_negative('gravity_mps2', self.gravity_mps2)
+
+    @property
+    def lateral_enabled(self) -> bool:
+        return self.lateral.strip().lower() not in ('', 'none')
+
+    def apply(self, acc: NDArray[np.float64]) -> tuple[NDArray[np.float64],
+                                                       NDArray[np.float64] | None]:
+        """(vertical without gravity, lateral or None) from an (n, 3) array of sensor axes."""
+        a = np.asarray(acc, dtype=np.float64)
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise InputError(f'acceleration must have shape (n, 3), got {a.shape}')
+        iv, sv = parse_axis('vertical_axis', self.vertical)
+        vertical = sv * a[:, iv] - self.gravity_mps2
+        if not self.lateral_enabled:
+            return vertical, None
+        il, sl = parse_axis('lateral_axis', self.lateral)
+        return vertical, sl * a[:, il]

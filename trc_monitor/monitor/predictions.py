@@ -1,0 +1,92 @@
+"""What the monitor compares against: one prediction source per segment, the last one wins.
+
+Sources: the paper model (computed at the current speed), a prediction table file, or
+``SegmentPrediction`` messages from the offline node. Each look-up says where its number came from.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from trc_monitor.catalog.lines import Line
+from trc_monitor.catalog.vehicles import Vehicle
+from trc_monitor.prediction.cases import predict_case
+from trc_monitor.prediction.model import MODEL_VERSION
+from trc_monitor.prediction.table import PredictionTable, SpeedCurve
+
+SOURCE_NONE, SOURCE_PAPER_MODEL, SOURCE_TABLE, SOURCE_SIMULATION = 0, 1, 2, 3
+SOURCE_CODES = {'paper_model': SOURCE_PAPER_MODEL, 'table': SOURCE_TABLE,
+                'simulation': SOURCE_SIMULATION}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Lookup:
+    wz: float
+    source: int
+    version: str
+    extrapolated: bool
+
+
+@dataclass(frozen=True)
+class _Curve:
+    curve: SpeedCurve
+    source: int
+    version: str
+    extrapolated: bool
+
+
+class PredictionStore:
+    """Per-segment predictions of one line."""
+
+    def __init__(self, line: Line) -> None:
+        self.line = line
+        self._paper: Vehicle | None = None
+        self._curves: dict[str, _Curve] = {}
+        self._paper_cache: dict[tuple[str, float], Lookup] = {}
+
+    def use_paper_model(self, vehicle: Vehicle) -> None:
+        """Every segment from the paper model (later tables or messages override per segment)."""
+        self._paper = vehicle
+        self._curves.clear()
+        self._paper_cache.clear()
+
+    def set_curve(self, segment_id: str, curve: SpeedCurve, *, source: int, version: str,
+                  extrapolated: bool = False) -> bool:
+        """One segment's curve from a table or a message; False when the line has no such id."""
+        if all(s.segment_id != segment_id for s in self.line.segments):
+            return False
+        self._curves[segment_id] = _Curve(curve, source, version, extrapolated)
+        return True
+
+    def load_table(self, table: PredictionTable) -> list[str]:
+        """Apply a table; return the segment ids it holds that the line does not have."""
+        code = SOURCE_CODES.get(table.source, SOURCE_TABLE)
+        if code == SOURCE_PAPER_MODEL:
+            code = SOURCE_TABLE
+        return [seg for seg, c in table.curves.items()
+                if not self.set_curve(seg, c, source=code, version=table.model_version)]
+
+    def lookup(self, segment_id: str, speed_mps: float | None) -> Lookup | None:
+        """The prediction of ``segment_id`` at ``speed_mps``, or None."""
+        if not segment_id or speed_mps is None:
+            return None
+        c = self._curves.get(segment_id)
+        if c is not None:
+            wz, out = c.curve.at(speed_mps)
+            return Lookup(wz=wz, source=c.source, version=c.version,
+                          extrapolated=out or c.extrapolated)
+        if self._paper is None or speed_mps <= 0:
+            return None
+        key = (segment_id, round(speed_mps, 6))
+        hit = self._paper_cache.get(key)
+        if hit is None:
+            seg = next((s for s in self.line.segments if s.segment_id == segment_id), None)
+            if seg is None:
+                return None
+            p = predict_case(track=seg.track, vehicle=self._paper, speed_kmh=speed_mps * 3.6,
+                             severity=seg.severity)
+            hit = Lookup(wz=p.wz, source=SOURCE_PAPER_MODEL, version=MODEL_VERSION,
+                         extrapolated=p.extrapolated)
+            if len(self._paper_cache) > 4096:
+                self._paper_cache.clear()
+            self._paper_cache[key] = hit
+        return hit

@@ -1,0 +1,51 @@
+"""One way to start and spin every node of this package.
+
+* ``EventsExecutor.spin()`` of the Kilted PyPI wheel (rclpy 9.1.2) busy-waits: 100 % of a core with
+  nothing to do, and it does not return on SIGINT. ``spin_once`` with a timeout sleeps properly,
+  so :func:`spin_until_stopped` loops on it.
+* rclpy's own signal handler shuts the context down at once, and then a node can no longer
+  publish what it still holds. :func:`init` installs handlers that only ask the loop to stop, so
+  a node flushes its last windows and traverses before the context goes.
+"""
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Sequence
+from types import FrameType
+
+import rclpy
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
+
+EXECUTORS = ('events', 'single')
+
+
+def init(args: Sequence[str]) -> threading.Event:
+    """``rclpy.init`` with SIGINT/SIGTERM setting the returned event instead of shutting down."""
+    stop = threading.Event()
+    rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
+
+
+def make_executor(kind: str = 'events') -> Executor:
+    if kind not in EXECUTORS:
+        raise ValueError(f'{kind=} must be one of {EXECUTORS}')
+    return EventsExecutor() if kind == 'events' else SingleThreadedExecutor()
+
+
+def spin_until_stopped(executor: Executor, stop: threading.Event, *,
+                       period_s: float = 0.1) -> None:
+    """Spin until ``stop`` is set (a signal) or rclpy shuts down."""
+    try:
+        while rclpy.ok() and not stop.is_set():
+            executor.spin_once(timeout_sec=period_s)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
