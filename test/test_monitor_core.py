@@ -3,7 +3,7 @@ import json
 
 import numpy as np
 import pytest
-from ros_data import FS, G, interleave, imu_samples, odom_samples
+from ros_data import FS, G, imu_samples, interleave, odom_samples
 
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle

@@ -1,0 +1,168 @@
+"""comfort_monitor as a process on real DDS (loopback), fed by a publisher process.
+
+One run of about 12 s checks: ComfortIndex values equal the offline core on the same samples,
+segment transitions, an alert firing and clearing, STALE diagnostics once the IMU stops, and a
+parameter change rejected with its reason over the ROS parameter service.
+"""
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ros_data import FS, imu_samples, interleave, odom_samples
+
+rclpy = pytest.importorskip('rclpy')
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
+from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort  # noqa: E402
+
+from trc_monitor.catalog.lines import get_line  # noqa: E402
+from trc_monitor.catalog.vehicles import get_vehicle  # noqa: E402
+from trc_monitor.comfort.rolling import WindowSettings  # noqa: E402
+from trc_monitor.monitor.alerts import AlertSettings  # noqa: E402
+from trc_monitor.monitor.core import MonitorCore, MonitorOutput, MonitorSettings  # noqa: E402
+from trc_monitor.monitor.position import PositionSettings  # noqa: E402
+from trc_monitor.monitor.predictions import PredictionStore  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+BIN = Path(sys.executable).parent
+SECONDS, ROUGH = 10.0, 4.0
+PARAMS = {'line': 'tehran_line1', 'vehicle': 'tehran_metro', 'start_chainage_m': '0.0',
+          'window_s': '2.0', 'hop_s': '0.5', 'raise_windows': '2', 'clear_windows': '2',
+          'imu_timeout_s': '0.3', 'odom_timeout_s': '0.5', 'diagnostics_period_s': '0.2'}
+
+
+def offline():
+    """What the core computes from the same samples in the same order and batching."""
+    line = get_line('tehran_line1')
+    store = PredictionStore(line)
+    store.use_paper_model(get_vehicle('tehran_metro'))
+    core = MonitorCore(MonitorSettings(
+        window=WindowSettings(fs_hz=FS, window_s=2.0, hop_s=0.5, reorder_s=0.005),
+        position=PositionSettings(start_chainage_m=0.0),
+        alerts=AlertSettings(raise_windows=2, clear_windows=2)), line, store)
+    t, acc = imu_samples(SECONDS, rough_until_s=ROUGH)
+    ot, ov, ox = odom_samples(SECONDS)
+    out, batch = MonitorOutput(), []
+    for _, kind, i in interleave(t, ot):
+        if kind == 1:
+            batch.append(i)
+            if len(batch) == 4:
+                out.extend(core.push_imu(t[batch], acc[batch]))
+                batch = []
+        else:
+            if batch:
+                out.extend(core.push_imu(t[batch], acc[batch]))
+                batch = []
+            out.extend(core.push_odometry(int(ot[i]), speed_mps=float(ov[i]),
+                                          pose_x_m=float(ox[i])))
+    return out
+
+
+@pytest.fixture(scope='module')
+def run():
+    env = dict(os.environ, PYTHONPATH=str(HERE) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    args = [str(BIN / 'comfort_monitor'), '--ros-args']
+    for k, v in PARAMS.items():
+        args += ['-p', f'{k}:={v}']
+    mon = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
+    rclpy.init()
+    node = rclpy.create_node('trc_test_listener')
+    got = {'index': [], 'segment': [], 'alert': [], 'diag': []}
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    latched = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(ComfortIndex, 'trc/comfort_index', got['index'].append, qos)
+    node.create_subscription(SegmentComfort, 'trc/segment_comfort', got['segment'].append, qos)
+    node.create_subscription(ComfortAlert, 'trc/alerts', got['alert'].append, latched)
+    node.create_subscription(DiagnosticArray, '/diagnostics',
+                             lambda m: got['diag'].append((time.monotonic(), m)), 10)
+    client = node.create_client(SetParameters, '/comfort_monitor/set_parameters')
+    stop = threading.Event()
+    ex = rclpy.executors.SingleThreadedExecutor()
+    ex.add_node(node)
+    spinner = threading.Thread(target=lambda: [ex.spin_once(timeout_sec=0.05)
+                                               for _ in iter(stop.is_set, True)], daemon=True)
+    spinner.start()
+    try:
+        assert client.wait_for_service(timeout_sec=20), 'comfort_monitor did not come up'
+        deadline = time.monotonic() + 10
+        while node.count_publishers('trc/comfort_index') == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        feed = subprocess.run([sys.executable, str(HERE / 'ros_feed.py'), str(SECONDS),
+                               str(ROUGH)], env=env, capture_output=True, text=True, timeout=60)
+        assert feed.returncode == 0, feed.stdout + feed.stderr
+        fed_end = time.monotonic()
+        time.sleep(1.0)                                     # IMU silent: STALE expected
+        req = SetParameters.Request(parameters=[ParameterMsg(
+            name='wz_warn', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                 double_value=-1.0))])
+        fut = client.call_async(req)
+        deadline = time.monotonic() + 10
+        while not fut.done() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        yield got, fed_end, fut.result(), feed.stdout
+    finally:
+        stop.set()
+        spinner.join(timeout=5)
+        mon.send_signal(signal.SIGINT)
+        try:
+            mon.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            mon.kill()
+        node.destroy_node()
+        rclpy.shutdown()
+
+
+def test_comfort_index_equals_the_offline_core(run):
+    got, _, _, fed = run
+    ref = offline()
+    assert 'sent imu=6400' in fed
+    n = len(ref.indices)
+    # windows of 2 s every 0.5 s over 10 s of samples: ends at 2.0, 2.5, ... 9.5 s
+    assert n == 16 and len(got['index']) == n, (len(got['index']), fed)
+    np.testing.assert_allclose([m.wz_vertical for m in got['index'][:n]],
+                               [r.vertical.wz for r in ref.indices], rtol=1e-9)
+    np.testing.assert_allclose([m.chainage_m for m in got['index'][:n]],
+                               [r.chainage_m for r in ref.indices], rtol=1e-9)
+
+
+def test_segment_transitions(run):
+    got, _, _, _ = run
+    ids = [m.segment_id for m in got['segment']]
+    # 15 m/s for 10 s: S01..S04 entered (S04 at 120 m is still open when the feed stops)
+    assert ids[:3] == ['S01', 'S02', 'S03'] and got['segment'][1].complete
+    assert got['segment'][1].valid and got['segment'][1].wz_measured > 0
+
+
+def test_alert_fires_and_clears(run):
+    got, _, _, _ = run
+    absolute = [(m.level, m.active) for m in got['alert']
+                if m.reason == ComfortAlert.REASON_ABSOLUTE_LIMIT]
+    assert absolute[:2] == [(ComfortAlert.WARN, True), (ComfortAlert.OK, False)]
+
+
+def test_diagnostics_go_stale_when_the_imu_stops(run):
+    got, fed_end, _, _ = run
+    during = [m.status[0] for t, m in got['diag'] if t < fed_end - 0.5]
+    after = [m.status[0] for t, m in got['diag'] if t > fed_end + 0.5]
+    assert during and any(s.level != bytes([3]) for s in during)
+    assert after and after[-1].level == bytes([3]) and 'no IMU' in after[-1].message
+    rates = dict((kv.key, kv.value) for kv in during[-1].values)
+    assert 500 < float(rates['imu_rate_hz']) < 800
+
+
+def test_parameter_rejected_with_its_reason(run):
+    _, _, result, _ = run
+    assert result is not None
+    (res,) = result.results
+    assert not res.successful and 'wz_warn=-1.0 must be > 0' in res.reason
