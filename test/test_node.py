@@ -83,6 +83,27 @@ def test_node_numbers_are_the_core_numbers(node):
     assert segs[1].deviation == pytest.approx(segs[1].wz_measured - segs[1].wz_predicted)
 
 
+def test_raw_cdr_path_equals_the_message_path(ros):
+    from rclpy.serialization import serialize_message
+    t, acc = imu_samples(6.0)
+    nodes = []
+    for raw in (False, True):
+        n = ComfortMonitor(parameter_overrides=[Parameter('raw_imu', value=raw)])
+        n.pub_index = Spy()
+        for i in range(t.size):
+            msg = imu_msg(t[i], acc[i])
+            n.on_imu_raw(serialize_message(msg)) if raw else n.on_imu(msg)
+        n.flush_imu()
+        nodes.append(n)
+    a, b = (n.pub_index.msgs for n in nodes)
+    assert len(a) == len(b) == 1
+    assert a[0].wz_vertical == b[0].wz_vertical and b[0].header.frame_id == 'carbody_imu'
+    nodes[1].on_imu_raw(b'\x00\x01\x00\x00' + bytes(20))     # truncated: dropped, counted
+    assert nodes[1].bad_imu_messages == 1
+    for n in nodes:
+        n.destroy_node()
+
+
 def test_diagnostics_go_stale_without_data(node):
     clock = {'now': 5_000_000_000}
     node.now_ns = lambda: clock['now']

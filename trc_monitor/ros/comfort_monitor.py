@@ -5,6 +5,7 @@ Run: ``comfort_monitor --ros-args --params-file config/comfort_monitor.yaml``.
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,7 @@ from sensor_msgs.msg import Imu
 from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort, SegmentPrediction
 
 from trc_monitor.errors import TrcError
+from trc_monitor.io.imu_cdr import decode_imu
 from trc_monitor.monitor.core import MonitorCore, MonitorOutput
 from trc_monitor.monitor.predictions import SOURCE_CODES, PredictionStore
 from trc_monitor.prediction.table import read_prediction_table
@@ -76,7 +78,12 @@ class ComfortMonitor(Node):
                                                  RELIABLE_QOS)
         self.pub_alert = self.create_publisher(ComfortAlert, 'trc/alerts', LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(Imu, self.cfg.imu_topic, self.on_imu, SENSOR_QOS)
+        if self.cfg.raw_imu:
+            self.create_subscription(Imu, self.cfg.imu_topic, self.on_imu_raw, SENSOR_QOS,
+                                     raw=True)
+        else:
+            self.create_subscription(Imu, self.cfg.imu_topic, self.on_imu, SENSOR_QOS)
+        self.bad_imu_messages = 0
         self.create_subscription(Odometry, self.cfg.odom_topic, self.on_odom, SENSOR_QOS)
         self.create_subscription(SegmentPrediction, self.cfg.prediction_topic,
                                  self.on_prediction, LATCHED_QOS)
@@ -106,6 +113,19 @@ class ComfortMonitor(Node):
         self._batch_t.append(convert.stamp_ns(msg.header.stamp))
         self._batch_a.append((a.x, a.y, a.z))
         self._frame_id = msg.header.frame_id
+        if len(self._batch_t) >= self.cfg.imu_batch:
+            self.flush_imu()
+
+    def on_imu_raw(self, buf: bytes) -> None:
+        try:
+            t_ns, ax, ay, az, frame = decode_imu(buf)
+        except TrcError as err:
+            self.bad_imu_messages += 1
+            self.get_logger().warning(f'Imu message dropped: {err}', throttle_duration_sec=5.0)
+            return
+        self._batch_t.append(t_ns)
+        self._batch_a.append((ax, ay, az))
+        self._frame_id = frame
         if len(self._batch_t) >= self.cfg.imu_batch:
             self.flush_imu()
 
@@ -151,6 +171,8 @@ class ComfortMonitor(Node):
     def publish_diagnostics(self) -> None:
         now = self.now_ns()
         rep = self.core.diagnostics(now, period_s=self.cfg.diagnostics_period_s)
+        rep = replace(rep, values=rep.values + (('bad_imu_messages',
+                                                 str(self.bad_imu_messages)),))
         self.pub_diag.publish(convert.diagnostics_msg(
             rep, now_ns=now, name='trc_monitor: comfort_monitor',
             hardware_id=self._frame_id or 'imu'))
@@ -169,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
         except TrcError as err:
             print(f'error: comfort_monitor: {err}', file=sys.stderr)
             return 2
-        executor = make_executor('events')
+        executor = make_executor(node.cfg.executor)
         executor.add_node(node)
         try:
             spin_until_stopped(executor, stop)

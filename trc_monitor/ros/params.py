@@ -49,6 +49,8 @@ PARAMETERS: dict[str, tuple[Any, str, bool]] = {
     'odom_timeout_s': (1.0, 'odometry silence that makes /diagnostics STALE [s]', True),
     'diagnostics_period_s': (1.0, 'period of /diagnostics [s]', False),
     'imu_batch': (4, 'IMU messages batched per core call (CPU against latency)', False),
+    'raw_imu': (True, 'decode Imu from its CDR bytes (cheaper than message objects)', False),
+    'executor': ('events', 'events (EventsExecutor) or single (SingleThreadedExecutor)', False),
     'wz_warn': (2.5, 'W_z WARN limit (paper: moderately comfortable below 2.5)', True),
     'wz_error': (4.5, 'W_z ERROR limit (Sperling: 4.5 not acceptable)', True),
     'wz_hysteresis': (0.2, 'W_z below limit - hysteresis clears [1]', True),
@@ -74,11 +76,19 @@ class MonitorConfig:
     prediction_topic: str
     diagnostics_period_s: float
     imu_batch: int
+    raw_imu: bool
+    executor: str
 
 
 def _int(name: str, v: Any, minimum: int) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
         raise InputError(f'{name}={v!r} must be an integer >= {minimum}')
+    return v
+
+
+def _bool(name: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise InputError(f'{name}={v!r} must be true or false')
     return v
 
 
@@ -132,4 +142,5 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
         odom_topic=_topic('odom_topic', p['odom_topic']),
         prediction_topic=_topic('prediction_topic', p['prediction_topic']),
         diagnostics_period_s=positive('diagnostics_period_s', p['diagnostics_period_s']),
-        imu_batch=_int('imu_batch', p['imu_batch'], 1))
+        imu_batch=_int('imu_batch', p['imu_batch'], 1), raw_imu=_bool('raw_imu', p['raw_imu']),
+        executor=choice('executor', p['executor'], ('events', 'single')))
