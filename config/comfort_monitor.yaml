@@ -19,7 +19,7 @@ comfort_monitor:
     imu_timeout_s: 0.5
     odom_timeout_s: 1.0
     diagnostics_period_s: 1.0
-    imu_batch: 4
+    imu_batch: 32
     wz_warn: 2.5
     wz_error: 4.5
     wz_hysteresis: 0.2

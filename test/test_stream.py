@@ -152,3 +152,18 @@ def test_bad_settings_name_the_value(kwargs, match):
 def test_float_stamps_are_refused():
     with pytest.raises(InputError, match='integer nanoseconds'):
         UniformResampler(GridSettings(fs_hz=FS)).push(np.array([0.5]), np.array([1.0]))
+
+
+def test_next_window_end_is_the_stamp_that_completes_a_window():
+    from trc_monitor.comfort.rolling import RollingComfort, WindowSettings
+    s = WindowSettings(fs_hz=640.0, window_s=5.0, hop_s=1.0, reorder_s=0.0)
+    rc = RollingComfort(s)
+    assert rc.next_window_end_ns() is None
+    t = 10**9 + np.arange(640 * 7) * 1_562_500          # exact 640 Hz stamps
+    x = np.sin(np.arange(t.size) * 0.1)
+    assert rc.push(t[:10], x[:10]) == []
+    # the first window's last sample is number 3200 - 1 after the first; the next, 640 later
+    assert rc.next_window_end_ns() == t[3199]
+    assert rc.push(t[10:3199], x[10:3199]) == []
+    assert len(rc.push(t[3199:3201], x[3199:3201])) == 1
+    assert rc.next_window_end_ns() == t[3199 + 640]

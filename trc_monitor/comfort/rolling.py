@@ -249,6 +249,18 @@ class RollingComfort:
         """Late and duplicate samples dropped, and grid restarts, so far."""
         return self.resampler.counters
 
+    def next_window_end_ns(self) -> int | None:
+        """Stamp of the last grid sample of the next window to complete (None before data).
+
+        A caller that batches samples can hand them over as soon as one reaches this stamp
+        (plus the resampler's ``reorder_s``), so windows are not delayed by the batching.
+        """
+        if self._piece < 0:
+            return None
+        n, h = self.settings.window_n, self.settings.hop_n
+        e = n if self._count < n else n + ((self._count - n) // h + 1) * h
+        return grid_time_ns(self._origin, e - 1, self.settings.grid.period_ns)
+
     def push(self, t_ns: ArrayLike, x: ArrayLike) -> list[WindowResult]:
         """Add samples (scalars or arrays); return the windows they completed."""
         return self._consume(self.resampler.push(t_ns, x))

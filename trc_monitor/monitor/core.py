@@ -159,6 +159,13 @@ class MonitorCore:
         self._traverses(trav, out)
         return out
 
+    def next_due_ns(self) -> int | None:
+        """The IMU stamp that completes the next window (None before the first sample)."""
+        end = self._vroll.next_window_end_ns()
+        if end is None:
+            return None
+        return end + int(round(self.settings.window.reorder_s * 1e9))
+
     def push_odometry(self, t_ns: int, *, speed_mps: float, pose_x_m: float) -> MonitorOutput:
         """One odometry sample: forward speed (m/s, twist.linear.x) and pose x (m)."""
         self.odom_samples += 1

@@ -73,6 +73,7 @@ class ComfortMonitor(Node):
         self._frame_id = ''
         self._batch_t: list[int] = []
         self._batch_a: list[tuple[float, float, float]] = []
+        self._due_ns = 0          # an IMU stamp at or after this completes a window
         self.pub_index = self.create_publisher(ComfortIndex, 'trc/comfort_index', RELIABLE_QOS)
         self.pub_segment = self.create_publisher(SegmentComfort, 'trc/segment_comfort',
                                                  RELIABLE_QOS)
@@ -110,10 +111,14 @@ class ComfortMonitor(Node):
 
     def on_imu(self, msg: Imu) -> None:
         a = msg.linear_acceleration
-        self._batch_t.append(convert.stamp_ns(msg.header.stamp))
-        self._batch_a.append((a.x, a.y, a.z))
-        self._frame_id = msg.header.frame_id
-        if len(self._batch_t) >= self.cfg.imu_batch:
+        self._add(convert.stamp_ns(msg.header.stamp), a.x, a.y, a.z, msg.header.frame_id)
+
+    def _add(self, t_ns: int, ax: float, ay: float, az: float, frame_id: str) -> None:
+        """Batch one sample; hand the batch over when it is full or completes a window."""
+        self._batch_t.append(t_ns)
+        self._batch_a.append((ax, ay, az))
+        self._frame_id = frame_id
+        if len(self._batch_t) >= self.cfg.imu_batch or t_ns >= self._due_ns:
             self.flush_imu()
 
     def on_imu_raw(self, buf: bytes) -> None:
@@ -123,11 +128,7 @@ class ComfortMonitor(Node):
             self.bad_imu_messages += 1
             self.get_logger().warning(f'Imu message dropped: {err}', throttle_duration_sec=5.0)
             return
-        self._batch_t.append(t_ns)
-        self._batch_a.append((ax, ay, az))
-        self._frame_id = frame
-        if len(self._batch_t) >= self.cfg.imu_batch:
-            self.flush_imu()
+        self._add(t_ns, ax, ay, az, frame)
 
     def flush_imu(self) -> None:
         if not self._batch_t:
@@ -136,6 +137,8 @@ class ComfortMonitor(Node):
         self._batch_t, self._batch_a = [], []
         self.core.note_receipt('imu', self.now_ns(), int(t.size))
         self.publish(self.core.push_imu(t, a))
+        due = self.core.next_due_ns()
+        self._due_ns = due if due is not None else 0
 
     def on_odom(self, msg: Odometry) -> None:
         self.flush_imu()    # keep the order in which the data arrived
@@ -169,6 +172,7 @@ class ComfortMonitor(Node):
             self.pub_alert.publish(convert.alert_msg(a, line=line))
 
     def publish_diagnostics(self) -> None:
+        self.flush_imu()          # a stream that stops leaves no sample waiting in the batch
         now = self.now_ns()
         rep = self.core.diagnostics(now, period_s=self.cfg.diagnostics_period_s)
         rep = replace(rep, values=rep.values + (('bad_imu_messages',

@@ -48,7 +48,7 @@ PARAMETERS: dict[str, tuple[Any, str, bool]] = {
     'imu_timeout_s': (0.5, 'IMU silence that makes /diagnostics STALE [s]', True),
     'odom_timeout_s': (1.0, 'odometry silence that makes /diagnostics STALE [s]', True),
     'diagnostics_period_s': (1.0, 'period of /diagnostics [s]', False),
-    'imu_batch': (4, 'IMU messages batched per core call (CPU against latency)', False),
+    'imu_batch': (32, 'most IMU messages per core call; a window flushes at once', False),
     'raw_imu': (True, 'decode Imu from its CDR bytes (cheaper than message objects)', False),
     'executor': ('events', 'events (EventsExecutor) or single (SingleThreadedExecutor)', False),
     'wz_warn': (2.5, 'W_z WARN limit (paper: moderately comfortable below 2.5)', True),
