@@ -219,6 +219,8 @@ def measure(subject: list[str], rate: float, seconds: float, listener: Listener 
     data = json.loads(Path(log).read_text())
     os.unlink(log)
     out['sent'] = data['n']
+    sent_t = data['sent']
+    out['achieved_hz'] = (len(sent_t) - 1) / (sent_t[-1] - sent_t[0])
     if listener is not None:
         out['received'] = int(listener.diag.get('imu_samples', '0'))
         lat = []
@@ -269,8 +271,9 @@ def main() -> int:
     for rate in (640, 1000, 2000, 3000):
         r = measure(monitor, rate, loss_s, listener)
         lost = r['sent'] - r['received']
-        print(f'  {rate:5d} Hz: sent {r["sent"]}, counted {r["received"]}, lost {lost} '
-              f'({100 * lost / r["sent"]:.3f} %), node CPU {r["cpu_pct"]:.1f} %')
+        print(f'  {rate:5d} Hz (published at {r["achieved_hz"]:.0f} Hz): sent {r["sent"]}, '
+              f'counted {r["received"]}, lost {lost} ({100 * lost / r["sent"]:.3f} %), '
+              f'node CPU {r["cpu_pct"]:.1f} %')
     listener.close()
     mem = json.loads(subprocess.run([sys.executable, __file__, '--role', 'memory', '60'],
                                     capture_output=True, text=True, check=True).stdout)

@@ -34,7 +34,7 @@ from trc_monitor.ros import convert
 from trc_monitor.ros.params import PARAMETERS, MonitorConfig, build_config
 from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
 
-SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.BEST_EFFORT,
                         durability=DurabilityPolicy.VOLATILE)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
