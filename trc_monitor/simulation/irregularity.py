@@ -1,0 +1,118 @@
+"""FRA vertical track irregularity: the PSD of paper eq. 8 and the random series of eq. 9-11.
+
+**The PSD and its normalisation (decided here; docs/interaction-model.md).** Eq. 8 has the shape
+``A W2^2 (w^2 + W1^2) / (w^4 (w^2 + W2^2))`` of Fryba's form of the FRA spectra, which is written
+for the spatial frequency n in **cycles/m**, with W1 = 0.0233 m^-1, W2 = 0.131 m^-1 and A in m^3:
+2.75e-8, 1.57e-8 and 0.98e-8 for classes 4, 5 and 6 (comfort-and-track-facts.md, after Fryba
+1996). We read it as a **one-sided** PSD in m^2/(cycle/m), so the variance is its integral over
+n > 0.
+
+**The series.** For a one-sided PSD G(n) a random-phase sum has the right variance when each
+cosine has amplitude sqrt(2 G(n_k) dn). Eq. 9 writes 2 sqrt(S dw): that is the same sum for a
+two-sided S = G/2, so we use ``r(x) = sum_k sqrt(2 G(n_k) dn) cos(2 pi n_k x + theta_k)``,
+n_k = n_min + (k - 0.5) dn (eq. 10), wavelengths 0.5-40 m and 2500 terms (eq. 11), theta_k
+uniform on [0, 2 pi) from a seeded generator. The test estimates the one-sided PSD of a generated
+profile (Welch) and finds G(n) inside the band.
+
+**The amplitude limits** of §4.1 (9, 5 and 2 mm for high, medium, low) are applied by scaling:
+when max |r| over the simulated length exceeds the class limit, the whole profile is multiplied
+by limit / max |r|, which keeps the spectral shape (clipping would add harmonics). The factor is
+returned with the profile.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trc_monitor._validate import choice, finite_array, positive
+from trc_monitor.errors import InputError
+from trc_monitor.prediction.severity import FRA_CLASS, LIMIT_MM, SEVERITIES
+
+OMEGA1_PER_M = 0.0233
+OMEGA2_PER_M = 0.131
+#: Fryba's A for FRA classes 1-6, m^3
+FRA_A_M3 = {1: 15.53e-8, 2: 8.85e-8, 3: 4.92e-8, 4: 2.75e-8, 5: 1.57e-8, 6: 0.98e-8}
+LAMBDA_MIN_M, LAMBDA_MAX_M, N_TERMS = 0.5, 40.0, 2500
+
+
+def fra_psd(n_per_m: ArrayLike, fra_class: int) -> NDArray[np.float64]:
+    """One-sided vertical-profile PSD of an FRA class, m^2/(cycle/m), n in cycles/m (eq. 8)."""
+    if fra_class not in FRA_A_M3:
+        raise InputError(f'{fra_class=} must be an FRA class 1-6')
+    n = finite_array('n_per_m', n_per_m)
+    if np.any(n <= 0):
+        raise InputError('n_per_m must be > 0')
+    a = FRA_A_M3[fra_class]
+    return a * OMEGA2_PER_M ** 2 * (n ** 2 + OMEGA1_PER_M ** 2) / (
+        n ** 4 * (n ** 2 + OMEGA2_PER_M ** 2))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Profile:
+    """A vertical rail profile r(x) in m, sampled on a chainage grid in m."""
+
+    x_m: NDArray[np.float64]
+    r_m: NDArray[np.float64]
+    scale: float = 1.0            # the factor the amplitude limit applied (1: none)
+    source: str = ''
+
+    def at(self, x_m: ArrayLike) -> NDArray[np.float64]:
+        return np.interp(np.asarray(x_m, dtype=np.float64), self.x_m, self.r_m)
+
+
+def random_profile(*, length_m: float, severity: str, seed: int, dx_m: float = 0.05,
+                   n_terms: int = N_TERMS, limit: bool = True) -> Profile:
+    """A seeded FRA profile over [0, length_m] of the class of ``severity`` (eq. 9-11)."""
+    choice('severity', severity, SEVERITIES)
+    length = positive('length_m', length_m)
+    dx = positive('dx_m', dx_m)
+    rng = np.random.default_rng(seed)
+    n_min, n_max = 1.0 / LAMBDA_MAX_M, 1.0 / LAMBDA_MIN_M
+    dn = (n_max - n_min) / n_terms
+    n = n_min + (np.arange(1, n_terms + 1) - 0.5) * dn
+    amp = np.sqrt(2.0 * fra_psd(n, FRA_CLASS[severity]) * dn)
+    theta = rng.uniform(0.0, 2.0 * math.pi, n_terms)
+    x = np.arange(0.0, length + dx / 2, dx)
+    r = np.zeros_like(x)
+    for a in range(0, n_terms, 250):         # bounded memory: 250 terms at a time
+        sl = slice(a, a + 250)
+        r += (amp[sl, None] * np.cos(2 * math.pi * n[sl, None] * x[None, :]
+                                      + theta[sl, None])).sum(axis=0)
+    scale = 1.0
+    peak = float(np.max(np.abs(r)))
+    lim = LIMIT_MM[severity] * 1e-3
+    if limit and peak > lim:
+        scale = lim / peak
+        r *= scale
+    return Profile(x_m=x, r_m=r, scale=scale,
+                   source=f'FRA class {FRA_CLASS[severity]} ({severity}), seed {seed}')
+
+
+def read_profile(path: str | Path) -> Profile:
+    """A measured profile: CSV with header ``chainage_m,amplitude_mm``, chainage increasing."""
+    p = Path(path)
+    try:
+        rows = list(csv.reader(p.open(newline='', encoding='utf-8')))
+    except OSError as err:
+        raise InputError(f'{p}: cannot read the profile: {err}') from err
+    if not rows or [c.strip() for c in rows[0][:2]] != ['chainage_m', 'amplitude_mm']:
+        raise InputError(f'{p}: the header must be chainage_m,amplitude_mm')
+    xs, rs = [], []
+    for i, row in enumerate(rows[1:], start=2):
+        try:
+            xs.append(float(row[0]))
+            rs.append(float(row[1]) * 1e-3)
+        except (IndexError, ValueError) as err:
+            raise InputError(f'{p}: line {i}: {row!r} is not two numbers') from err
+    x, r = np.array(xs), np.array(rs)
+    if x.size < 2 or not np.all(np.isfinite(x)) or not np.all(np.isfinite(r)):
+        raise InputError(f'{p}: needs at least 2 finite rows')
+    if np.any(np.diff(x) <= 0):
+        k = int(np.flatnonzero(np.diff(x) <= 0)[0]) + 3
+        raise InputError(f'{p}: line {k}: chainage does not increase')
+    return Profile(x_m=x - x[0], r_m=r, source=str(p))

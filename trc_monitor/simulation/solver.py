@@ -1,0 +1,249 @@
+"""Vehicle on slab track in the time domain: Newmark (average acceleration) with Hertz contact.
+
+**Scheme.** Both subsystems are linear, so one step of the implicit Newmark scheme (beta 1/4,
+gamma 1/2, unconditionally stable) makes each subsystem's new displacements affine in the four
+contact forces F: ``u_track = u0 + Z F`` and ``u_vehicle = v0 - H F``. Hertz's law (eq. 6,
+with loss of contact) then leaves four nonlinear equations ``F = C_H max(d0 - A F, 0)^1.5``,
+solved by Newton's method. Each step costs one banded Cholesky solve of the track (factorised
+once) and a 4 x 4 Newton iteration.
+
+**The track** is one fixed FE stretch over the whole run plus ``margin_m`` beyond the wheels
+and an absorbing zone of ``sponge_m`` at each end, factorised once. The unit-load responses of
+the rail DOFs are computed when a wheel first reaches a node and dropped once every wheel has
+passed it, so that part of the memory stays bounded. A window moving with the vehicle (same
+matrices, shifted state) was tried and rejected for now: dropping and adding nodes at its ends
+makes spurious contact-force oscillations, and unstable ones with absorbing ends
+(docs/interaction-model.md).
+
+**Start.** The run starts from the static equilibrium under gravity on a smooth track. The
+irregularity is ramped in over ``ramp_m``, and results are reported from ``settle_m`` on.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+from numpy.typing import NDArray
+
+from trc_monitor._validate import positive
+from trc_monitor.errors import InputError
+from trc_monitor.simulation.irregularity import Profile
+from trc_monitor.simulation.track import (
+    DOF_PER_NODE,
+    HALF_BANDWIDTH,
+    RAIL,
+    TrackModel,
+    assemble,
+    shape_functions,
+    to_banded_upper,
+)
+from trc_monitor.simulation.vehicle import (
+    SideVehicle,
+    gravity_forces,
+    static_wheel_loads_n,
+    vehicle_matrices,
+)
+
+BETA, GAMMA = 0.25, 0.5
+
+
+def hertz_constant(wheel_radius_m: float) -> float:
+    """C_H of eq. 6 in N/m^1.5 from Zhai's formula for a worn tread, G = 4.57 R^-0.149 1e-8
+    m/N^(2/3) with R in m, F = (delta / G)^1.5 (Zhai, Vehicle-track coupled dynamics, 2020)."""
+    g = 4.57e-8 * positive('wheel_radius_m', wheel_radius_m) ** -0.149
+    return g ** -1.5
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimSettings:
+    speed_mps: float
+    dt_s: float = 1.0 / 2560.0
+    ramp_m: float = 20.0
+    settle_m: float = 30.0
+    output_rate_hz: float = 640.0
+    hertz_n_per_m15: float = hertz_constant(0.42)
+    sponge_m: float = 12.0       # absorbing zone at each end of the track
+    margin_m: float = 12.0       # track beyond the wheels at both ends, inside the sponges
+
+    def __post_init__(self) -> None:
+        for name in ('speed_mps', 'dt_s', 'output_rate_hz', 'hertz_n_per_m15'):
+            positive(name, getattr(self, name))
+        if self.ramp_m < 0 or self.settle_m < self.ramp_m:
+            raise InputError(f'settle_m={self.settle_m!r} must be >= ramp_m={self.ramp_m!r} '
+                             '>= 0')
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimResult:
+    """Histories on the output grid, from the end of the settling distance."""
+
+    t_s: NDArray[np.float64]
+    chainage_m: NDArray[np.float64]           # of the carbody centre, from the run start
+    carbody_acc_mps2: NDArray[np.float64]     # floor centre, z down
+    bogie_acc_mps2: NDArray[np.float64]       # (n, 2)
+    wheel_acc_mps2: NDArray[np.float64]       # (n, 4)
+    contact_force_n: NDArray[np.float64]      # (n, 4)
+    rail_disp_m: NDArray[np.float64]          # (n, 4) rail under each wheel
+    static_wheel_load_n: float
+    steps: int
+    contact_losses: int                       # steps where some wheel lost contact
+
+
+class _Newmark:
+    def __init__(self, dt: float) -> None:
+        self.a0 = 1.0 / (BETA * dt * dt)
+        self.a1 = GAMMA / (BETA * dt)
+        self.a2 = 1.0 / (BETA * dt)
+        self.a3 = 1.0 / (2 * BETA) - 1.0
+        self.a4 = GAMMA / BETA - 1.0
+        self.a5 = dt / 2.0 * (GAMMA / BETA - 2.0)
+        self.dt = dt
+
+    def update(self, u_new: NDArray[np.float64], u: NDArray[np.float64],
+               v: NDArray[np.float64], a: NDArray[np.float64]
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        a_new = self.a0 * (u_new - u) - self.a2 * v - self.a3 * a
+        v_new = v + self.dt * ((1.0 - GAMMA) * a + GAMMA * a_new)
+        return v_new, a_new
+
+
+def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, length_m: float,
+             settings: SimSettings) -> SimResult:
+    """Run the vehicle over ``length_m`` of track (after ``settle_m``) at constant speed."""
+    s = settings
+    length = positive('length_m', length_m)
+    le, period = track.element_m, track.pad_spacing_m
+    per = track.elements_per_spacing
+    offsets = vehicle.wheel_offsets_m
+    span = float(offsets.max() - offsets.min())
+    total = s.settle_m + length
+    if profile.x_m[-1] < total + offsets.max():
+        raise InputError(f'the profile covers {profile.x_m[-1]:.1f} m; the run needs '
+                         f'{total + offsets.max():.1f} m')
+    n_nodes = int(math.ceil((total + span + 2 * (s.margin_m + s.sponge_m)) / period)) * per + 1
+    asm = assemble(track, n_nodes, sponge_m=s.sponge_m)
+    nm = _Newmark(s.dt_s)
+    n = n_nodes * DOF_PER_NODE
+    keff = asm.k + nm.a0 * asm.m + nm.a1 * asm.c
+    chol = sla.cholesky_banded(to_banded_upper(keff, HALF_BANDWIDTH), lower=False)
+    # unit-load responses of the rail DOFs near the wheels, computed on first use
+    zcache: dict[int, NDArray[np.float64]] = {}
+
+    def zcol(dof: int) -> NDArray[np.float64]:
+        col = zcache.get(dof)
+        if col is None:
+            unit = np.zeros(n)
+            unit[dof] = 1.0
+            col = zcache[dof] = sla.cho_solve_banded((chol, False), unit)
+        return col
+
+    mv, cv, kv = vehicle_matrices(vehicle)
+    keff_v_inv = np.linalg.inv(kv + nm.a0 * mv + nm.a1 * cv)
+    h_w = keff_v_inv[:, 6:10]
+    h_ww = h_w[6:10]
+    fg = gravity_forces(vehicle)
+    ch = s.hertz_n_per_m15
+
+    # node 0 (on a pad) lies sponge_m + margin_m behind the rear wheel at the start
+    x0 = -(s.sponge_m + s.margin_m - float(offsets.min()))   # run chainage of node 0
+
+    def contact_geometry(s_centre: float) -> list[tuple[NDArray[np.int64], NDArray[np.float64]]]:
+        out = []
+        for off in offsets:
+            xw = s_centre + off - x0
+            el = int(xw // le)
+            if el < 0 or el >= n_nodes - 1:
+                raise InputError('a wheel left the track window (internal error)')
+            nf = shape_functions(xw / le - el, le)
+            idx = np.array([el * 6 + RAIL, el * 6 + RAIL + 1, (el + 1) * 6 + RAIL,
+                            (el + 1) * 6 + RAIL + 1])
+            out.append((idx, nf))
+        return out
+
+    def irregularity(x: float) -> float:
+        ramp = 1.0 if s.ramp_m == 0 else min(1.0, max(x, 0.0) / s.ramp_m)
+        return float(profile.at(x)) * ramp
+
+    # static equilibrium on the smooth track
+    w_static = static_wheel_loads_n(vehicle)
+    geo = contact_geometry(0.0)
+    f_track = np.zeros(n)
+    for (idx, nf), w in zip(geo, w_static):
+        f_track[idx] += nf * w
+    u_t = sla.cho_solve_banded((sla.cholesky_banded(to_banded_upper(asm.k, HALF_BANDWIDTH),
+                                                    lower=False), False), f_track)
+    u_v = np.zeros(10)
+    for j, (idx, nf) in enumerate(geo):
+        u_v[6 + j] = nf @ u_t[idx] + (w_static[j] / ch) ** (2.0 / 3.0)
+    free = np.arange(6)
+    f_free = fg[free] - kv[np.ix_(free, np.arange(6, 10))] @ u_v[6:10]
+    u_v[free] = np.linalg.solve(kv[np.ix_(free, free)], f_free)
+    v_t, a_t = np.zeros(n), np.zeros(n)
+    v_v, a_v = np.zeros(10), np.zeros(10)
+    forces = w_static.copy()
+
+    steps = int(math.ceil(total / s.speed_mps / s.dt_s))
+    out_dt = 1.0 / s.output_rate_hz
+    t_first = s.settle_m / s.speed_mps
+    n_out = int(math.floor((steps * s.dt_s - t_first) / out_dt)) + 1
+    rec = np.zeros((max(n_out, 0), 1 + 1 + 2 + 4 + 4 + 4))
+    prev_row: NDArray[np.float64] | None = None
+    k_out = 0
+    losses = 0
+    behind = 0                                   # rail DOFs below this have been passed
+    for step in range(1, steps + 1):
+        t = step * s.dt_s
+        sc = s.speed_mps * t
+        geo = contact_geometry(sc)
+        rhs_t = asm.m @ (nm.a0 * u_t + nm.a2 * v_t + nm.a3 * a_t) + asm.c @ (
+            nm.a1 * u_t + nm.a4 * v_t + nm.a5 * a_t)
+        u0 = sla.cho_solve_banded((chol, False), rhs_t)
+        rhs_v = fg + mv @ (nm.a0 * u_v + nm.a2 * v_v + nm.a3 * a_v) + cv @ (
+            nm.a1 * u_v + nm.a4 * v_v + nm.a5 * a_v)
+        v0 = keff_v_inv @ rhs_v
+        zmat = np.stack([sum(zcol(int(i)) * w for i, w in zip(idx, nf)) for idx, nf in geo],
+                        axis=1)                                  # (n, 4) track response
+        rear = int(geo[-1][0][0])
+        if rear > behind:                                        # forget passed columns
+            for d in [d for d in zcache if d < rear]:
+                del zcache[d]
+            behind = rear
+        a_mat = h_ww.copy()
+        d0 = np.empty(4)
+        for j, (idx, nf) in enumerate(geo):
+            a_mat[j] += nf @ zmat[idx]
+            d0[j] = v0[6 + j] - nf @ u0[idx] - irregularity(sc + offsets[j])
+        f = forces
+        for _ in range(20):                                      # Newton on F
+            delta = d0 - a_mat @ f
+            pos = np.maximum(delta, 0.0)
+            res = f - ch * pos ** 1.5
+            jac = np.eye(4) + (1.5 * ch * np.sqrt(pos))[:, None] * a_mat
+            step_f = np.linalg.solve(jac, res)
+            f = np.maximum(f - step_f, 0.0)
+            if np.max(np.abs(step_f)) < 1e-6 * max(1.0, float(np.max(np.abs(f)))):
+                break
+        forces = f
+        if np.any(f <= 0.0):
+            losses += 1
+        u_t_new = u0 + zmat @ f
+        u_v_new = v0 - h_w @ f
+        v_t, a_t = nm.update(u_t_new, u_t, v_t, a_t)
+        v_v, a_v = nm.update(u_v_new, u_v, v_v, a_v)
+        u_t, u_v = u_t_new, u_v_new
+        row = np.concatenate(([t], a_v[[0]], a_v[[2, 4]], a_v[6:10], f,
+                              [nf @ u_t[idx] for idx, nf in geo]))
+        while k_out < n_out and prev_row is not None and t_first + k_out * out_dt <= t + 1e-12:
+            tk = t_first + k_out * out_dt
+            w = (tk - prev_row[0]) / s.dt_s
+            rec[k_out] = prev_row + w * (row - prev_row)
+            k_out += 1
+        prev_row = row
+    rec = rec[:k_out]
+    return SimResult(t_s=rec[:, 0], chainage_m=rec[:, 0] * s.speed_mps,
+                     carbody_acc_mps2=rec[:, 1], bogie_acc_mps2=rec[:, 2:4],
+                     wheel_acc_mps2=rec[:, 4:8], contact_force_n=rec[:, 8:12],
+                     rail_disp_m=rec[:, 12:16], static_wheel_load_n=float(w_static[0]),
+                     steps=steps, contact_losses=losses)
