@@ -154,3 +154,28 @@ def test_a_non_finite_sample_is_counted_not_raised(node):
         node.on_imu(imu_msg(t[i], acc[i]))
     node.flush_imu()
     assert node.core.nonfinite == 1
+
+
+def test_segment_prediction_messages_override_per_segment(node):
+    from trc_monitor_msgs.msg import SegmentPrediction
+    m = SegmentPrediction()
+    m.source, m.model_version, m.line, m.segment_id = (SegmentPrediction.SOURCE_SIMULATION,
+                                                       'sim/1', 'tehran_line1', 'S02')
+    m.speed_mps, m.wz_mean, m.wz_std, m.seeds = [10.0, 20.0], [1.0, 2.0], [0.1, 0.1], [4, 4]
+    node.on_prediction(m)
+    hit = node.store.lookup('S02', 15.0)
+    assert (hit.wz, hit.source, hit.version) == (1.5, SegmentPrediction.SOURCE_SIMULATION,
+                                                 'sim/1')
+    assert node.store.lookup('S03', 15.0).source == SegmentPrediction.SOURCE_PAPER_MODEL
+    m.wz_mean = [3.0, 3.0]                   # the last one wins
+    node.on_prediction(m)
+    assert node.store.lookup('S02', 15.0).wz == 3.0
+    m.speed_mps = [20.0, 10.0]               # not increasing: rejected, the old one kept
+    node.on_prediction(m)
+    assert node.store.lookup('S02', 15.0).wz == 3.0
+
+
+def test_launcher_rejects_an_unknown_node(capsys):
+    from trc_monitor.ros.launch import main
+    assert main(['no_such_node']) == 2
+    assert "unknown node 'no_such_node'" in capsys.readouterr().err

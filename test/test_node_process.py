@@ -166,3 +166,24 @@ def test_parameter_rejected_with_its_reason(run):
     assert result is not None
     (res,) = result.results
     assert not res.successful and 'wz_warn=-1.0 must be > 0' in res.reason
+
+
+def test_trc_launch_starts_the_monitor_and_stops_on_sigint():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('trc_test_launch_probe', context=ctx)
+    time.sleep(1.0)                       # see the monitors already running (other tests)
+    before = node.count_publishers('/trc/comfort_index')
+    proc = subprocess.Popen([str(BIN / 'trc_launch'), '--processes'], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        while (node.count_publishers('/trc/comfort_index') == before
+               and time.monotonic() < deadline):
+            time.sleep(0.1)
+        assert node.count_publishers('/trc/comfort_index') == before + 1
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=15) == 0

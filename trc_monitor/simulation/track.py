@@ -98,7 +98,7 @@ def assemble(track: TrackModel, n_nodes: int, *, sponge_m: float = 0.0) -> Assem
     n = n_nodes * DOF_PER_NODE
     rows: list[NDArray[np.int64]] = []
     cols: list[NDArray[np.int64]] = []
-    vals = {'m': [], 'c': [], 'k': []}
+    vals: dict[str, list[NDArray[np.float64]]] = {'m': [], 'c': [], 'k': []}
 
     def add(kind: str, a_off: int, b_off: int, mat: NDArray[np.float64], e: int) -> None:
         ia = np.array([e * 6 + a_off, e * 6 + a_off + 1, (e + 1) * 6 + a_off,
