@@ -26,6 +26,7 @@ setup(
             'trc = trc_monitor.cli:main',
             'comfort_monitor = trc_monitor.ros.comfort_monitor:main',
             'trc_launch = trc_monitor.ros.launch:main',
+            'interaction_sim = trc_monitor.ros.interaction_sim:main',
         ],
     },
 )

@@ -74,14 +74,15 @@ class Fields:
         return v
 
 
-def catalog_root(path: Path, key: str,
-                 extra: tuple[str, ...] = ()) -> tuple[Mapping[str, Any], Fields]:
+def catalog_root(path: Path, key: str, extra: tuple[str, ...] = (),
+                 schema_name: str | None = None) -> tuple[Mapping[str, Any], Fields]:
     """Load a catalog file; return its ``key`` mapping (name -> entry) and the top level."""
+    want = f'trc_monitor/{schema_name or key}/1'
     data = load_yaml(path)
     root = Fields(data, path=path, where='(top)', allowed=('schema', key) + extra)
     schema = root.text('schema')
-    if schema != f'trc_monitor/{key}/1':
-        raise root.error('schema', f'{schema!r} is not trc_monitor/{key}/1')
+    if schema != want:
+        raise root.error('schema', f'{schema!r} is not {want}')
     entries = root.mapping(key)
     for name in entries:
         if not isinstance(name, str) or not name.replace('_', '').replace('-', '').isalnum():

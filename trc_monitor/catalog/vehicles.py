@@ -1,8 +1,11 @@
 """The vehicle catalog (``config/vehicles.yaml``): physical parameter sets of the 2D model.
 
 Conventions, those of the paper's 10-DOF model (§2, eq. 2-4): one carbody, two bogies, four
-wheelsets. ``primary`` is the suspension between one wheelset and its bogie frame, ``secondary``
-the one between one bogie and the carbody. The damping ratios of eq. 12-13 are
+wheelsets; masses and inertias are those of the whole vehicle. ``primary`` and ``secondary`` are
+one suspension element of one side: one axle box spring (wheelset to bogie frame) and one
+secondary spring (bogie to carbody), which is what a 2D model on one rail carries (docs/catalogs.md
+gives the evidence: with these readings Table 2 gives a 1.1 Hz carbody and a 3.6 Hz bogie). The
+damping ratios of eq. 12-13 are
 DR_P = C_P / sqrt(K_P m_b) and DR_S = C_S / sqrt(K_S m_C), with m_b one bogie frame and m_C the
 whole carbody. A value the paper does not give is ``null`` in the file and ``None`` here.
 """

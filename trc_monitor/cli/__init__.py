@@ -6,10 +6,10 @@ import sys
 from collections.abc import Sequence
 
 from trc_monitor import __version__
-from trc_monitor.cli import catalog, predict, wz
+from trc_monitor.cli import catalog, predict, simulate, wz
 from trc_monitor.errors import TrcError
 
-COMMANDS = {'wz': wz, 'catalog': catalog, 'predict': predict}
+COMMANDS = {'wz': wz, 'catalog': catalog, 'predict': predict, 'simulate': simulate}
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -16,6 +16,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -73,6 +74,12 @@ def read_prediction_table(path: str | Path) -> PredictionTable:
         raise CatalogError(f'{p}: cannot read the prediction table: {err}') from err
     except json.JSONDecodeError as err:
         raise CatalogError(f'{p}: not JSON: {err}') from err
+    return table_from_rows(data, where=str(p))
+
+
+def table_from_rows(data: Any, *, where: str = 'prediction table') -> PredictionTable:
+    """Validate a prediction table already in memory (the JSON document as Python objects)."""
+    p = where
     if not isinstance(data, dict) or data.get('format') != FORMAT:
         raise CatalogError(f'{p}: format must be {FORMAT!r}')
     source = data.get('source')

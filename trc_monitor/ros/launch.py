@@ -29,7 +29,13 @@ def _monitor() -> type:
     return ComfortMonitor
 
 
+def _sim() -> type:
+    from trc_monitor.ros.interaction_sim import InteractionSim
+    return InteractionSim
+
+
 NODES['comfort_monitor'] = ('comfort_monitor', _monitor)
+NODES['interaction_sim'] = ('interaction_sim', _sim)
 
 
 def parse(argv: Sequence[str]) -> argparse.Namespace:

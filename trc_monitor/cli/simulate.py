@@ -1,0 +1,95 @@
+"""``trc simulate``: the full interaction model over the segments of a line -> a prediction table.
+
+Each segment x speed is simulated with ``--seeds`` random FRA profiles of the segment's severity;
+the table holds the mean W_z and its spread. ``comfort_monitor`` reads the table with
+``prediction_source: table``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from trc_monitor.catalog.lines import get_line
+from trc_monitor.catalog.vehicles import get_vehicle
+from trc_monitor.errors import InputError
+from trc_monitor.prediction.table import FORMAT
+from trc_monitor.simulation.model import MODEL_VERSION, load_sim_config, simulate_line
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('simulate', help='full interaction model over a line: prediction table',
+                       description=__doc__)
+    p.add_argument('--line', required=True, help='a line of config/lines.yaml')
+    p.add_argument('--vehicle', required=True, help='a vehicle of config/vehicles.yaml')
+    p.add_argument('--speeds-kmh', required=True, metavar='V[,V...]',
+                   help='comma-separated speeds in km/h')
+    p.add_argument('--seeds', type=int, default=3, help='profiles per segment x speed (3)')
+    p.add_argument('--segments', default=None, metavar='ID[,ID...]',
+                   help='only these segments (default: all)')
+    p.add_argument('--out', default=None, metavar='TABLE',
+                   help='write the prediction table (JSON) here')
+    p.add_argument('--json', action='store_true', help='print JSON instead of a table')
+
+
+def _speeds(text: str) -> list[float]:
+    out = []
+    for part in text.split(','):
+        try:
+            v = float(part)
+        except ValueError as err:
+            raise InputError(f'--speeds-kmh: {part!r} is not a number') from err
+        if not 0 < v < 1000:
+            raise InputError(f'--speeds-kmh: {v!r} must be > 0 km/h')
+        out.append(v)
+    return out
+
+
+class Progress:
+    """A one-line progress bar with an ETA on stderr."""
+
+    def __init__(self) -> None:
+        self.t0 = time.monotonic()
+
+    def __call__(self, done: int, total: int, what: str) -> None:
+        frac = done / total if total else 1.0
+        el = time.monotonic() - self.t0
+        eta = el / frac - el if frac > 0 else float('nan')
+        bar = '#' * int(30 * frac)
+        eta_s = f'{eta:5.0f} s' if eta == eta else '    ?'
+        print(f'\rsimulate [{bar:<30}] {done}/{total} ETA {eta_s}  {what:<24}', end='',
+              file=sys.stderr, flush=True)
+        if done == total:
+            print(file=sys.stderr)
+
+
+def run(args: argparse.Namespace) -> int:
+    speeds = _speeds(args.speeds_kmh)
+    line, vehicle = get_line(args.line), get_vehicle(args.vehicle)
+    if args.segments:
+        wanted = args.segments.split(',')
+        known = {x.segment_id for x in line.segments}
+        unknown = [s for s in wanted if s not in known]
+        if unknown:
+            raise InputError(f'--segments: {unknown[0]!r} is not a segment of {line.name}')
+        line = replace(line, segments=tuple(s for s in line.segments if s.segment_id in wanted))
+    rows = simulate_line(line=line, vehicle=vehicle, speeds_kmh=speeds, seeds=args.seeds,
+                         conf=load_sim_config(), progress=Progress())
+    table: dict[str, Any] = {'format': FORMAT, 'source': 'simulation',
+                             'model_version': MODEL_VERSION, 'line': line.name,
+                             'vehicle': vehicle.name, 'segments': rows}
+    if args.out:
+        Path(args.out).write_text(json.dumps(table, indent=1) + '\n', encoding='utf-8')
+    if args.json:
+        print(json.dumps(table, indent=2))
+    else:
+        print(f'{line.name} / {vehicle.name} ({MODEL_VERSION})')
+        print(f'  {"segment":<8} {"km/h":>6} {"W_z mean":>9} {"std":>6} {"seeds":>5}')
+        for r in rows:
+            print(f'  {r["segment_id"]:<8} {r["speed_kmh"]:>6g} {r["wz_mean"]:>9.3f} '
+                  f'{r["wz_std"]:>6.3f} {r["seeds"]:>5}')
+    return 0

@@ -1,0 +1,183 @@
+"""The interaction model fed from the catalogs: one segment, or every segment of a line.
+
+Each segment is simulated on its own: the vehicle starts in static equilibrium ``settle_m``
+before the segment (where the irregularity is ramped in), and the segment's W_z is the Sperling
+index (paper eq. 7, the comfort core's ``sperling_wz``) of the carbody acceleration while the
+carbody centre is inside it. Profiles are generated per (seed, severity) over the whole line, so
+neighbouring segments see one continuous realisation.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trc_monitor.catalog._fields import Fields, catalog_root
+from trc_monitor.catalog.lines import Line, Segment
+from trc_monitor.catalog.tracks import TrackSystem
+from trc_monitor.catalog.vehicles import Vehicle
+from trc_monitor.comfort.sperling import sperling_wz
+from trc_monitor.errors import CatalogError, InputError
+from trc_monitor.resources import config_path
+from trc_monitor.simulation.irregularity import Profile, random_profile
+from trc_monitor.simulation.solver import SimSettings, hertz_constant, simulate
+from trc_monitor.simulation.track import TrackModel
+from trc_monitor.simulation.vehicle import SideVehicle
+
+MODEL_VERSION = 'trc-interaction/1 (3 EB beams, 10-DOF, Hertz, Newmark, FRA Fryba one-sided)'
+_ESTIMATE_KEYS = ('carbody_pitch_inertia_kg_m2', 'bogie_pitch_inertia_kg_m2', 'wheelset_mass_kg',
+                  'bogie_half_spacing_m', 'wheelbase_half_m', 'primary_damping_n_s_per_m',
+                  'secondary_damping_n_s_per_m', 'reasons')
+_SETTING_KEYS = ('dt_s', 'elements_per_spacing', 'settle_m', 'ramp_m', 'margin_m', 'sponge_m',
+                 'wheel_radius_m')
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimConfig:
+    settings: dict[str, float]
+    estimates: dict[str, dict[str, Any]]
+
+
+def load_sim_config(path: Path | None = None) -> SimConfig:
+    p = path if path is not None else config_path('simulation.yaml')
+    entries, top = catalog_root(p, 'vehicles', extra=('settings',), schema_name='simulation')
+    st = Fields(top.raw('settings'), path=p, where='settings', allowed=_SETTING_KEYS)
+    settings = {k: st.number(k) for k in _SETTING_KEYS}
+    est: dict[str, dict[str, Any]] = {}
+    for name, e in entries.items():
+        f = Fields(e, path=p, where=f'vehicles.{name}', allowed=_ESTIMATE_KEYS)
+        est[name] = {k: f.number(k) for k in _ESTIMATE_KEYS[:-1] if f.has(k)}
+        est[name]['reasons'] = f.texts('reasons')
+    return SimConfig(settings=settings, estimates=est)
+
+
+def side_vehicle(v: Vehicle, conf: SimConfig) -> SideVehicle:
+    """One side of a catalog vehicle; values the catalog lacks come from the estimates."""
+    est = conf.estimates.get(v.name, {})
+
+    def pick(name: str, value: float | None) -> float:
+        out = value if value is not None else est.get(name)
+        if out is None:
+            raise CatalogError(f'vehicle {v.name!r}: {name} is neither in vehicles.yaml nor '
+                               'estimated in simulation.yaml')
+        return float(out)
+
+    return SideVehicle(
+        carbody_mass_kg=v.carbody_mass_kg / 2,
+        carbody_pitch_inertia_kg_m2=pick('carbody_pitch_inertia_kg_m2',
+                                         v.carbody_pitch_inertia_kg_m2) / 2,
+        bogie_mass_kg=v.bogie_mass_kg / 2,
+        bogie_pitch_inertia_kg_m2=pick('bogie_pitch_inertia_kg_m2',
+                                       v.bogie_pitch_inertia_kg_m2) / 2,
+        wheel_mass_kg=pick('wheelset_mass_kg', v.wheelset_mass_kg) / 2,
+        primary_stiffness_n_per_m=v.primary.stiffness_n_per_m,
+        primary_damping_n_s_per_m=pick('primary_damping_n_s_per_m', v.primary.damping_n_s_per_m),
+        secondary_stiffness_n_per_m=v.secondary.stiffness_n_per_m,
+        secondary_damping_n_s_per_m=pick('secondary_damping_n_s_per_m',
+                                         v.secondary.damping_n_s_per_m),
+        bogie_half_spacing_m=pick('bogie_half_spacing_m', v.bogie_half_spacing_m),
+        wheelbase_half_m=pick('wheelbase_half_m', v.wheelbase_half_m))
+
+
+def track_model(t: TrackSystem, conf: SimConfig) -> TrackModel:
+    """The per-rail FE track of a catalog track system (needs its ``structure``)."""
+    s = t.structure
+    if s is None:
+        raise CatalogError(f'track {t.name!r} has no structure in tracks.yaml: the full model '
+                           'needs its beams and layers (only the prediction model can use it)')
+    return TrackModel(
+        rail_ei_n_m2=s.rail.flexural_rigidity_n_m2, rail_mass_kg_per_m=s.rail.mass_kg_per_m,
+        pad_stiffness_n_per_m=t.rail_pad_stiffness_n_per_m,
+        pad_damping_n_s_per_m=s.rail_pad_damping_n_s_per_m, pad_spacing_m=s.fastening_spacing_m,
+        slab_ei_n_m2=s.slab.flexural_rigidity_n_m2, slab_mass_kg_per_m=s.slab.mass_kg_per_m,
+        layer_stiffness_n_per_m2=t.resilient_layer_stiffness_n_per_m2,
+        layer_damping_n_s_per_m2=s.resilient_layer.damping_n_s_per_m2,
+        base_ei_n_m2=s.base.flexural_rigidity_n_m2, base_mass_kg_per_m=s.base.mass_kg_per_m,
+        subgrade_stiffness_n_per_m2=s.subgrade.stiffness_n_per_m2,
+        subgrade_damping_n_s_per_m2=s.subgrade.damping_n_s_per_m2,
+        elements_per_spacing=int(conf.settings['elements_per_spacing']))
+
+
+def sim_settings(conf: SimConfig, speed_mps: float, **over: float) -> SimSettings:
+    st = dict(conf.settings)
+    st.update(over)
+    return SimSettings(speed_mps=speed_mps, dt_s=st['dt_s'], settle_m=st['settle_m'],
+                       ramp_m=st['ramp_m'], margin_m=st['margin_m'], sponge_m=st['sponge_m'],
+                       hertz_n_per_m15=hertz_constant(st['wheel_radius_m']))
+
+
+def _seed(line: str, severity: str, seed: int) -> int:
+    h = hashlib.sha256(f'{line}/{severity}/{seed}'.encode()).digest()
+    return int.from_bytes(h[:8], 'little')
+
+
+@dataclass(frozen=True, kw_only=True)
+class SegmentRun:
+    segment_id: str
+    speed_kmh: float
+    seed: int
+    wz: float
+    profile_scale: float
+    contact_loss_steps: int
+
+
+def simulate_segment(*, segment: Segment, line: Line, vehicle: Vehicle, speed_kmh: float,
+                     seed: int, conf: SimConfig, profile: Profile | None = None) -> SegmentRun:
+    """W_z of one traverse of ``segment`` by ``vehicle`` at ``speed_kmh`` (one seed)."""
+    v = speed_kmh / 3.6
+    if not (math.isfinite(v) and v > 0):
+        raise InputError(f'{speed_kmh=!r} must be > 0')
+    st = sim_settings(conf, v)
+    sv = side_vehicle(vehicle, conf)
+    span = float(sv.wheel_offsets_m.max())
+    seg_len = segment.end_m - segment.start_m
+    start = segment.start_m - st.settle_m                    # run chainage 0
+    if profile is None:
+        line_len = line.end_m - line.start_m + st.settle_m + span + 1.0
+        full = random_profile(length_m=line_len, severity=segment.severity.name,
+                              seed=_seed(line.name, segment.severity.name, seed))
+        x0 = line.start_m - st.settle_m
+        profile = Profile(x_m=full.x_m + x0, r_m=full.r_m, scale=full.scale,
+                          source=full.source)
+    local = Profile(x_m=profile.x_m - start, r_m=profile.r_m, scale=profile.scale,
+                    source=profile.source)
+    if local.x_m[0] > 0:
+        raise InputError(f'the profile starts at {profile.x_m[0]:g} m; segment '
+                         f'{segment.segment_id} needs it from {start:g} m')
+    res = simulate(track=track_model(segment.track, conf), vehicle=sv, profile=local,
+                   length_m=seg_len, settings=st)
+    wz = float(sperling_wz(res.carbody_acc_mps2, st.output_rate_hz))
+    return SegmentRun(segment_id=segment.segment_id, speed_kmh=speed_kmh, seed=seed, wz=wz,
+                      profile_scale=profile.scale, contact_loss_steps=res.contact_losses)
+
+
+def simulate_line(*, line: Line, vehicle: Vehicle, speeds_kmh: list[float], seeds: int,
+                  conf: SimConfig, progress: Callable[[int, int, str], None] | None = None
+                  ) -> list[dict[str, Any]]:
+    """Rows of a prediction table: every segment x speed, W_z mean and spread over seeds."""
+    if seeds < 1:
+        raise InputError(f'{seeds=} must be >= 1')
+    jobs = [(seg, v) for v in speeds_kmh for seg in line.segments]
+    total, done = len(jobs) * seeds, 0
+    rows = []
+    for seg, v in jobs:
+        wz = []
+        for k in range(seeds):
+            if progress is not None:
+                progress(done, total, f'{seg.segment_id} {v:g} km/h seed {k}')
+            run = simulate_segment(segment=seg, line=line, vehicle=vehicle, speed_kmh=v, seed=k,
+                                   conf=conf)
+            wz.append(run.wz)
+            done += 1
+        rows.append({'segment_id': seg.segment_id, 'speed_kmh': v,
+                     'wz_mean': float(np.mean(wz)),
+                     'wz_std': float(np.std(wz, ddof=1)) if len(wz) > 1 else 0.0,
+                     'seeds': len(wz), 'wz_runs': wz})
+    if progress is not None:
+        progress(total, total, 'done')
+    return rows
