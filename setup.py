@@ -14,7 +14,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'pyyaml'],
     zip_safe=True,
     maintainer='trc_monitor maintainers',
     maintainer_email='maintainers@trc-monitor.invalid',

@@ -2,12 +2,14 @@
 # the catalogs lack. Every estimate carries its reason; docs/interaction-model.md has the rest.
 schema: trc_monitor/simulation/1
 settings:
-  dt_s: 3.90625e-4            # 1/2560 s; halving it changes W_z by < 1 % (test)
-  elements_per_spacing: 2     # 0.3 m elements at 0.6 m fastening spacing
+  dt_s: 1.5625e-3             # 1/640 s; halving it changes W_z by < 1 % (test)
+  elements_per_spacing: 1     # one element per fastening spacing; halving changes W_z < 1 %
+  ring_gap_m: 30.0            # fast solver: free track between rear and front wheel round
+                              # the ring; doubling it changes W_z by < 1 % (test)
   settle_m: 30.0              # results start after this distance (static start, ramp-in)
   ramp_m: 20.0                # the irregularity fades in over this distance
-  margin_m: 12.0              # track beyond the wheels at each end
-  sponge_m: 12.0              # absorbing zone at each end
+  margin_m: 12.0              # reference solver: track beyond the wheels at each end
+  sponge_m: 12.0              # reference solver: absorbing zone at each end
   wheel_radius_m: 0.42        # Hertz constant (Zhai's formula)
 vehicles:
   isfahan_metro:

@@ -54,6 +54,13 @@ class Progress:
 
     def __init__(self) -> None:
         self.t0 = time.monotonic()
+        self.open = False
+
+    def close(self) -> None:
+        """End the bar's line (after an error, so the error starts a line of its own)."""
+        if self.open:
+            print(file=sys.stderr)
+            self.open = False
 
     def __call__(self, done: int, total: int, what: str) -> None:
         frac = done / total if total else 1.0
@@ -63,8 +70,9 @@ class Progress:
         eta_s = f'{eta:5.0f} s' if eta == eta else '    ?'
         print(f'\rsimulate [{bar:<30}] {done}/{total} ETA {eta_s}  {what:<24}', end='',
               file=sys.stderr, flush=True)
+        self.open = True
         if done == total:
-            print(file=sys.stderr)
+            self.close()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -77,8 +85,12 @@ def run(args: argparse.Namespace) -> int:
         if unknown:
             raise InputError(f'--segments: {unknown[0]!r} is not a segment of {line.name}')
         line = replace(line, segments=tuple(s for s in line.segments if s.segment_id in wanted))
-    rows = simulate_line(line=line, vehicle=vehicle, speeds_kmh=speeds, seeds=args.seeds,
-                         conf=load_sim_config(), progress=Progress())
+    bar = Progress()
+    try:
+        rows = simulate_line(line=line, vehicle=vehicle, speeds_kmh=speeds, seeds=args.seeds,
+                             conf=load_sim_config(), progress=bar)
+    finally:
+        bar.close()
     table: dict[str, Any] = {'format': FORMAT, 'source': 'simulation',
                              'model_version': MODEL_VERSION, 'line': line.name,
                              'vehicle': vehicle.name, 'segments': rows}

@@ -46,7 +46,9 @@ def table_messages(table: PredictionTable, line_name: str) -> list[SegmentPredic
         if c is None:
             continue
         m = SegmentPrediction()
-        m.source = {'paper_model': 1, 'table': 2}.get(table.source, 3)
+        m.source = {'paper_model': SegmentPrediction.SOURCE_PAPER_MODEL,
+                    'simulation': SegmentPrediction.SOURCE_SIMULATION}.get(
+                        table.source, SegmentPrediction.SOURCE_TABLE)
         m.model_version, m.line, m.segment_id = table.model_version, line.name, seg.segment_id
         m.chainage_start_m, m.chainage_end_m = float(seg.start_m), float(seg.end_m)
         m.speed_mps, m.wz_mean = list(c.speed_mps), list(c.wz_mean)

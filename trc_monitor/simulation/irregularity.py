@@ -79,10 +79,12 @@ def random_profile(*, length_m: float, severity: str, seed: int, dx_m: float = 0
     theta = rng.uniform(0.0, 2.0 * math.pi, n_terms)
     x = np.arange(0.0, length + dx / 2, dx)
     r = np.zeros_like(x)
-    for a in range(0, n_terms, 250):         # bounded memory: 250 terms at a time
-        sl = slice(a, a + 250)
-        r += (amp[sl, None] * np.cos(2 * math.pi * n[sl, None] * x[None, :]
-                                      + theta[sl, None])).sum(axis=0)
+    for b in range(0, x.size, 4096):         # bounded memory: 4096 x 250 values at a time
+        xb = x[b:b + 4096]
+        for a in range(0, n_terms, 250):
+            sl = slice(a, a + 250)
+            r[b:b + 4096] += (amp[sl, None] * np.cos(2 * math.pi * n[sl, None] * xb[None, :]
+                                                      + theta[sl, None])).sum(axis=0)
     scale = 1.0
     peak = float(np.max(np.abs(r)))
     lim = LIMIT_MM[severity] * 1e-3

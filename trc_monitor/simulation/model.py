@@ -17,24 +17,28 @@ from typing import Any
 
 import numpy as np
 
+from trc_monitor._validate import choice
 from trc_monitor.catalog._fields import Fields, catalog_root
 from trc_monitor.catalog.lines import Line, Segment
 from trc_monitor.catalog.tracks import TrackSystem
 from trc_monitor.catalog.vehicles import Vehicle
-from trc_monitor.comfort.sperling import sperling_wz
+from trc_monitor.comfort.sperling import MIN_WINDOW_S, sperling_wz
 from trc_monitor.errors import CatalogError, InputError
 from trc_monitor.resources import config_path
 from trc_monitor.simulation.irregularity import Profile, random_profile
+from trc_monitor.simulation.ring import simulate_ring
 from trc_monitor.simulation.solver import SimSettings, hertz_constant, simulate
 from trc_monitor.simulation.track import TrackModel
 from trc_monitor.simulation.vehicle import SideVehicle
 
-MODEL_VERSION = 'trc-interaction/1 (3 EB beams, 10-DOF, Hertz, Newmark, FRA Fryba one-sided)'
+MODEL_VERSION = ('trc-interaction/2 (3 EB beams on a ring, 10-DOF, Hertz, Newmark, '
+                 'FRA Fryba one-sided)')
 _ESTIMATE_KEYS = ('carbody_pitch_inertia_kg_m2', 'bogie_pitch_inertia_kg_m2', 'wheelset_mass_kg',
                   'bogie_half_spacing_m', 'wheelbase_half_m', 'primary_damping_n_s_per_m',
                   'secondary_damping_n_s_per_m', 'reasons')
 _SETTING_KEYS = ('dt_s', 'elements_per_spacing', 'settle_m', 'ramp_m', 'margin_m', 'sponge_m',
-                 'wheel_radius_m')
+                 'wheel_radius_m', 'ring_gap_m')
+SOLVERS = ('ring', 'reference')
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -127,8 +131,14 @@ class SegmentRun:
 
 
 def simulate_segment(*, segment: Segment, line: Line, vehicle: Vehicle, speed_kmh: float,
-                     seed: int, conf: SimConfig, profile: Profile | None = None) -> SegmentRun:
-    """W_z of one traverse of ``segment`` by ``vehicle`` at ``speed_kmh`` (one seed)."""
+                     seed: int, conf: SimConfig, profile: Profile | None = None,
+                     solver: str = 'ring') -> SegmentRun:
+    """W_z of one traverse of ``segment`` by ``vehicle`` at ``speed_kmh`` (one seed).
+
+    ``solver`` is ``'ring'`` (the fast solver, :mod:`trc_monitor.simulation.ring`) or
+    ``'reference'`` (the plain solver on a fixed full-length track).
+    """
+    choice('solver', solver, SOLVERS)
     v = speed_kmh / 3.6
     if not (math.isfinite(v) and v > 0):
         raise InputError(f'{speed_kmh=!r} must be > 0')
@@ -149,9 +159,18 @@ def simulate_segment(*, segment: Segment, line: Line, vehicle: Vehicle, speed_km
     if local.x_m[0] > 0:
         raise InputError(f'the profile starts at {profile.x_m[0]:g} m; segment '
                          f'{segment.segment_id} needs it from {start:g} m')
-    res = simulate(track=track_model(segment.track, conf), vehicle=sv, profile=local,
-                   length_m=seg_len, settings=st)
-    wz = float(sperling_wz(res.carbody_acc_mps2, st.output_rate_hz))
+    if solver == 'ring':
+        res = simulate_ring(track=track_model(segment.track, conf), vehicle=sv, profile=local,
+                            length_m=seg_len, settings=st,
+                            ring_gap_m=conf.settings['ring_gap_m'])
+    else:
+        res = simulate(track=track_model(segment.track, conf), vehicle=sv, profile=local,
+                       length_m=seg_len, settings=st)
+    try:
+        wz = float(sperling_wz(res.carbody_acc_mps2, st.output_rate_hz))
+    except InputError as err:
+        raise InputError(f'segment {segment.segment_id} ({seg_len:g} m) at {speed_kmh:g} km/h: '
+                         f'{err}') from err
     return SegmentRun(segment_id=segment.segment_id, speed_kmh=speed_kmh, seed=seed, wz=wz,
                       profile_scale=profile.scale, contact_loss_steps=res.contact_losses)
 
@@ -163,6 +182,11 @@ def simulate_line(*, line: Line, vehicle: Vehicle, speeds_kmh: list[float], seed
     if seeds < 1:
         raise InputError(f'{seeds=} must be >= 1')
     jobs = [(seg, v) for v in speeds_kmh for seg in line.segments]
+    for seg, v in jobs:                          # fail before any work, not after hours
+        dur = (seg.end_m - seg.start_m) / (v / 3.6)
+        if dur < MIN_WINDOW_S:
+            raise InputError(f'segment {seg.segment_id} ({seg.end_m - seg.start_m:g} m) at '
+                             f'{v:g} km/h lasts {dur:.2f} s; W_z needs >= {MIN_WINDOW_S:g} s')
     total, done = len(jobs) * seeds, 0
     rows = []
     for seg, v in jobs:
