@@ -131,3 +131,11 @@ def test_ring_rejects_a_short_profile_and_a_bad_gap():
     with pytest.raises(ValueError, match='ring_gap_m'):
         simulate_ring(track=isfahan_track(), vehicle=VEHICLE, profile=rough(), length_m=5.0,
                       settings=SimSettings(speed_mps=10.0), ring_gap_m=0.0)
+
+
+def test_low_severity_run_keeps_contact_from_the_start():
+    # a static start and a ramp by distance travelled: no wheel starts with a step in its
+    # irregularity, so on an FRA class 6 track at 50 km/h no wheel ever leaves the rail
+    res = run(simulate_ring, kmh=50.0, profile=rough('low', 1))
+    assert res.contact_losses == 0
+    assert res.contact_force_n.min() > 0.9 * res.static_wheel_load_n

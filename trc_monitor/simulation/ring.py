@@ -439,7 +439,7 @@ def simulate_ring(*, track: TrackModel, vehicle: SideVehicle, profile: Profile,
         irr = np.empty((m, 4))
         for j, off in enumerate(offsets):
             x = sc + off
-            ramp = np.ones(m) if s.ramp_m == 0 else np.clip(x / s.ramp_m, 0.0, 1.0)
+            ramp = np.ones(m) if s.ramp_m == 0 else np.clip(sc / s.ramp_m, 0.0, 1.0)
             irr[:, j] = profile.at(x) * ramp
         rec = np.empty((m, _NREC))
         losses += _run_chunk(state_t, state_v, forces, mb, mw, cb, cw, chol, y_border, s_inv,

@@ -16,7 +16,8 @@ makes spurious contact-force oscillations, and unstable ones with absorbing ends
 (docs/interaction-model.md).
 
 **Start.** The run starts from the static equilibrium under gravity on a smooth track. The
-irregularity is ramped in over ``ramp_m``, and results are reported from ``settle_m`` on.
+irregularity is ramped in over the first ``ramp_m`` travelled (the same factor on every wheel,
+so none starts with a step), and results are reported from ``settle_m`` on.
 """
 from __future__ import annotations
 
@@ -162,8 +163,10 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
             out.append((idx, nf))
         return out
 
-    def irregularity(x: float) -> float:
-        ramp = 1.0 if s.ramp_m == 0 else min(1.0, max(x, 0.0) / s.ramp_m)
+    def irregularity(x: float, travelled: float) -> float:
+        # ramped by the distance travelled, so every wheel starts on the smooth rail of the
+        # static solution (ramping by chainage would start the leading wheels part-way in)
+        ramp = 1.0 if s.ramp_m == 0 else min(1.0, travelled / s.ramp_m)
         return float(profile.at(x)) * ramp
 
     # static equilibrium on the smooth track
@@ -214,7 +217,7 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
         d0 = np.empty(4)
         for j, (idx, nf) in enumerate(geo):
             a_mat[j] += nf @ zmat[idx]
-            d0[j] = v0[6 + j] - nf @ u0[idx] - irregularity(sc + offsets[j])
+            d0[j] = v0[6 + j] - nf @ u0[idx] - irregularity(sc + offsets[j], sc)
         f = forces
         for _ in range(20):                                      # Newton on F
             delta = d0 - a_mat @ f
