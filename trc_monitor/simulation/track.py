@@ -88,8 +88,8 @@ def assemble(track: TrackModel, n_nodes: int, *, sponge_m: float = 0.0) -> Assem
 
     ``sponge_m`` > 0 adds absorbing zones of that length at both ends: dashpots to the ground
     on every beam, growing quadratically towards the end up to twice each beam's critical
-    damping on its support. Waves that reach the ends of a moving window are absorbed instead
-    of reflected (the window drops and adds nodes there).
+    damping on its support. Waves that reach the ends of the reference solver's track are
+    absorbed instead of reflected.
     """
     if n_nodes < 2:
         raise InputError(f'{n_nodes=} must be >= 2')
