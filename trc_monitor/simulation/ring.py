@@ -39,7 +39,15 @@ from numpy.typing import NDArray
 from trc_monitor._validate import positive
 from trc_monitor.errors import InputError
 from trc_monitor.simulation.irregularity import Profile
-from trc_monitor.simulation.solver import BETA, GAMMA, SimResult, SimSettings
+from trc_monitor.simulation.solver import (
+    GAMMA,
+    Newmark,
+    SimResult,
+    SimSettings,
+    check_profile,
+    static_vehicle_state,
+    wheel_irregularity,
+)
 from trc_monitor.simulation.track import (
     DOF_PER_NODE,
     HALF_BANDWIDTH,
@@ -47,6 +55,7 @@ from trc_monitor.simulation.track import (
     SLAB,
     TrackModel,
     assemble,
+    shape_functions,
     to_banded_upper,
 )
 from trc_monitor.simulation.vehicle import (
@@ -364,17 +373,14 @@ def simulate_ring(*, track: TrackModel, vehicle: SideVehicle, profile: Profile,
     offsets = vehicle.wheel_offsets_m
     span = float(offsets.max() - offsets.min())
     total = s.settle_m + length
-    if profile.x_m[-1] < total + offsets.max():
-        raise InputError(f'the profile covers {profile.x_m[-1]:.1f} m; the run needs '
-                         f'{total + offsets.max():.1f} m')
+    check_profile(profile, vehicle, total)
     n_nodes = int(math.ceil((span + gap) / period)) * per
     ring_m = n_nodes * le
     m_r, c_r, k_r = ring_matrices(track, n_nodes)
     n = n_nodes * D
     dt = s.dt_s
-    a0, a1, a2 = 1.0 / (BETA * dt * dt), GAMMA / (BETA * dt), 1.0 / (BETA * dt)
-    coef = np.array([a0, a1, a2, 1.0 / (2 * BETA) - 1.0, GAMMA / BETA - 1.0,
-                     dt / 2.0 * (GAMMA / BETA - 2.0)])
+    nm = Newmark(dt)
+    coef, a0, a1 = nm.coefficients, nm.a0, nm.a1
     keff = (k_r + a0 * m_r + a1 * c_r).tocsr()
     inner = keff[D:, D:]
     chol = sla.cholesky_banded(to_banded_upper(inner, HALF_BANDWIDTH), lower=False)
@@ -403,24 +409,18 @@ def simulate_ring(*, track: TrackModel, vehicle: SideVehicle, profile: Profile,
     w_static = static_wheel_loads_n(vehicle)
     f_track = np.zeros(n)
     geo = []
-    for x in pos0:
+    for x, w in zip(pos0, w_static):
         el = int(x // le)
-        xi = x / le - el
-        nfv = np.array([1 - 3 * xi ** 2 + 2 * xi ** 3, le * (xi - 2 * xi ** 2 + xi ** 3),
-                        3 * xi ** 2 - 2 * xi ** 3, le * (-xi ** 2 + xi ** 3)])
+        nfv = shape_functions(x / le - el, le)
         nxt = (el + 1) % n_nodes
-        idx = np.array([el * D, el * D + 1, nxt * D, nxt * D + 1])
+        idx = np.array([el * D + RAIL, el * D + RAIL + 1, nxt * D + RAIL, nxt * D + RAIL + 1])
         geo.append((idx, nfv))
-        f_track[idx] += nfv * w_static[len(geo) - 1]
+        f_track[idx] += nfv * w
     state_t = np.zeros((3, n))
     state_t[0] = spla.spsolve(k_r.tocsc(), f_track)
     state_v = np.zeros((3, 10))
-    uv = state_v[0]
-    for j, (idx, nfv) in enumerate(geo):
-        uv[6 + j] = nfv @ state_t[0][idx] + (w_static[j] / ch) ** (2.0 / 3.0)
-    free = np.arange(6)
-    uv[free] = np.linalg.solve(kv[np.ix_(free, free)],
-                               fg[free] - kv[np.ix_(free, np.arange(6, 10))] @ uv[6:10])
+    state_v[0] = static_vehicle_state(vehicle,
+                                      np.array([nfv @ state_t[0][idx] for idx, nfv in geo]), ch)
     forces = w_static.copy()
 
     steps = int(math.ceil(total / s.speed_mps / dt))
@@ -435,12 +435,8 @@ def simulate_ring(*, track: TrackModel, vehicle: SideVehicle, profile: Profile,
     k_out = 0
     for c0 in range(0, steps, _CHUNK):
         m = min(_CHUNK, steps - c0)
-        sc = s.speed_mps * (c0 + 1 + np.arange(m)) * dt
-        irr = np.empty((m, 4))
-        for j, off in enumerate(offsets):
-            x = sc + off
-            ramp = np.ones(m) if s.ramp_m == 0 else np.clip(sc / s.ramp_m, 0.0, 1.0)
-            irr[:, j] = profile.at(x) * ramp
+        sc = s.speed_mps * np.arange(c0 + 1, c0 + 1 + m, dtype=np.float64) * dt
+        irr = wheel_irregularity(profile, offsets, sc, s.ramp_m)
         rec = np.empty((m, _NREC))
         losses += _run_chunk(state_t, state_v, forces, mb, mw, cb, cw, chol, y_border, s_inv,
                              b01, b0n, z0, mv, cv, kinv_v, fg, pos0, irr, c0, dt, s.speed_mps,

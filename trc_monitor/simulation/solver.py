@@ -92,7 +92,9 @@ class SimResult:
     contact_losses: int                       # steps where some wheel lost contact
 
 
-class _Newmark:
+class Newmark:
+    """Newmark average-acceleration constants and update, shared by both solvers."""
+
     def __init__(self, dt: float) -> None:
         self.a0 = 1.0 / (BETA * dt * dt)
         self.a1 = GAMMA / (BETA * dt)
@@ -102,12 +104,53 @@ class _Newmark:
         self.a5 = dt / 2.0 * (GAMMA / BETA - 2.0)
         self.dt = dt
 
+    @property
+    def coefficients(self) -> NDArray[np.float64]:
+        """(a0 .. a5) as one array, for the compiled loop of the ring solver."""
+        return np.array([self.a0, self.a1, self.a2, self.a3, self.a4, self.a5])
+
     def update(self, u_new: NDArray[np.float64], u: NDArray[np.float64],
                v: NDArray[np.float64], a: NDArray[np.float64]
                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         a_new = self.a0 * (u_new - u) - self.a2 * v - self.a3 * a
         v_new = v + self.dt * ((1.0 - GAMMA) * a + GAMMA * a_new)
         return v_new, a_new
+
+
+def check_profile(profile: Profile, vehicle: SideVehicle, total_m: float) -> None:
+    """The profile must reach the leading wheel at the end of a ``total_m`` run."""
+    need = total_m + float(vehicle.wheel_offsets_m.max())
+    if profile.x_m[-1] < need:
+        raise InputError(f'the profile covers {profile.x_m[-1]:.1f} m; the run needs '
+                         f'{need:.1f} m')
+
+
+def wheel_irregularity(profile: Profile, offsets: NDArray[np.float64],
+                       travelled_m: NDArray[np.float64], ramp_m: float) -> NDArray[np.float64]:
+    """r under each wheel, (steps, 4), ramped in by the distance travelled.
+
+    The ramp is the same factor on every wheel, so every wheel starts on the smooth rail of the
+    static solution (ramping by chainage would start the leading wheels part-way in).
+    """
+    ramp = np.ones_like(travelled_m) if ramp_m == 0 else np.clip(travelled_m / ramp_m, 0.0, 1.0)
+    return profile.at(travelled_m[:, None] + offsets[None, :]) * ramp[:, None]
+
+
+def static_vehicle_state(vehicle: SideVehicle, rail_m: NDArray[np.float64],
+                         hertz_n_per_m15: float) -> NDArray[np.float64]:
+    """Vehicle displacements in static equilibrium, the rails under the wheels at ``rail_m``.
+
+    Each wheel sits its Hertz compression (W / C_H)^(2/3) below the rail; the bodies above
+    follow from K u = weights with the wheels held.
+    """
+    _, _, kv = vehicle_matrices(vehicle)
+    w = static_wheel_loads_n(vehicle)
+    u_v = np.zeros(10)
+    u_v[6:10] = rail_m + (w / hertz_n_per_m15) ** (2.0 / 3.0)
+    free, held = np.arange(6), np.arange(6, 10)
+    f_free = gravity_forces(vehicle)[free] - kv[np.ix_(free, held)] @ u_v[held]
+    u_v[free] = np.linalg.solve(kv[np.ix_(free, free)], f_free)
+    return u_v
 
 
 def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, length_m: float,
@@ -120,12 +163,10 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
     offsets = vehicle.wheel_offsets_m
     span = float(offsets.max() - offsets.min())
     total = s.settle_m + length
-    if profile.x_m[-1] < total + offsets.max():
-        raise InputError(f'the profile covers {profile.x_m[-1]:.1f} m; the run needs '
-                         f'{total + offsets.max():.1f} m')
+    check_profile(profile, vehicle, total)
     n_nodes = int(math.ceil((total + span + 2 * (s.margin_m + s.sponge_m)) / period)) * per + 1
     asm = assemble(track, n_nodes, sponge_m=s.sponge_m)
-    nm = _Newmark(s.dt_s)
+    nm = Newmark(s.dt_s)
     n = n_nodes * DOF_PER_NODE
     keff = asm.k + nm.a0 * asm.m + nm.a1 * asm.c
     chol = sla.cholesky_banded(to_banded_upper(keff, HALF_BANDWIDTH), lower=False)
@@ -163,12 +204,6 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
             out.append((idx, nf))
         return out
 
-    def irregularity(x: float, travelled: float) -> float:
-        # ramped by the distance travelled, so every wheel starts on the smooth rail of the
-        # static solution (ramping by chainage would start the leading wheels part-way in)
-        ramp = 1.0 if s.ramp_m == 0 else min(1.0, travelled / s.ramp_m)
-        return float(profile.at(x)) * ramp
-
     # static equilibrium on the smooth track
     w_static = static_wheel_loads_n(vehicle)
     geo = contact_geometry(0.0)
@@ -177,12 +212,7 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
         f_track[idx] += nf * w
     u_t = sla.cho_solve_banded((sla.cholesky_banded(to_banded_upper(asm.k, HALF_BANDWIDTH),
                                                     lower=False), False), f_track)
-    u_v = np.zeros(10)
-    for j, (idx, nf) in enumerate(geo):
-        u_v[6 + j] = nf @ u_t[idx] + (w_static[j] / ch) ** (2.0 / 3.0)
-    free = np.arange(6)
-    f_free = fg[free] - kv[np.ix_(free, np.arange(6, 10))] @ u_v[6:10]
-    u_v[free] = np.linalg.solve(kv[np.ix_(free, free)], f_free)
+    u_v = static_vehicle_state(vehicle, np.array([nf @ u_t[idx] for idx, nf in geo]), ch)
     v_t, a_t = np.zeros(n), np.zeros(n)
     v_v, a_v = np.zeros(10), np.zeros(10)
     forces = w_static.copy()
@@ -215,9 +245,10 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
             behind = rear
         a_mat = h_ww.copy()
         d0 = np.empty(4)
+        r_w = wheel_irregularity(profile, offsets, np.array([sc]), s.ramp_m)[0]
         for j, (idx, nf) in enumerate(geo):
             a_mat[j] += nf @ zmat[idx]
-            d0[j] = v0[6 + j] - nf @ u0[idx] - irregularity(sc + offsets[j], sc)
+            d0[j] = v0[6 + j] - nf @ u0[idx] - r_w[j]
         f = forces
         for _ in range(20):                                      # Newton on F
             delta = d0 - a_mat @ f
