@@ -40,8 +40,23 @@ tracks:
     description: Tehran metro line 1 direct fixation fastening on a CAM layer (§6)
     sources:
       - Sadeghi et al., Table 6 (the rest is in Sadeghi et al. 2016b, not at hand)
+      - "structure: ESTIMATED for the synthetic recordings of bags/, not measured. §6 gives only
+        the layers (rail, concrete slab, CAM, tunnel lining). Rail UIC60 (EN 13674-1: I = 3055
+        cm^4, 60.21 kg/m; E = 210 GPa). Slab and lining: the Isfahan per-rail widths (1.3 m)
+        with a 0.3 m slab and a 0.3 m lining. CAM: the Table 6 stiffness with the Isfahan
+        layer's damping per area. Subgrade under the lining: Table 3 'hard' (120 MN/m^2), with
+        the Isfahan subgrade damping."
     rail_pad_stiffness_n_per_m: 120.0e+6
     resilient_layer_stiffness_n_per_m2: 900.0e+6
+    subgrade_stiffness_n_per_m2: 120.0e+6
+    structure:
+      rail: {flexural_rigidity_n_m2: 6415500.0, mass_kg_per_m: 60.21}        # UIC60
+      fastening_spacing_m: 0.6
+      rail_pad_damping_n_s_per_m: 3.0e+4
+      slab: {flexural_rigidity_n_m2: 1.02375e+8, mass_kg_per_m: 975.0}       # 35 GPa, 1.3 x 0.3 m
+      resilient_layer: {stiffness_n_per_m2: 900.0e+6, damping_n_s_per_m2: 316613.7}
+      base: {flexural_rigidity_n_m2: 9.6525e+7, mass_kg_per_m: 975.0}        # 33 GPa, 1.3 x 0.3 m
+      subgrade: {stiffness_n_per_m2: 120.0e+6, damping_n_s_per_m2: 7.7e+4}
   table4_case01:
     description: Table 4 case 1, Soft rail pad on PU-Soft resilient layer
     sources: ['Sadeghi et al., Table 3 and Table 4']

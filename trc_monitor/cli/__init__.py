@@ -6,10 +6,11 @@ import sys
 from collections.abc import Sequence
 
 from trc_monitor import __version__
-from trc_monitor.cli import catalog, predict, simulate, wz
+from trc_monitor.cli import bagtools, catalog, predict, replay, simulate, wz
 from trc_monitor.errors import TrcError
 
-COMMANDS = {'wz': wz, 'catalog': catalog, 'predict': predict, 'simulate': simulate}
+COMMANDS = {'wz': wz, 'catalog': catalog, 'predict': predict, 'simulate': simulate,
+            'replay': replay, 'play': bagtools, 'record': bagtools}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -17,14 +18,20 @@ def build_parser() -> argparse.ArgumentParser:
         prog='trc', description='Train ride comfort on slab track: measure and predict.')
     parser.add_argument('--version', action='version', version=f'trc_monitor {__version__}')
     sub = parser.add_subparsers(dest='command', required=True)
-    for mod in COMMANDS.values():
+    for mod in dict.fromkeys(COMMANDS.values()):
         mod.add_parser(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; print ``error: ...`` on stderr and return non-zero on bad input."""
-    args = build_parser().parse_args(argv)
+    words = list(sys.argv[1:] if argv is None else argv)
+    ros: list[str] = []
+    if '--ros-args' in words:                  # rclpy's own arguments (play, record)
+        cut = words.index('--ros-args')
+        words, ros = words[:cut], words[cut:]
+    args = build_parser().parse_args(words)
+    args.ros_args = ros
     try:
         return int(COMMANDS[args.command].run(args))
     except TrcError as err:

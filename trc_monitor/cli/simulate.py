@@ -14,11 +14,19 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.catalog.lines import get_line
-from trc_monitor.catalog.vehicles import get_vehicle
+from trc_monitor.bags.synthetic import recording_from_run
+from trc_monitor.bags.writer import STORAGES, write_recording
+from trc_monitor.catalog.lines import Line, get_line
+from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.errors import InputError
 from trc_monitor.prediction.table import FORMAT
-from trc_monitor.simulation.model import MODEL_VERSION, load_sim_config, simulate_line
+from trc_monitor.simulation.model import (
+    MODEL_VERSION,
+    SimConfig,
+    load_sim_config,
+    simulate_line,
+    simulate_run,
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -34,6 +42,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--out', default=None, metavar='TABLE',
                    help='write the prediction table (JSON) here')
     p.add_argument('--json', action='store_true', help='print JSON instead of a table')
+    p.add_argument('--bag', default=None, metavar='DIR',
+                   help='also write one synthetic recording per speed (seed 0, the whole line) '
+                   'as an MCAP bag DIR/LINE_<V>kmh')
+    p.add_argument('--storage', choices=STORAGES, default='mcap',
+                   help='storage of the --bag recordings (mcap)')
 
 
 def _speeds(text: str) -> list[float]:
@@ -75,9 +88,28 @@ class Progress:
             self.close()
 
 
+def write_bags(out: Path, *, line: Line, vehicle: Vehicle, speeds: list[float],
+               conf: SimConfig, storage: str) -> list[Path]:
+    """One synthetic recording per speed: the whole line, profile seed 0, sensor seed 1."""
+    paths = []
+    for v in speeds:
+        run = simulate_run(line=line, vehicle=vehicle, speed_kmh=v, seed=0, conf=conf)
+        custom = {'trc_monitor.line': line.name, 'trc_monitor.vehicle': vehicle.name,
+                  'trc_monitor.vertical_axis': '+x', 'trc_monitor.lateral_axis': '-y',
+                  'trc_monitor.start_chainage_m': repr(line.start_m),
+                  'trc_monitor.speed_kmh': f'{v:g}', 'trc_monitor.profile_seed': '0',
+                  'trc_monitor.sensor_seed': '1', 'trc_monitor.model_version': MODEL_VERSION,
+                  'trc_monitor.synthetic': 'true: made by trc simulate --bag, not a field '
+                                           'recording'}
+        rec = recording_from_run(run, line_start_m=line.start_m, seed=1, custom=custom)
+        paths.append(write_recording(out / f'{line.name}_{v:g}kmh', rec, storage=storage))
+    return paths
+
+
 def run(args: argparse.Namespace) -> int:
     speeds = _speeds(args.speeds_kmh)
     line, vehicle = get_line(args.line), get_vehicle(args.vehicle)
+    whole = line
     if args.segments:
         wanted = args.segments.split(',')
         known = {x.segment_id for x in line.segments}
@@ -85,23 +117,36 @@ def run(args: argparse.Namespace) -> int:
         if unknown:
             raise InputError(f'--segments: {unknown[0]!r} is not a segment of {line.name}')
         line = replace(line, segments=tuple(s for s in line.segments if s.segment_id in wanted))
+    conf = load_sim_config()
+    bags: list[Path] = []
+    if args.bag:
+        out = Path(args.bag)
+        clash = [out / f'{line.name}_{v:g}kmh' for v in speeds
+                 if (out / f'{line.name}_{v:g}kmh').exists()]
+        if clash:
+            raise InputError(f'--bag: {clash[0]} exists; remove it or choose another folder')
     bar = Progress()
     try:
         rows = simulate_line(line=line, vehicle=vehicle, speeds_kmh=speeds, seeds=args.seeds,
-                             conf=load_sim_config(), progress=bar)
+                             conf=conf, progress=bar)
     finally:
         bar.close()
+    if args.bag:
+        bags = write_bags(Path(args.bag), line=whole, vehicle=vehicle, speeds=speeds, conf=conf,
+                          storage=args.storage)
     table: dict[str, Any] = {'format': FORMAT, 'source': 'simulation',
                              'model_version': MODEL_VERSION, 'line': line.name,
                              'vehicle': vehicle.name, 'segments': rows}
     if args.out:
         Path(args.out).write_text(json.dumps(table, indent=1) + '\n', encoding='utf-8')
     if args.json:
-        print(json.dumps(table, indent=2))
+        print(json.dumps(dict(table, bags=[str(b) for b in bags]), indent=2))
     else:
         print(f'{line.name} / {vehicle.name} ({MODEL_VERSION})')
         print(f'  {"segment":<8} {"km/h":>6} {"W_z mean":>9} {"std":>6} {"seeds":>5}')
         for r in rows:
             print(f'  {r["segment_id"]:<8} {r["speed_kmh"]:>6g} {r["wz_mean"]:>9.3f} '
                   f'{r["wz_std"]:>6.3f} {r["seeds"]:>5}')
+        for b in bags:
+            print(f'wrote {b}')
     return 0

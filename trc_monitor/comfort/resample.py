@@ -162,8 +162,10 @@ class UniformResampler:
     """Streaming counterpart of :func:`resample_uniform`.
 
     Samples may arrive jittered and out of order by up to ``reorder_s``: they are held that long
-    (measured on the stamps, never on a clock) and sorted. A sample older than one already used
-    is dropped and counted in ``counters.late``; a repeated stamp in ``counters.duplicate``.
+    (measured on the stamps, never on a clock) and sorted. A sample stamped more than
+    ``reorder_s`` before one that arrived earlier is dropped and counted in ``counters.late``
+    (so the grid is the same however the samples are batched); a repeated stamp is counted in
+    ``counters.duplicate``.
     Memory is bounded by the samples of ``reorder_s``.
     """
 
@@ -188,6 +190,17 @@ class UniformResampler:
             raise InputError(f't_ns shape {t.shape} and x shape {v.shape} must be equal')
         if t.size == 0:
             return []
+        # late: older by more than reorder_s than a stamp that arrived before it. Decided per
+        # sample in arrival order, so the result does not depend on how samples are batched.
+        reorder = round(self.settings.reorder_s * NS_PER_S)
+        seen = np.maximum.accumulate(np.r_[t[0] if self._newest is None else self._newest,
+                                           t[:-1]])
+        late = t < seen - reorder
+        if late.any():
+            self.counters.late += int(np.count_nonzero(late))
+            t, v = t[~late], v[~late]
+            if t.size == 0:
+                return []
         newest = int(t.max())
         self._newest = newest if self._newest is None else max(self._newest, newest)
         pt = np.concatenate((self._pend_t, t))

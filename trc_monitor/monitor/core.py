@@ -175,6 +175,25 @@ class MonitorCore:
             self._traverses(self._segacc.push_position(fix.t_ns, fix.chainage_m), out)
         return out
 
+    def push_odometry_many(self, t_ns: ArrayLike, *, speed_mps: ArrayLike,
+                           pose_x_m: ArrayLike) -> MonitorOutput:
+        """Several odometry samples at once: the same as :meth:`push_odometry` for each."""
+        t = np.atleast_1d(as_stamps(t_ns, 'odom t_ns'))
+        v = np.atleast_1d(np.asarray(speed_mps, dtype=np.float64))
+        x = np.atleast_1d(np.asarray(pose_x_m, dtype=np.float64))
+        if not t.shape == v.shape == x.shape:
+            raise InputError(f'odom t_ns {t.shape}, speed_mps {v.shape} and pose_x_m '
+                             f'{x.shape} must have one shape')
+        self.odom_samples += int(t.size)
+        fixes = [self._pos.push(tk, speed_mps=vk, pose_x_m=xk)
+                 for tk, vk, xk in zip(t.tolist(), v.tolist(), x.tolist())]
+        kept = [f for f in fixes if f is not None]
+        out = MonitorOutput()
+        if kept:
+            self._traverses(self._segacc.push_position([f.t_ns for f in kept],
+                                                       [f.chainage_m for f in kept]), out)
+        return out
+
     def finish(self) -> MonitorOutput:
         """End of the stream (replay, or a node shutting down): flush what is held."""
         out = MonitorOutput()
@@ -232,6 +251,15 @@ class MonitorCore:
                 out.alerts += self.alerts.traverse(t_ns=t.t_end_ns, segment_id=t.segment_id,
                                                    wz_measured=t.wz, wz_predicted=pred.wz)
 
+    def counters(self) -> dict[str, int]:
+        """What was counted instead of used: the sample and message tallies."""
+        c = self._vres.counters
+        return {'imu_samples': self.imu_samples, 'odom_samples': self.odom_samples,
+                'late_samples': c.late, 'duplicate_samples': c.duplicate,
+                'grid_restarts': c.restarts, 'nonfinite_samples': self.nonfinite,
+                'samples_without_position': self._segacc.no_position,
+                'rejected_odometry': self._pos.rejected}
+
     # -- diagnostics (the receiver's clock comes in as now_ns) ---------------------------------
     def note_receipt(self, kind: str, now_ns: int, count: int = 1) -> None:
         """Record that ``count`` messages of ``kind`` ('imu' or 'odom') arrived at ``now_ns``."""
@@ -265,16 +293,11 @@ class MonitorCore:
             msg = '; '.join(a.text for a in self.alerts.active.values())
         li = self.last_index
         wz = li.vertical.wz if li is not None else None
-        c = self._vres.counters
         values = (
             ('imu_rate_hz', f'{rates["imu"]:.1f}'), ('odom_rate_hz', f'{rates["odom"]:.1f}'),
             ('wz_vertical', 'n/a' if wz is None else f'{wz:.3f}'),
             ('segment_id', li.segment_id if li is not None else ''),
-            ('imu_samples', str(self.imu_samples)), ('odom_samples', str(self.odom_samples)),
-            ('late_samples', str(c.late)), ('duplicate_samples', str(c.duplicate)),
-            ('grid_restarts', str(c.restarts)), ('nonfinite_samples', str(self.nonfinite)),
-            ('samples_without_position', str(self._segacc.no_position)),
-            ('rejected_odometry', str(self._pos.rejected)),
+        ) + tuple((k, str(v)) for k, v in self.counters().items()) + (
             ('active_alerts', str(len(self.alerts.active))),
         )
         return DiagnosticReport(level=level, message=msg, values=values)

@@ -16,6 +16,7 @@ from trc_monitor.prediction.table import PredictionTable, SpeedCurve
 SOURCE_NONE, SOURCE_PAPER_MODEL, SOURCE_TABLE, SOURCE_SIMULATION = 0, 1, 2, 3
 SOURCE_CODES = {'paper_model': SOURCE_PAPER_MODEL, 'table': SOURCE_TABLE,
                 'simulation': SOURCE_SIMULATION}
+SOURCE_NAMES = {code: name for name, code in SOURCE_CODES.items()}
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -27,11 +27,10 @@ from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort, Seg
 from trc_monitor.errors import TrcError
 from trc_monitor.io.imu_cdr import decode_imu
 from trc_monitor.monitor.core import MonitorCore, MonitorOutput
-from trc_monitor.monitor.predictions import SOURCE_CODES, PredictionStore
-from trc_monitor.prediction.table import read_prediction_table
+from trc_monitor.monitor.predictions import SOURCE_CODES
 from trc_monitor.resources import comfort_defaults
 from trc_monitor.ros import convert
-from trc_monitor.ros.params import PARAMETERS, MonitorConfig, build_config
+from trc_monitor.ros.params import PARAMETERS, build_config, make_store
 from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
 
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -45,15 +44,6 @@ RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 MSG_SOURCE = {SegmentPrediction.SOURCE_PAPER_MODEL: 'paper_model',
               SegmentPrediction.SOURCE_TABLE: 'table',
               SegmentPrediction.SOURCE_SIMULATION: 'simulation'}
-
-
-def make_store(cfg: MonitorConfig) -> PredictionStore:
-    store = PredictionStore(cfg.line)
-    if cfg.prediction_source == 'paper_model' and cfg.vehicle is not None:
-        store.use_paper_model(cfg.vehicle)
-    elif cfg.prediction_source == 'table':
-        store.load_table(read_prediction_table(cfg.prediction_table))
-    return store
 
 
 class ComfortMonitor(Node):

@@ -20,6 +20,8 @@ from trc_monitor.monitor.alerts import AlertSettings
 from trc_monitor.monitor.axes import AxisMap
 from trc_monitor.monitor.core import MonitorSettings
 from trc_monitor.monitor.position import PositionSettings
+from trc_monitor.monitor.predictions import PredictionStore
+from trc_monitor.prediction.table import read_prediction_table
 from trc_monitor.resources import comfort_defaults
 
 PREDICTION_SOURCES = ('paper_model', 'table', 'none')
@@ -144,3 +146,13 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
         diagnostics_period_s=positive('diagnostics_period_s', p['diagnostics_period_s']),
         imu_batch=_int('imu_batch', p['imu_batch'], 1), raw_imu=_bool('raw_imu', p['raw_imu']),
         executor=choice('executor', p['executor'], ('events', 'single')))
+
+
+def make_store(cfg: MonitorConfig) -> PredictionStore:
+    """The prediction store ``cfg`` asks for: the paper model, a table, or none."""
+    store = PredictionStore(cfg.line)
+    if cfg.prediction_source == 'paper_model' and cfg.vehicle is not None:
+        store.use_paper_model(cfg.vehicle)
+    elif cfg.prediction_source == 'table':
+        store.load_table(read_prediction_table(cfg.prediction_table))
+    return store

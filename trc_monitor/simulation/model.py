@@ -27,7 +27,7 @@ from trc_monitor.errors import CatalogError, InputError
 from trc_monitor.resources import config_path
 from trc_monitor.simulation.irregularity import Profile, random_profile
 from trc_monitor.simulation.ring import simulate_ring
-from trc_monitor.simulation.solver import SimSettings, hertz_constant, simulate
+from trc_monitor.simulation.solver import SimResult, SimSettings, hertz_constant, simulate
 from trc_monitor.simulation.track import TrackModel
 from trc_monitor.simulation.vehicle import SideVehicle
 
@@ -205,3 +205,45 @@ def simulate_line(*, line: Line, vehicle: Vehicle, speeds_kmh: list[float], seed
     if progress is not None:
         progress(total, total, 'done')
     return rows
+
+
+@dataclass(frozen=True, kw_only=True)
+class LineRun:
+    """One continuous run over a whole line: the histories, and where the run started."""
+
+    result: SimResult
+    start_chainage_m: float          # line chainage of result.chainage_m == 0
+    speed_kmh: float
+    seed: int
+
+
+def simulate_run(*, line: Line, vehicle: Vehicle, speed_kmh: float, seed: int,
+                 conf: SimConfig) -> LineRun:
+    """The vehicle over the whole line in one run (for synthetic recordings).
+
+    The rails are the realisation :func:`simulate_segment` uses for the same ``(line, seed)``,
+    so a recording and the per-segment predictions see the same track. One run has one track
+    model and one profile, so every segment must have the same track system and severity
+    class; a line that mixes them is refused with the first segment that differs.
+    """
+    first = line.segments[0]
+    for s in line.segments[1:]:
+        if s.track.name != first.track.name or s.severity.name != first.severity.name:
+            raise InputError(f'segment {s.segment_id} of {line.name} has track '
+                             f'{s.track.name}/{s.severity.name}, not {first.track.name}/'
+                             f'{first.severity.name}: one run needs one track and severity')
+    v = speed_kmh / 3.6
+    if not (math.isfinite(v) and v > 0):
+        raise InputError(f'{speed_kmh=!r} must be > 0')
+    st = sim_settings(conf, v)
+    sv = side_vehicle(vehicle, conf)
+    span = float(sv.wheel_offsets_m.max())
+    sev = first.severity.name
+    length = line.end_m - line.start_m
+    full = random_profile(length_m=length + st.settle_m + span + 1.0, severity=sev,
+                          seed=_seed(line.name, sev, seed))
+    # the same realisation as simulate_segment: profile x = 0 is line.start_m - settle_m
+    res = simulate_ring(track=track_model(first.track, conf), vehicle=sv, profile=full,
+                        length_m=length, settings=st, ring_gap_m=conf.settings['ring_gap_m'])
+    return LineRun(result=res, start_chainage_m=line.start_m - st.settle_m,
+                   speed_kmh=speed_kmh, seed=seed)

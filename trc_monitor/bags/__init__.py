@@ -1,0 +1,1 @@
+"""rosbag2 recordings: bulk reading, replay through the monitor core, writing."""

@@ -1,0 +1,152 @@
+"""Bulk decoding of fixed-layout CDR messages: many ``sensor_msgs/Imu`` or ``nav_msgs/Odometry``.
+
+The serialized messages of one topic lie in one byte buffer; ``offsets`` and ``lengths`` say where
+each one is. A compiled loop (numba) reads the few fields the monitor needs straight from the
+bytes, so no message object is built. The layouts (plain CDR, XCDR1; alignment counted from the
+first byte after the 4-byte encapsulation header) are:
+
+``sensor_msgs/Imu``
+    stamp (int32 sec, uint32 nanosec), frame_id (uint32 length with NUL, bytes), then, aligned to
+    8, orientation (4 float64), its covariance (9), angular_velocity (3), its covariance (9),
+    linear_acceleration (3) at +200 and its covariance (9): 296 bytes of doubles.
+``nav_msgs/Odometry``
+    stamp, frame_id, child_frame_id (aligned to 4), then, aligned to 8, pose.position (3 float64),
+    orientation (4), covariance (36), twist.linear (3) at +344, angular (3) and covariance (36):
+    680 bytes of doubles.
+
+Only the strings move the doubles. Either byte order is read (encapsulation 0x0001 little
+endian, 0x0000 big endian). A message that is too short, or of another encapsulation, is not
+guessed at: its ``status`` is non-zero (:data:`STATUS_TEXT`) and its values are NaN, and the caller
+reports and drops it. :func:`trc_monitor.io.imu_cdr.decode_imu` is the one-message version the
+live node uses; the tests check both against rosbags' general deserializer.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from trc_monitor.errors import InputError
+
+OK, SHORT, ENCAPSULATION = 0, 1, 2
+STATUS_TEXT = {SHORT: 'ends before the fields read', ENCAPSULATION: 'not plain CDR'}
+IMU_ACCEL = 200
+ODOM_TWIST = 344
+IMU_DOUBLES = 296
+ODOM_DOUBLES = 680
+
+
+@numba.njit(cache=True, inline='always')
+def _u32(buf: NDArray[np.uint8], p: int, little: bool) -> int:
+    if little:
+        return int(np.int64(buf[p]) | (np.int64(buf[p + 1]) << 8)
+                   | (np.int64(buf[p + 2]) << 16) | (np.int64(buf[p + 3]) << 24))
+    return int(np.int64(buf[p + 3]) | (np.int64(buf[p + 2]) << 8)
+               | (np.int64(buf[p + 1]) << 16) | (np.int64(buf[p]) << 24))
+
+
+@numba.njit(cache=True, inline='always')
+def _f64(buf: NDArray[np.uint8], p: int, little: bool) -> float:
+    tmp = np.empty(8, dtype=np.uint8)
+    for i in range(8):
+        tmp[i] = buf[p + i] if little else buf[p + 7 - i]
+    return tmp.view(np.float64)[0]
+
+
+@numba.njit(cache=True)
+def _header(buf: NDArray[np.uint8], o: int, n: int) -> tuple[int, bool, int, int]:
+    """(status, little, stamp_ns, position after frame_id relative to the data start)."""
+    if n < 16:
+        return SHORT, True, 0, 0
+    if buf[o] != 0 or buf[o + 1] > 1:
+        return ENCAPSULATION, True, 0, 0
+    little = buf[o + 1] == 1
+    sec = _u32(buf, o + 4, little)
+    if sec >= 2 ** 31:
+        sec -= 2 ** 32
+    nsec = _u32(buf, o + 8, little)
+    flen = _u32(buf, o + 12, little)
+    return OK, little, sec * 1_000_000_000 + nsec, 12 + flen
+
+
+@numba.njit(cache=True)
+def _imu_loop(buf: NDArray[np.uint8], offs: NDArray[np.int64], lens: NDArray[np.int64],
+              stamp: NDArray[np.int64], acc: NDArray[np.float64],
+              status: NDArray[np.int8]) -> None:
+    for k in range(offs.size):
+        o, n = offs[k], lens[k]
+        st, little, t, p = _header(buf, o, n)
+        if st == OK:
+            start = 4 + ((p + 7) // 8) * 8
+            if start + IMU_DOUBLES > n:
+                st = SHORT
+            else:
+                q = o + start + IMU_ACCEL
+                stamp[k] = t
+                acc[k, 0] = _f64(buf, q, little)
+                acc[k, 1] = _f64(buf, q + 8, little)
+                acc[k, 2] = _f64(buf, q + 16, little)
+        if st != OK:
+            stamp[k] = 0
+            acc[k, :] = np.nan
+        status[k] = st
+
+
+@numba.njit(cache=True)
+def _odom_loop(buf: NDArray[np.uint8], offs: NDArray[np.int64], lens: NDArray[np.int64],
+               stamp: NDArray[np.int64], out: NDArray[np.float64],
+               status: NDArray[np.int8]) -> None:
+    for k in range(offs.size):
+        o, n = offs[k], lens[k]
+        st, little, t, p = _header(buf, o, n)
+        if st == OK:
+            p = ((p + 3) // 4) * 4                   # child_frame_id's length is a uint32
+            if 4 + p + 4 > n:
+                st = SHORT
+            else:
+                p += 4 + _u32(buf, o + 4 + p, little)
+                start = 4 + ((p + 7) // 8) * 8
+                if start + ODOM_DOUBLES > n:
+                    st = SHORT
+                else:
+                    stamp[k] = t
+                    out[k, 0] = _f64(buf, o + start, little)               # pose x
+                    out[k, 1] = _f64(buf, o + start + ODOM_TWIST, little)  # twist linear x
+        if st != OK:
+            stamp[k] = 0
+            out[k, :] = np.nan
+        status[k] = st
+
+
+def _check(buf: NDArray[np.uint8], offs: NDArray[np.int64], lens: NDArray[np.int64]) -> None:
+    if offs.shape != lens.shape:
+        raise InputError(f'offsets shape {offs.shape} != lengths shape {lens.shape}')
+    if offs.size and (offs.min() < 0 or (offs + lens).max() > buf.size or lens.min() < 0):
+        raise InputError(f'a message lies outside the {buf.size}-byte buffer')
+
+
+def decode_imu_bulk(buf: NDArray[np.uint8], offsets: NDArray[np.int64],
+                    lengths: NDArray[np.int64]
+                    ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int8]]:
+    """Header stamps (ns), linear accelerations (n, 3) in m/s^2 and a status per message."""
+    offs, lens = np.asarray(offsets, np.int64), np.asarray(lengths, np.int64)
+    _check(buf, offs, lens)
+    stamp = np.empty(offs.size, np.int64)
+    acc = np.empty((offs.size, 3))
+    status = np.empty(offs.size, np.int8)
+    _imu_loop(buf, offs, lens, stamp, acc, status)
+    return stamp, acc, status
+
+
+def decode_odometry_bulk(buf: NDArray[np.uint8], offsets: NDArray[np.int64],
+                         lengths: NDArray[np.int64]
+                         ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64],
+                                    NDArray[np.int8]]:
+    """Header stamps (ns), pose.position.x (m), twist.linear.x (m/s) and a status per message."""
+    offs, lens = np.asarray(offsets, np.int64), np.asarray(lengths, np.int64)
+    _check(buf, offs, lens)
+    stamp = np.empty(offs.size, np.int64)
+    out = np.empty((offs.size, 2))
+    status = np.empty(offs.size, np.int8)
+    _odom_loop(buf, offs, lens, stamp, out, status)
+    return stamp, out[:, 0].copy(), out[:, 1].copy(), status

@@ -1,0 +1,300 @@
+"""Open a rosbag2 recording (sqlite3 or MCAP), choose its topics, stream decoded blocks.
+
+A bag is a folder with ``metadata.yaml`` and its storage files, or one ``.mcap`` / ``.db3`` file.
+Without ``metadata.yaml`` the topics are read from the storage itself (MCAP schema and channel
+records; the sqlite3 ``topics`` table) and the report says so. Two decoders give the same arrays:
+
+``'fast'``
+    Bulk: raw records in large blocks (an MCAP chunk, 65536 sqlite3 rows) decoded by the compiled
+    fixed-layout loops of :mod:`trc_monitor.bags.cdr`. This is the default.
+``'rosbags'``
+    The general path: rosbags' :class:`~rosbags.highlevel.AnyReader` deserializes each message.
+    It also serves the layouts the fast path does not read (per-message or whole-file
+    compression), and the tests check the fast path against it.
+"""
+from __future__ import annotations
+
+import sqlite3
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from trc_monitor._validate import choice
+from trc_monitor.bags.cdr import STATUS_TEXT, decode_imu_bulk, decode_odometry_bulk
+from trc_monitor.bags.mcap_scan import McapScanner
+from trc_monitor.bags.records import (
+    ImuArrays,
+    OdomArrays,
+    RawBlock,
+    ReadReport,
+    TopicInfo,
+)
+from trc_monitor.errors import BagError
+
+DECODERS = ('fast', 'rosbags')
+SQLITE_ROWS = 65536
+IMU, ODOM = 0, 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class BagInfo:
+    path: Path
+    storage: str                      # 'mcap' or 'sqlite3'
+    files: tuple[Path, ...]
+    topics: tuple[TopicInfo, ...]
+    custom: dict[str, str] = field(default_factory=dict)
+    compression_mode: str = ''
+    has_metadata: bool = True
+    notes: tuple[str, ...] = ()
+
+    def topic(self, name: str) -> TopicInfo | None:
+        return next((t for t in self.topics if t.name == name), None)
+
+    def listing(self) -> str:
+        return ', '.join(f'{t.name} ({t.msgtype}' + ('' if t.count is None else f', {t.count}')
+                         + ')' for t in self.topics) or 'none'
+
+
+def _storage_of(p: Path) -> str:
+    if p.suffix == '.mcap':
+        return 'mcap'
+    if p.suffix == '.db3':
+        return 'sqlite3'
+    raise BagError(f'{p}: not a bag file (.mcap or .db3)')
+
+
+def _metadata(path: Path) -> dict[str, Any]:
+    try:
+        data = yaml.safe_load((path / 'metadata.yaml').read_text(encoding='utf-8'))
+        info = data['rosbag2_bagfile_information']
+        if not isinstance(info, dict):
+            raise TypeError('rosbag2_bagfile_information is not a mapping')
+        return info
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as err:
+        raise BagError(f'{path / "metadata.yaml"}: not a rosbag2 metadata file: {err}') from err
+
+
+def _sqlite_topics(f: Path) -> list[TopicInfo]:
+    try:
+        con = sqlite3.connect(f'file:{f}?mode=ro', uri=True)
+        try:
+            rows = con.execute('SELECT t.name, t.type, t.serialization_format, '
+                               '(SELECT COUNT(*) FROM messages m WHERE m.topic_id = t.id) '
+                               'FROM topics t ORDER BY t.id').fetchall()
+        finally:
+            con.close()
+    except sqlite3.Error as err:
+        raise BagError(f'{f}: not a readable rosbag2 sqlite3 file: {err}') from err
+    return [TopicInfo(name=n, msgtype=t, encoding=e, count=c) for n, t, e, c in rows]
+
+
+def open_bag(path: str | Path) -> BagInfo:
+    """What a bag holds: storage, files, topics (with counts when known), custom metadata."""
+    p = Path(path)
+    if not p.exists():
+        raise BagError(f'{p}: no such bag (a folder with metadata.yaml, or a .mcap/.db3 file)')
+    files: tuple[Path, ...]
+    if p.is_file():
+        files = (p,)
+        storage = _storage_of(p)
+        meta = None
+        notes: tuple[str, ...] = ()
+    elif (p / 'metadata.yaml').is_file():
+        meta = _metadata(p)
+        storage = str(meta.get('storage_identifier', ''))
+        files = tuple(p / f for f in meta.get('relative_file_paths', []))
+        missing = [f for f in files if not f.is_file()]
+        if missing or not files:
+            raise BagError(f'{p}: metadata.yaml lists {len(files)} files, '
+                           + (f'missing {missing[0].name}' if missing else 'none'))
+        notes = ()
+    else:
+        files = tuple(sorted(p.glob('*.mcap')) + sorted(p.glob('*.db3')))
+        if not files:
+            raise BagError(f'{p}: no metadata.yaml and no .mcap or .db3 file in the folder')
+        storage = _storage_of(files[0])
+        files = tuple(f for f in files if _storage_of(f) == storage)
+        meta = None
+        notes = (f'{p.name}: no metadata.yaml; topics read from the {storage} files',)
+    if storage not in ('mcap', 'sqlite3'):
+        raise BagError(f'{p}: storage {storage!r} is not supported (sqlite3, mcap)')
+    custom: dict[str, str] = {}
+    mode = ''
+    if meta is not None:
+        topics = tuple(
+            TopicInfo(name=str(t['topic_metadata']['name']),
+                      msgtype=str(t['topic_metadata']['type']),
+                      encoding=str(t['topic_metadata'].get('serialization_format', 'cdr')),
+                      count=int(t.get('message_count', 0)))
+            for t in meta.get('topics_with_message_count', []))
+        custom = {str(k): str(v) for k, v in (meta.get('custom_data') or {}).items()}
+        mode = str(meta.get('compression_mode', '') or '')
+    elif storage == 'sqlite3':
+        topics = tuple(_sqlite_topics(files[0]))
+    else:
+        scan = McapScanner(files[0], ReadReport())
+        scan.scan_channels()
+        topics = tuple(scan.topics())
+    return BagInfo(path=p, storage=storage, files=files, topics=topics, custom=custom,
+                   compression_mode=mode.lower(), has_metadata=meta is not None, notes=notes)
+
+
+def choose_topic(info: BagInfo, wanted: str | None, msgtype: str, what: str) -> str:
+    """The topic named, checked for its type, or the one topic of ``msgtype``."""
+    if wanted:
+        t = info.topic(wanted)
+        if t is None:
+            raise BagError(f'{info.path}: no {what} topic {wanted!r}; the bag has: '
+                           f'{info.listing()}')
+        if t.msgtype != msgtype:
+            raise BagError(f'{info.path}: topic {wanted!r} is {t.msgtype}, not {msgtype}')
+        return wanted
+    found = [t.name for t in info.topics if t.msgtype == msgtype]
+    if not found:
+        raise BagError(f'{info.path}: no {msgtype} topic for the {what}; the bag has: '
+                       f'{info.listing()}')
+    if len(found) > 1:
+        raise BagError(f'{info.path}: several {msgtype} topics ({", ".join(found)}); name '
+                       f'the {what} topic')
+    return found[0]
+
+
+# -- the fast decoder ------------------------------------------------------------------------
+def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Iterator[RawBlock]:
+    try:
+        con = sqlite3.connect(f'file:{f}?mode=ro', uri=True)
+    except sqlite3.Error as err:
+        raise BagError(f'{f}: cannot open: {err}') from err
+    try:
+        ids = dict(con.execute('SELECT name, id FROM topics').fetchall())
+        want = {ids[name]: s for name, s in topics.items() if name in ids}
+        if not want:
+            return
+        marks = ','.join('?' * len(want))
+        cur = con.execute(f'SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN '
+                          f'({marks}) ORDER BY timestamp, id', list(want))
+        read = 0
+        while True:
+            try:
+                rows = cur.fetchmany(SQLITE_ROWS)
+            except sqlite3.DatabaseError as err:
+                report.problem(f'{f.name}: unreadable after {read} messages ({err}); read up '
+                               'to there', stopped_at=read)
+                return
+            if not rows:
+                return
+            read += len(rows)
+            tid, log, data = zip(*rows)
+            lens = np.fromiter(map(len, data), np.int64, len(rows))
+            offs = np.zeros(len(rows), np.int64)
+            np.cumsum(lens[:-1], out=offs[1:])
+            stream = np.array([want[t] for t in tid], np.int64)
+            yield RawBlock(stream=stream, log_ns=np.array(log, np.int64),
+                           buf=np.frombuffer(b''.join(data), np.uint8), offsets=offs,
+                           lengths=lens)
+    except sqlite3.DatabaseError as err:
+        raise BagError(f'{f}: not a readable rosbag2 sqlite3 file: {err}') from err
+    finally:
+        con.close()
+
+
+def _decode(block: RawBlock, names: tuple[str, str],
+            report: ReadReport) -> tuple[ImuArrays, OdomArrays]:
+    arrays: list[Any] = []
+    for s, decode in ((IMU, decode_imu_bulk), (ODOM, decode_odometry_bulk)):
+        sel = block.stream == s
+        out = decode(block.buf, block.offsets[sel], block.lengths[sel])
+        status, log = out[-1], block.log_ns[sel]
+        bad = status != 0
+        if bad.any():
+            codes = sorted({int(c) for c in status[bad]})
+            report.problem(f'{names[s]}: {int(bad.sum())} messages dropped ('
+                           + ', '.join(STATUS_TEXT[c] for c in codes) + ')')
+            report.count(report.bad_messages, names[s], int(bad.sum()))
+        keep = ~bad
+        arrays.append((log[keep],) + tuple(a[keep] for a in out[:-1]))
+    (il, ist, iacc), (ol, ost, ox, ov) = arrays
+    return (ImuArrays(log_ns=il, stamp_ns=ist, accel_mps2=iacc),
+            OdomArrays(log_ns=ol, stamp_ns=ost, pose_x_m=ox, speed_mps=ov))
+
+
+def _fast(info: BagInfo, names: tuple[str, str],
+          report: ReadReport) -> Iterator[tuple[ImuArrays, OdomArrays]]:
+    topics = {names[0]: IMU, names[1]: ODOM}
+    for f in info.files:
+        if info.storage == 'mcap':
+            blocks: Iterator[RawBlock] = McapScanner(f, report).blocks(topics)
+        else:
+            blocks = _sqlite_blocks(f, topics, report)
+        for b in blocks:
+            yield _decode(b, names, report)
+
+
+# -- the general decoder (rosbags) -----------------------------------------------------------
+def _general(info: BagInfo, names: tuple[str, str],
+             report: ReadReport) -> Iterator[tuple[ImuArrays, OdomArrays]]:
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    if not info.has_metadata and info.path.is_dir():
+        raise BagError(f'{info.path}: the rosbags decoder needs metadata.yaml; use the fast one')
+    src = [info.path] if info.path.is_dir() else list(info.files)
+    try:
+        with AnyReader(src) as reader:
+            conns = [c for c in reader.connections if c.topic in names]
+            rows: tuple[list[Any], list[Any]] = ([], [])
+            for conn, log, raw in reader.messages(connections=conns):
+                s = names.index(conn.topic)
+                try:
+                    m: Any = reader.deserialize(raw, conn.msgtype)
+                except Exception as err:  # rosbags raises several kinds on bad bytes
+                    report.problem(f'{conn.topic}: message at {log} ns dropped ({err})')
+                    report.count(report.bad_messages, conn.topic, 1)
+                    continue
+                st = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                if s == IMU:
+                    a = m.linear_acceleration
+                    rows[0].append((log, st, a.x, a.y, a.z))
+                else:
+                    rows[1].append((log, st, m.pose.pose.position.x, m.twist.twist.linear.x))
+                if len(rows[0]) + len(rows[1]) >= SQLITE_ROWS:
+                    yield _arrays(rows)
+                    rows = ([], [])
+            yield _arrays(rows)
+    except AnyReaderError as err:
+        raise BagError(f'{info.path}: rosbags cannot read it: {err}') from err
+
+
+def _arrays(rows: tuple[list[Any], list[Any]]) -> tuple[ImuArrays, OdomArrays]:
+    i = np.array(rows[0], dtype=object).reshape(-1, 5)
+    o = np.array(rows[1], dtype=object).reshape(-1, 4)
+    return (ImuArrays(log_ns=i[:, 0].astype(np.int64), stamp_ns=i[:, 1].astype(np.int64),
+                      accel_mps2=i[:, 2:].astype(np.float64)),
+            OdomArrays(log_ns=o[:, 0].astype(np.int64), stamp_ns=o[:, 1].astype(np.int64),
+                       pose_x_m=o[:, 2].astype(np.float64),
+                       speed_mps=o[:, 3].astype(np.float64)))
+
+
+def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: str = 'fast',
+                 report: ReadReport) -> Iterator[tuple[ImuArrays, OdomArrays]]:
+    """Decoded IMU and odometry, block by block in file order; problems go to ``report``."""
+    choice('decoder', decoder, DECODERS)
+    names = (imu_topic, odom_topic)
+    if decoder == 'fast' and info.compression_mode in ('message', 'file'):
+        report.problem(f'{info.path.name}: compression_mode {info.compression_mode!r}; read with '
+                       'the general (rosbags) decoder')
+        decoder = 'rosbags'
+    gen = _fast(info, names, report) if decoder == 'fast' else _general(info, names, report)
+    last: dict[str, int | None] = {imu_topic: None, odom_topic: None}
+    for imu, odom in gen:
+        for name, arr in ((imu_topic, imu), (odom_topic, odom)):
+            n = int(arr.log_ns.size)
+            report.count(report.messages, name, n)
+            if n:
+                prev = last[name]
+                lt = arr.log_ns if prev is None else np.r_[prev, arr.log_ns]
+                report.count(report.log_backwards, name, int(np.count_nonzero(np.diff(lt) < 0)))
+                last[name] = arr.log_ns[-1]
+        yield imu, odom

@@ -1,0 +1,107 @@
+"""``trc replay BAG``: a recorded bag through the monitor core, at full speed, without ROS.
+
+The monitor settings are those of ``comfort_monitor``: its defaults, then the bag's own
+``trc_monitor.*`` custom metadata (line, vehicle, axis mapping, chainage origin), then
+``--params`` (the node's ROS parameter file), then the options given here. Topics are found by
+type when not named. The report has one line per segment traverse: measured and predicted W_z,
+deviation, speed and status, then the alerts raised and anything reading the bag met.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from trc_monitor.bags.reader import DECODERS, BagInfo, choose_topic, open_bag
+from trc_monitor.bags.records import CUSTOM_PARAMETERS, IMU_TYPE, ODOM_TYPE
+from trc_monitor.bags.replay import replay
+from trc_monitor.bags.report import replay_json, segments_csv, text_report
+from trc_monitor.errors import InputError
+from trc_monitor.resources import load_yaml
+from trc_monitor.ros.params import PARAMETERS, build_config, make_store
+
+NODE = 'comfort_monitor'
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('replay', help='a rosbag2 bag through the monitor: per-segment report',
+                       description=__doc__)
+    p.add_argument('bag', help='bag folder, or one .mcap / .db3 file')
+    p.add_argument('--line', help='line of config/lines.yaml (default: the bag metadata, '
+                   'else isfahan_line1)')
+    p.add_argument('--vehicle', help='vehicle of config/vehicles.yaml (paper model)')
+    p.add_argument('--imu-topic', help='sensor_msgs/Imu topic (default: the one Imu topic)')
+    p.add_argument('--odom-topic', help='nav_msgs/Odometry topic (default: the one Odometry '
+                   'topic)')
+    p.add_argument('--params', metavar='YAML', help="comfort_monitor's ROS parameter file")
+    p.add_argument('--prediction-table', metavar='TABLE', help='use this prediction table '
+                   '(from trc simulate) instead of the paper model')
+    p.add_argument('--vertical-axis', help='signed sensor axis pointing up (+x ... -z)')
+    p.add_argument('--lateral-axis', help="signed sensor axis pointing left, or 'none'")
+    p.add_argument('--decoder', choices=DECODERS, default='fast',
+                   help='fast (bulk, default) or rosbags (per message)')
+    out = p.add_mutually_exclusive_group()
+    out.add_argument('--json', action='store_true', help='print the report as JSON')
+    out.add_argument('--csv', metavar='OUT', help='write the per-segment table as CSV')
+    p.add_argument('--plot', metavar='OUT.png', help='draw W_z along the chainage')
+
+
+def params_file(path: str) -> dict[str, Any]:
+    """The ``comfort_monitor.ros__parameters`` mapping of a ROS parameter file."""
+    data = load_yaml(Path(path))
+    try:
+        values = data[NODE]['ros__parameters']
+        if not isinstance(values, dict):
+            raise TypeError
+    except (KeyError, TypeError) as err:
+        raise InputError(f'--params {path!r}: no {NODE}: ros__parameters: mapping') from err
+    return dict(values)
+
+
+def bag_values(info: BagInfo) -> dict[str, Any]:
+    """Monitor parameters from the bag's ``trc_monitor.*`` custom metadata."""
+    out: dict[str, Any] = {}
+    for key, (name, kind) in CUSTOM_PARAMETERS.items():
+        if key in info.custom:
+            try:
+                out[name] = kind(info.custom[key])
+            except ValueError as err:
+                raise InputError(f'{info.path}: custom_data {key}={info.custom[key]!r} is not '
+                                 f'a {kind.__name__}') from err
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    info = open_bag(args.bag)
+    values = bag_values(info)
+    if args.params:
+        values.update(params_file(args.params))
+    for opt, name in (('line', 'line'), ('vehicle', 'vehicle'), ('vertical_axis',
+                      'vertical_axis'), ('lateral_axis', 'lateral_axis')):
+        if getattr(args, opt) is not None:
+            values[name] = getattr(args, opt)
+    if args.prediction_table:
+        values.update(prediction_source='table', prediction_table=args.prediction_table)
+    imu = choose_topic(info, args.imu_topic or (values.get('imu_topic') if args.params
+                                                else None), IMU_TYPE, 'IMU')
+    odom = choose_topic(info, args.odom_topic or (values.get('odom_topic') if args.params
+                                                  else None), ODOM_TYPE, 'odometry')
+    values.update(imu_topic=imu, odom_topic=odom)
+    cfg = build_config({k: v for k, v in values.items() if k in PARAMETERS})
+    res = replay(info, cfg, make_store(cfg), imu_topic=imu, odom_topic=odom,
+                 decoder=args.decoder)
+    if args.plot:
+        from trc_monitor.bags.plot import plot_replay
+        alerts = cfg.settings.alerts
+        plot_replay(res, args.plot, deviation_warn=alerts.deviation_warn, wz_warn=alerts.wz_warn)
+    if args.csv:
+        try:
+            Path(args.csv).write_text(segments_csv(res), encoding='utf-8')
+        except OSError as err:
+            raise InputError(f'--csv {args.csv!r}: cannot write: {err}') from err
+    if args.json:
+        print(json.dumps(replay_json(res), indent=1))
+    else:
+        print('\n'.join(text_report(res)))
+    return 0
