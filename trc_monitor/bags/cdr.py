@@ -71,24 +71,25 @@ def _header(buf: NDArray[np.uint8], o: int, n: int) -> tuple[int, bool, int, int
 
 @numba.njit(cache=True)
 def _imu_loop(buf: NDArray[np.uint8], offs: NDArray[np.int64], lens: NDArray[np.int64],
-              stamp: NDArray[np.int64], acc: NDArray[np.float64],
+              stamp: NDArray[np.int64], raw: NDArray[np.uint8], little: NDArray[np.bool_],
               status: NDArray[np.int8]) -> None:
+    """Stamps, and the 24 bytes of linear_acceleration (viewed as doubles after)."""
     for k in range(offs.size):
         o, n = offs[k], lens[k]
-        st, little, t, p = _header(buf, o, n)
+        st, lit, t, p = _header(buf, o, n)
+        start = 0
         if st == OK:
             start = 4 + ((p + 7) // 8) * 8
             if start + IMU_DOUBLES > n:
                 st = SHORT
-            else:
-                q = o + start + IMU_ACCEL
-                stamp[k] = t
-                acc[k, 0] = _f64(buf, q, little)
-                acc[k, 1] = _f64(buf, q + 8, little)
-                acc[k, 2] = _f64(buf, q + 16, little)
-        if st != OK:
+        if st == OK:
+            q = o + start + IMU_ACCEL
+            raw[k, :] = buf[q:q + 24]
+            stamp[k] = t
+        else:
+            raw[k, :] = 0
             stamp[k] = 0
-            acc[k, :] = np.nan
+        little[k] = lit
         status[k] = st
 
 
@@ -131,10 +132,14 @@ def decode_imu_bulk(buf: NDArray[np.uint8], offsets: NDArray[np.int64],
     """Header stamps (ns), linear accelerations (n, 3) in m/s^2 and a status per message."""
     offs, lens = np.asarray(offsets, np.int64), np.asarray(lengths, np.int64)
     _check(buf, offs, lens)
-    stamp = np.empty(offs.size, np.int64)
-    acc = np.empty((offs.size, 3))
-    status = np.empty(offs.size, np.int8)
-    _imu_loop(buf, offs, lens, stamp, acc, status)
+    n = offs.size
+    stamp, raw = np.empty(n, np.int64), np.empty((n, 24), np.uint8)
+    little, status = np.empty(n, np.bool_), np.empty(n, np.int8)
+    _imu_loop(buf, offs, lens, stamp, raw, little, status)
+    acc = raw.view('<f8').astype(np.float64)          # (n, 3): x, y, z
+    if not little.all():
+        acc[~little] = raw[~little].view('>f8')
+    acc[status != OK] = np.nan
     return stamp, acc, status
 
 

@@ -215,8 +215,10 @@ def _decode(block: RawBlock, names: tuple[str, str],
             report.problem(f'{names[s]}: {int(bad.sum())} messages dropped ('
                            + ', '.join(STATUS_TEXT[c] for c in codes) + ')')
             report.count(report.bad_messages, names[s], int(bad.sum()))
-        keep = ~bad
-        arrays.append((log[keep],) + tuple(a[keep] for a in out[:-1]))
+            keep = ~bad
+            arrays.append((log[keep],) + tuple(a[keep] for a in out[:-1]))
+        else:
+            arrays.append((log,) + tuple(out[:-1]))
     (il, ist, iacc), (ol, ost, ox, ov) = arrays
     return (ImuArrays(log_ns=il, stamp_ns=ist, accel_mps2=iacc),
             OdomArrays(log_ns=ol, stamp_ns=ost, pose_x_m=ox, speed_mps=ov))
@@ -294,7 +296,8 @@ def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: str
             report.count(report.messages, name, n)
             if n:
                 prev = last[name]
-                lt = arr.log_ns if prev is None else np.r_[prev, arr.log_ns]
-                report.count(report.log_backwards, name, int(np.count_nonzero(np.diff(lt) < 0)))
+                back = int(np.count_nonzero(arr.log_ns[1:] < arr.log_ns[:-1]))
+                back += int(prev is not None and arr.log_ns[0] < prev)
+                report.count(report.log_backwards, name, back)
                 last[name] = arr.log_ns[-1]
         yield imu, odom

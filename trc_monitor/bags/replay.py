@@ -4,8 +4,8 @@ The decoded streams are handed to the core in slices of ``slice_s`` of recorded 
 each slice the odometry first, then the IMU samples. The core's answers depend only on the
 stamps (a window takes the last position fix at or before its end; a grid sample waits for the
 fix after it), so this gives the numbers the live node gives when the same bag is played into it
-in log-time order, while the core is called a few times per second of data instead of once per
-message. A slice must stay well inside the core's 30 s position history; it is capped at 10 s.
+in log-time order, while the core is called once per 8 s of data instead of once per message.
+A slice must stay well inside the core's 30 s position history; it is capped at 10 s.
 """
 from __future__ import annotations
 
@@ -107,7 +107,7 @@ def slices(blocks: Iterator[tuple[ImuArrays, OdomArrays]], slice_ns: int
 
 
 def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_topic: str,
-           odom_topic: str, decoder: str = 'fast', slice_s: float = 2.0,
+           odom_topic: str, decoder: str = 'fast', slice_s: float = 8.0,
            keep_indices: bool = True) -> ReplayResult:
     """Run the monitor core over a bag; the per-window, per-segment and alert records."""
     if not 0 < slice_s <= MAX_SLICE_S:

@@ -7,7 +7,7 @@ from typing import Any
 
 from trc_monitor.bags.replay import ReplayResult
 from trc_monitor.monitor.alerts import Alert
-from trc_monitor.monitor.core import SegmentRecord
+from trc_monitor.monitor.core import IndexRecord, SegmentRecord
 from trc_monitor.monitor.predictions import SOURCE_NAMES
 
 SEGMENT_FIELDS = ('segment_id', 'chainage_start_m', 'chainage_end_m', 'wz_measured',
@@ -39,6 +39,16 @@ def segment_row(s: SegmentRecord) -> dict[str, Any]:
     }
 
 
+def window_row(w: IndexRecord) -> dict[str, Any]:
+    v, lat = w.vertical, w.lateral
+    return {'t_start_ns': w.t_start_ns, 't_end_ns': w.t_end_ns, 'wz_vertical': v.wz,
+            'valid': v.valid, 'reason': v.reason,
+            'wz_lateral': None if lat is None else lat.wz, 'speed_kmh': None if w.speed_mps
+            is None else w.speed_mps * 3.6, 'chainage_m': w.chainage_m,
+            'segment_id': w.segment_id,
+            'wz_predicted': None if w.prediction is None else w.prediction.wz}
+
+
 def alert_row(a: Alert) -> dict[str, Any]:
     return {'t_ns': a.t_ns, 'level': LEVELS.get(a.level, str(a.level)), 'reason': a.reason,
             'active': a.active, 'segment_id': a.segment_id, 'text': a.text, 'value': a.value,
@@ -62,8 +72,9 @@ def replay_json(res: ReplayResult) -> dict[str, Any]:
         'odom_topic': res.odom_topic, 'decoder': res.decoder,
         'segments': [segment_row(s) for s in res.segments],
         'alerts': [alert_row(a) for a in res.alerts],
-        'windows': {'count': len(res.indices), 'valid': len(valid),
-                    'wz_max': max(valid) if valid else None},
+        'windows': [window_row(w) for w in res.indices],
+        'window_summary': {'count': len(res.indices), 'valid': len(valid),
+                           'wz_max': max(valid) if valid else None},
         'counters': res.counters, 'messages': res.report.messages,
         'problems': res.report.problems, 'stopped_at': res.report.stopped_at,
     })

@@ -23,6 +23,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--clock-hz', type=float, default=100.0, help='/clock rate (100 Hz)')
     p.add_argument('--delay-s', type=float, default=1.0,
                    help='wait this long for subscribers before the first message (1 s)')
+    p.add_argument('--wait-for-subscribers', action='store_true',
+                   help='first wait (up to 30 s) until every played topic has a subscriber')
     p.set_defaults(command='play')
     r = sub.add_parser('record', help='record topics into an MCAP bag', description=__doc__)
     r.add_argument('out', help='new bag folder')
@@ -42,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
         from trc_monitor.ros import bag_player
         return bag_player.main(['trc'] + args.ros_args, bag=args.bag, topics=topics,
                                rate=args.rate, loop=args.loop, clock_hz=args.clock_hz,
-                               delay_s=args.delay_s)
+                               delay_s=args.delay_s, wait=args.wait_for_subscribers)
     if args.duration is not None:
         positive('--duration', args.duration)
     from trc_monitor.ros import bag_recorder

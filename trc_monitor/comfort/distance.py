@@ -176,8 +176,8 @@ class SegmentAccumulator:
         self.late_fixes += int((~keep).sum())
         if self._first_fix_ns is None and keep.any():
             self._first_fix_ns = int(t[keep][0])
-        self._fix_t = np.r_[self._fix_t, t[keep]]
-        self._fix_c = np.r_[self._fix_c, c[keep]]
+        self._fix_t = np.concatenate((self._fix_t, t[keep]))
+        self._fix_c = np.concatenate((self._fix_c, c[keep]))
         return self._drain(final=False)
 
     def consume_grid(self, chunks: list[GridChunk]) -> list[TraverseResult]:
@@ -243,7 +243,7 @@ class SegmentAccumulator:
         out: list[TraverseResult] = []
         self.no_position += int(np.count_nonzero(idx == UNKNOWN))
         cuts = np.flatnonzero(np.diff(idx)) + 1
-        for a, b in zip(np.r_[0, cuts], np.r_[cuts, idx.size]):
+        for a, b in zip([0] + cuts.tolist(), cuts.tolist() + [idx.size]):
             k = int(idx[a])
             run = self._run
             if run is not None and (run.piece != piece or run.idx != k):

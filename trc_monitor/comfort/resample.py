@@ -193,8 +193,8 @@ class UniformResampler:
         # late: older by more than reorder_s than a stamp that arrived before it. Decided per
         # sample in arrival order, so the result does not depend on how samples are batched.
         reorder = round(self.settings.reorder_s * NS_PER_S)
-        seen = np.maximum.accumulate(np.r_[t[0] if self._newest is None else self._newest,
-                                           t[:-1]])
+        head = np.array([t[0] if self._newest is None else self._newest], np.int64)
+        seen = np.maximum.accumulate(np.concatenate((head, t[:-1])))
         late = t < seen - reorder
         if late.any():
             self.counters.late += int(np.count_nonzero(late))

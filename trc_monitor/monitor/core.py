@@ -185,13 +185,10 @@ class MonitorCore:
             raise InputError(f'odom t_ns {t.shape}, speed_mps {v.shape} and pose_x_m '
                              f'{x.shape} must have one shape')
         self.odom_samples += int(t.size)
-        fixes = [self._pos.push(tk, speed_mps=vk, pose_x_m=xk)
-                 for tk, vk, xk in zip(t.tolist(), v.tolist(), x.tolist())]
-        kept = [f for f in fixes if f is not None]
+        ft, fc, _ = self._pos.push_many(t, v, x)
         out = MonitorOutput()
-        if kept:
-            self._traverses(self._segacc.push_position([f.t_ns for f in kept],
-                                                       [f.chainage_m for f in kept]), out)
+        if ft.size:
+            self._traverses(self._segacc.push_position(ft, fc), out)
         return out
 
     def finish(self) -> MonitorOutput:

@@ -8,8 +8,10 @@ forward component. Fixes come with integer-ns stamps; no clock is read.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
 
 from trc_monitor._validate import choice
 from trc_monitor.errors import InputError
@@ -40,37 +42,70 @@ class Fix:
 
 
 class PositionTracker:
-    """Turns odometry samples into chainage fixes and answers look-ups by stamp."""
+    """Turns odometry samples into chainage fixes and answers look-ups by stamp.
+
+    The fixes of the last ``history_s`` are kept as arrays, so a look-up is a binary search and
+    a batch of samples (:meth:`push_many`, the replay's path) costs one array operation.
+    """
 
     def __init__(self, settings: PositionSettings) -> None:
         self.settings = settings
-        self.fixes: deque[Fix] = deque()
+        self._t = np.empty(0, np.int64)
+        self._c = np.empty(0)
+        self._v = np.empty(0)
         self._s = 0.0
         self.rejected = 0      # non-finite or out-of-order odometry samples, counted
 
     def push(self, t_ns: int, *, speed_mps: float, pose_x_m: float) -> Fix | None:
         """Add one odometry sample; return its fix, or None when it was rejected (counted)."""
-        if not (math.isfinite(speed_mps) and math.isfinite(pose_x_m)):
-            self.rejected += 1
-            return None
-        if self.fixes and t_ns <= self.fixes[-1].t_ns:
-            self.rejected += 1
-            return None
+        t, c, v = self.push_many(np.array([t_ns], np.int64), np.array([speed_mps], float),
+                                 np.array([pose_x_m], float))
+        return Fix(int(t[0]), float(c[0]), float(v[0])) if t.size else None
+
+    def push_many(self, t_ns: NDArray[np.int64], speed_mps: NDArray[np.float64],
+                  pose_x_m: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+        """Add samples in arrival order; return the accepted fixes (t_ns, chainage_m, speed).
+
+        A sample is rejected (and counted) when a value is not finite or its stamp is not later
+        than every stamp accepted before it, exactly as one :meth:`push` after another.
+        """
         st = self.settings
-        v = abs(speed_mps)
+        ok = np.isfinite(speed_mps) & np.isfinite(pose_x_m)
+        last = int(self._t[-1]) if self._t.size else None
+        t = np.asarray(t_ns, np.int64)
+        if ok.any():
+            # later than everything accepted before: the running max of earlier accepted stamps
+            prev = np.where(ok, t, np.iinfo(np.int64).min)
+            first = np.array([np.iinfo(np.int64).min if last is None else last], np.int64)
+            before = np.maximum.accumulate(np.concatenate((first, prev[:-1])))
+            ok &= t > before
+        self.rejected += int(np.count_nonzero(~ok))
+        t, v = t[ok], np.abs(np.asarray(speed_mps, float)[ok])
         if st.source == 'pose_x':
-            s = pose_x_m
+            s = np.asarray(pose_x_m, float)[ok]
         else:
-            if self.fixes:
-                last = self.fixes[-1]
-                self._s += 0.5 * (v + last.speed_mps) * (t_ns - last.t_ns) * 1e-9
-            s = self._s
-        fix = Fix(t_ns, st.start_chainage_m + st.direction * s, v)
-        self.fixes.append(fix)
-        horizon = t_ns - int(st.history_s * 1e9)
-        while len(self.fixes) > 2 and self.fixes[1].t_ns < horizon:
-            self.fixes.popleft()
-        return fix
+            tt = np.concatenate((self._t[-1:], t))
+            vv = np.concatenate((self._v[-1:], v))
+            steps = 0.5 * (vv[1:] + vv[:-1]) * (np.diff(tt) * 1e-9)
+            if not self._t.size and t.size:
+                steps = np.concatenate(([0.0], steps))   # the first fix ever is at s = 0
+            # summed one step at a time from the running total, as one push after another
+            s = np.cumsum(np.concatenate(([self._s], steps)))[1:]
+            if s.size:
+                self._s = float(s[-1])
+        c = st.start_chainage_m + st.direction * s
+        self._t = np.concatenate((self._t, t))
+        self._c = np.concatenate((self._c, c))
+        self._v = np.concatenate((self._v, v))
+        if self._t.size > 2:
+            horizon = int(self._t[-1]) - int(st.history_s * 1e9)
+            # drop fixes older than the horizon, keeping the last one before it
+            cut = int(np.searchsorted(self._t, horizon, side='left')) - 1
+            cut = min(cut, self._t.size - 2)
+            if cut > 0:
+                self._t, self._c, self._v = self._t[cut:], self._c[cut:], self._v[cut:]
+        return t, c, v
 
     def chainage_at(self, t_ns: int) -> float | None:
         """Chainage at ``t_ns`` from the last fix at or before it, moved on by its speed.
@@ -78,25 +113,25 @@ class PositionTracker:
         Only fixes stamped at or before ``t_ns`` are used, so the answer does not depend on
         whether later fixes have arrived yet (live and replay agree).
         """
-        fix = self._last_before(t_ns)
-        if fix is None:
+        k = self._last_before(t_ns)
+        if k is None:
             return None
-        return fix.chainage_m + self.settings.direction * fix.speed_mps * (t_ns - fix.t_ns) * 1e-9
+        return float(self._c[k] + self.settings.direction * self._v[k]
+                     * (t_ns - int(self._t[k])) * 1e-9)
 
     def speed_over(self, t0_ns: int, t1_ns: int) -> tuple[float, float, float] | None:
         """(mean, min, max) speed of the fixes in [t0, t1], else of the last one before t1."""
-        inside = [f.speed_mps for f in self.fixes if t0_ns <= f.t_ns <= t1_ns]
-        if not inside:
-            fix = self._last_before(t1_ns)
-            if fix is None:
-                return None
-            inside = [fix.speed_mps]
-        return sum(inside) / len(inside), min(inside), max(inside)
+        a = int(np.searchsorted(self._t, t0_ns, side='left'))
+        b = int(np.searchsorted(self._t, t1_ns, side='right'))
+        if b > a:
+            inside = self._v[a:b]
+            return float(inside.mean()), float(inside.min()), float(inside.max())
+        k = self._last_before(t1_ns)
+        if k is None:
+            return None
+        v = float(self._v[k])
+        return v, v, v
 
-    def _last_before(self, t_ns: int) -> Fix | None:
-        best = None
-        for f in reversed(self.fixes):
-            if f.t_ns <= t_ns:
-                best = f
-                break
-        return best
+    def _last_before(self, t_ns: int) -> int | None:
+        k = int(np.searchsorted(self._t, t_ns, side='right')) - 1
+        return k if k >= 0 else None

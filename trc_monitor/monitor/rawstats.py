@@ -24,17 +24,20 @@ class RawStats:
         for ts, vals in ((t_ns, x), (nonfinite_t_ns, None)):
             if ts.size == 0:
                 continue
-            idx = ts // self._b
-            for k in np.unique(idx):
-                m = idx == k
-                if vals is None:
-                    self._bucket(int(k))[4] += float(np.count_nonzero(m))
-                else:
-                    v = vals[m]
-                    b = self._bucket(int(k))
-                    b[1] += v.size
-                    b[2] += float(v.sum())
-                    b[3] += float(np.dot(v, v))
+            keys, inv = np.unique(ts // self._b, return_inverse=True)
+            count = np.bincount(inv, minlength=keys.size)
+            if vals is None:
+                for k, c in zip(keys.tolist(), count.tolist()):
+                    self._bucket(k)[4] += c
+                continue
+            total = np.bincount(inv, weights=vals, minlength=keys.size)
+            square = np.bincount(inv, weights=vals * vals, minlength=keys.size)
+            for k, c, a, q in zip(keys.tolist(), count.tolist(), total.tolist(),
+                                  square.tolist()):
+                b = self._bucket(k)
+                b[1] += c
+                b[2] += a
+                b[3] += q
         while len(self._buckets) > self._keep:
             self._buckets.popleft()
 
@@ -54,8 +57,10 @@ class RawStats:
         """(n, mean, std, nonfinite) of the buckets inside [t0, t1)."""
         k0, k1 = t0_ns // self._b, (t1_ns - 1) // self._b
         n = s = ss = bad = 0.0
-        for b in self._buckets:
-            if k0 <= b[0] <= k1:
+        for b in reversed(self._buckets):          # sorted by key; windows are recent
+            if b[0] < k0:
+                break
+            if b[0] <= k1:
                 n, s, ss, bad = n + b[1], s + b[2], ss + b[3], bad + b[4]
         if n == 0:
             return 0, math.nan, math.nan, int(bad)

@@ -21,6 +21,7 @@ from trc_monitor.bags.playback import PlaybackClock
 from trc_monitor.errors import BagError
 from trc_monitor.ros.convert import to_time
 
+WAIT_S = 30.0
 PLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
@@ -67,6 +68,15 @@ class BagPlayer(Node):
     def close(self) -> None:
         self.reader.close()
 
+    def wait_for_subscribers(self, stop: Any, *, timeout_s: float) -> bool:
+        """Wait until every publisher has a matched subscription (True), or the timeout."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end and not stop.is_set():
+            if all(p.get_subscription_count() > 0 for p in self.pubs.values()):
+                return True
+            time.sleep(0.05)
+        return False
+
     def publish_clock(self, bag_ns: int) -> None:
         self.clock_pub.publish(Clock(clock=to_time(bag_ns)))
 
@@ -96,7 +106,7 @@ class BagPlayer(Node):
 
 
 def main(argv: list[str] | None = None, *, bag: str, topics: tuple[str, ...], rate: float,
-         loop: bool, clock_hz: float, delay_s: float) -> int:
+         loop: bool, clock_hz: float, delay_s: float, wait: bool = False) -> int:
     """Run by ``trc play``; returns the exit code."""
     import rclpy
 
@@ -107,6 +117,9 @@ def main(argv: list[str] | None = None, *, bag: str, topics: tuple[str, ...], ra
         for s in node.skipped:
             print(f'warning: not played: {s}', file=sys.stderr)
         try:
+            if wait and not node.wait_for_subscribers(stop, timeout_s=WAIT_S):
+                print(f'warning: not every topic had a subscriber within {WAIT_S:g} s',
+                      file=sys.stderr)
             time.sleep(delay_s)    # let subscribers discover the publishers first
             while node.play_once(stop) and node.loop:
                 pass
