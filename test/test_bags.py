@@ -385,3 +385,24 @@ def test_open_bag_errors(tmp_path):
         open_bag(tmp_path / 'bad.mcap')
     with pytest.raises(BagError, match='exists'):
         write_recording(tmp_path / 'b', sine_recording(1.0))
+
+
+def test_sqlite_rows_out_of_time_order_are_read_in_time_order(tmp_path):
+    """rosbag2 plays sqlite3 bags by timestamp: rows stored out of order are read in order."""
+    import sqlite3
+    rec = sine_recording(3.0)
+    write_recording(tmp_path / 'b', rec, storage='sqlite3')
+    db = next((tmp_path / 'b').glob('*.db3'))
+    con = sqlite3.connect(db)
+    (a, ta), (b, tb) = con.execute('SELECT id, timestamp FROM messages WHERE id IN (50, 51) '
+                                   'ORDER BY id').fetchall()
+    con.execute('UPDATE messages SET timestamp = ? WHERE id = ?', (tb, a))
+    con.execute('UPDATE messages SET timestamp = ? WHERE id = ?', (ta, b))
+    con.commit()
+    con.close()
+    info = open_bag(tmp_path / 'b')
+    rep = ReadReport()
+    logs = np.concatenate([i.log_ns for i, _ in read_streams(info, '/imu/data', '/odom',
+                                                               report=rep)])
+    assert rep.log_backwards == {} and (np.diff(logs) >= 0).all()
+    assert logs.size == rec.imu_stamp_ns.size

@@ -23,7 +23,7 @@ def readme_commands():
 
 def test_readme_opens_with_the_two_commands_and_ci_runs_the_test_one():
     main_job, tests = readme_commands()[:2]
-    assert main_job.startswith('./tools/bootstrap.sh && ') and ' wz ' in main_job
+    assert main_job.startswith('./tools/bootstrap.sh && ') and ' replay bags/' in main_job
     assert tests == './tools/bootstrap.sh && .venv/bin/python -m pytest'
     ci = (ROOT / '.ci' / 'run').read_text().splitlines()
     assert tests in ci
@@ -35,7 +35,7 @@ def test_readme_main_job_runs(tmp_path):
     proc = subprocess.run([str(ROOT / cmd[0]), *cmd[1:]], cwd=ROOT, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert 'W_z (whole record' in proc.stdout
+    assert 'W_z meas' in proc.stdout and 'S10' in proc.stdout and 'alerts:' in proc.stdout
 
 
 def test_package_xml_is_format_3_with_the_runtime_dependencies():

@@ -164,6 +164,20 @@ def choose_topic(info: BagInfo, wanted: str | None, msgtype: str, what: str) -> 
 
 
 # -- the fast decoder ------------------------------------------------------------------------
+def _stored_in_time_order(con: sqlite3.Connection) -> bool:
+    """True when row ids are contiguous and timestamps never fall from one id to the next.
+
+    Then reading in id order (a plain table scan) gives the order rosbag2 plays in,
+    ``ORDER BY timestamp, id``, at a third of its cost.
+    """
+    lo, hi, n = con.execute('SELECT MIN(id), MAX(id), COUNT(*) FROM messages').fetchone()
+    if not n or hi - lo + 1 != n:
+        return False
+    (falls,) = con.execute('SELECT COUNT(*) FROM messages a JOIN messages b ON b.id = a.id + 1 '
+                           'WHERE b.timestamp < a.timestamp').fetchone()
+    return bool(falls == 0)
+
+
 def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Iterator[RawBlock]:
     try:
         con = sqlite3.connect(f'file:{f}?mode=ro', uri=True)
@@ -174,32 +188,74 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Itera
         want = {ids[name]: s for name, s in topics.items() if name in ids}
         if not want:
             return
-        marks = ','.join('?' * len(want))
-        cur = con.execute(f'SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN '
-                          f'({marks}) ORDER BY timestamp, id', list(want))
-        read = 0
-        while True:
-            try:
-                rows = cur.fetchmany(SQLITE_ROWS)
-            except sqlite3.DatabaseError as err:
-                report.problem(f'{f.name}: unreadable after {read} messages ({err}); read up '
-                               'to there', stopped_at=read)
-                return
-            if not rows:
-                return
-            read += len(rows)
-            tid, log, data = zip(*rows)
-            lens = np.fromiter(map(len, data), np.int64, len(rows))
-            offs = np.zeros(len(rows), np.int64)
-            np.cumsum(lens[:-1], out=offs[1:])
-            stream = np.array([want[t] for t in tid], np.int64)
-            yield RawBlock(stream=stream, log_ns=np.array(log, np.int64),
-                           buf=np.frombuffer(b''.join(data), np.uint8), offsets=offs,
-                           lengths=lens)
+        if _stored_in_time_order(con):
+            yield from _sqlite_by_id(con, f, want, report)
+        else:
+            yield from _sqlite_sorted(con, f, want, report)
     except sqlite3.DatabaseError as err:
         raise BagError(f'{f}: not a readable rosbag2 sqlite3 file: {err}') from err
     finally:
         con.close()
+
+
+def _block(stream: list[int] | Any, log: Any, lens: Any, data: bytes,
+           want: dict[int, int]) -> RawBlock:
+    lens = np.asarray(lens, np.int64)
+    offs = np.zeros(lens.size, np.int64)
+    np.cumsum(lens[:-1], out=offs[1:])
+    table = np.full(max(want) + 1, -1, np.int64)
+    table[list(want)] = list(want.values())
+    return RawBlock(stream=table[np.asarray(stream, np.int64)], log_ns=np.asarray(log, np.int64),
+                    buf=np.frombuffer(data, np.uint8), offsets=offs, lengths=lens)
+
+
+def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
+                  report: ReadReport) -> Iterator[RawBlock]:
+    """Rows in id order, a block at a time: the bytes joined inside SQLite, one blob a block."""
+    lo, hi = con.execute('SELECT MIN(id), MAX(id) FROM messages').fetchone()
+    marks = ','.join('?' * len(want))
+    where = f'id >= ? AND id < ? AND topic_id IN ({marks})'
+    for a in range(lo, hi + 1, SQLITE_ROWS):
+        args = [a, a + SQLITE_ROWS, *want]
+        try:
+            rows = con.execute(f'SELECT topic_id, timestamp, length(data) FROM messages '
+                               f'WHERE {where} ORDER BY id', args).fetchall()
+            if not rows:
+                continue
+            (data,) = con.execute(f"SELECT CAST(group_concat(data, '') AS BLOB) FROM "
+                                  f'(SELECT data FROM messages WHERE {where} ORDER BY id)',
+                                  args).fetchone()
+        except sqlite3.DatabaseError as err:
+            report.problem(f'{f.name}: unreadable from row id {a} ({err}); read up to there',
+                           stopped_at=a)
+            return
+        meta = np.array(rows, np.int64)
+        if int(meta[:, 2].sum()) != len(data):
+            report.problem(f'{f.name}: rows from id {a} do not add up; read up to there',
+                           stopped_at=a)
+            return
+        yield _block(meta[:, 0], meta[:, 1], meta[:, 2], data, want)
+
+
+def _sqlite_sorted(con: sqlite3.Connection, f: Path, want: dict[int, int],
+                   report: ReadReport) -> Iterator[RawBlock]:
+    """Rows in rosbag2's play order, ``ORDER BY timestamp, id``, fetched in blocks."""
+    marks = ','.join('?' * len(want))
+    cur = con.execute(f'SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN '
+                      f'({marks}) ORDER BY timestamp, id', list(want))
+    read = 0
+    while True:
+        try:
+            rows = cur.fetchmany(SQLITE_ROWS)
+        except sqlite3.DatabaseError as err:
+            report.problem(f'{f.name}: unreadable after {read} messages ({err}); read up '
+                           'to there', stopped_at=read)
+            return
+        if not rows:
+            return
+        read += len(rows)
+        tid, log, data = zip(*rows)
+        yield _block(tid, log, [len(d) for d in data], b''.join(data), want)
 
 
 def _decode(block: RawBlock, names: tuple[str, str],

@@ -1,0 +1,56 @@
+"""bags/: every sample recording replays to the results bags/README.md states for it."""
+import re
+from pathlib import Path
+
+import pytest
+
+from trc_monitor.bags.reader import open_bag
+from trc_monitor.bags.replay import replay
+from trc_monitor.cli.replay import bag_values
+from trc_monitor.ros.params import build_config, make_store
+
+BAGS = Path(__file__).resolve().parents[1] / 'bags'
+ROW = re.compile(r'^\| (S\d+) \| ([\d.]+)–([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([+-][\d.]+) \| '
+                 r'(complete|partial) \|$')
+
+
+def stated():
+    out, name = {}, None
+    for line in (BAGS / 'README.md').read_text().splitlines():
+        m = re.match(r'^### `(\w+)`$', line)
+        if m:
+            name = m.group(1)
+            out[name] = {'rows': []}
+        elif name and (m := re.match(r'^(\d+) Imu and (\d+) Odometry messages; .* (\d+) alerts '
+                                     r'raised', line)):
+            out[name].update(imu=int(m.group(1)), odom=int(m.group(2)), alerts=int(m.group(3)))
+        elif name and (m := ROW.match(line)):
+            out[name]['rows'].append(m.groups())
+    return out
+
+
+STATED = stated()
+
+
+def test_every_bag_is_documented():
+    on_disk = {p.name for p in BAGS.iterdir() if p.is_dir()}
+    assert on_disk == set(STATED) and len(on_disk) == 4
+
+
+@pytest.mark.parametrize('name', sorted(STATED))
+def test_sample_bag_gives_the_stated_results(name):
+    info = open_bag(BAGS / name)
+    assert info.custom['trc_monitor.synthetic'].startswith('true')
+    cfg = build_config(bag_values(info))
+    res = replay(info, cfg, make_store(cfg), imu_topic='/imu/data', odom_topic='/odom')
+    want = STATED[name]
+    assert res.report.messages == {'/imu/data': want['imu'], '/odom': want['odom']}
+    assert sum(a.active for a in res.alerts) == want['alerts']
+    assert len(res.segments) == len(want['rows'])
+    for s, (sid, a, b, wz, pred, dev, kind) in zip(res.segments, want['rows']):
+        assert s.traverse.segment_id == sid
+        assert (s.chainage_start_m, s.chainage_end_m) == (float(a), float(b))
+        assert round(s.traverse.wz, 3) == float(wz)
+        assert round(s.prediction.wz, 3) == float(pred)
+        assert round(100 * s.deviation_ratio, 1) == float(dev)
+        assert s.traverse.complete == (kind == 'complete')
