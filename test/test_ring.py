@@ -7,6 +7,7 @@ from scipy.sparse.linalg import spsolve
 from test_simulation import VEHICLE, isfahan_track
 
 from trc_monitor.comfort.sperling import sperling_wz
+from trc_monitor.errors import InputError
 from trc_monitor.simulation.irregularity import Profile, random_profile
 from trc_monitor.simulation.ring import ring_matrices, simulate_ring
 from trc_monitor.simulation.solver import SimSettings, simulate
@@ -25,10 +26,11 @@ def rough(severity='high', seed=2, length=160.0):
     return random_profile(length_m=length, severity=severity, seed=seed)
 
 
-def run(solver, *, kmh=100.0, length=60.0, dt=1 / 640, eps=1, profile=None, **kw):
+def run(solver, *, kmh=100.0, length=60.0, dt=1 / 640, eps=1, profile=None, probes_m=(),
+        **kw):
     st = SimSettings(speed_mps=kmh / 3.6, dt_s=dt, **kw)
     return solver(track=isfahan_track(elements_per_spacing=eps), vehicle=VEHICLE,
-                  profile=profile or rough(), length_m=length, settings=st)
+                  profile=profile or rough(), length_m=length, settings=st, probes_m=probes_m)
 
 
 def test_ring_matrices_are_periodic_and_keep_the_track_mass():
@@ -139,3 +141,25 @@ def test_low_severity_run_keeps_contact_from_the_start():
     res = run(simulate_ring, kmh=50.0, profile=rough('low', 1))
     assert res.contact_losses == 0
     assert res.contact_force_n.min() > 0.9 * res.static_wheel_load_n
+
+
+def test_rail_and_slab_at_chosen_points_match_the_reference():
+    """Probes: the ring's pass window against the fixed full track, and the wheel outputs."""
+    probes = (40.3, 70.0)          # passed by every wheel inside the output window
+    ring = run(simulate_ring, kmh=50.0, probes_m=probes)
+    ref = run(simulate, kmh=50.0, probes_m=probes)
+    for pr, pf in zip(ring.probes, ref.probes):
+        assert pr.chainage_m == pytest.approx(pf.chainage_m)          # the same node
+        assert abs(pr.chainage_m - pr.requested_m) <= 0.3 + 1e-9      # half an element
+        here = np.isin(pf.t_s, pr.t_s)
+        peak = float(pf.slab_m.max())
+        assert peak > 1e-4                                            # the slab moves
+        assert np.abs(pr.slab_m - pf.slab_m[here]).max() < 0.01 * peak
+        assert np.abs(pr.rail_m - pf.rail_m[here]).max() < 0.01 * float(pf.rail_m.max())
+        # when the leading wheel stands on the probe node, the probe reads the rail under it
+        lead = int(np.argmax(VEHICLE.wheel_offsets_m))
+        k = int(np.argmin(np.abs(ref.chainage_m + VEHICLE.wheel_offsets_m[lead]
+                                 - pf.chainage_m)))
+        assert pf.rail_m[k] == pytest.approx(ref.rail_disp_m[k, lead], rel=0.02)
+    with pytest.raises(InputError, match='off the simulated track'):
+        run(simulate, kmh=50.0, probes_m=(5000.0,))

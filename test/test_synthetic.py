@@ -74,3 +74,29 @@ def test_trc_simulate_bag(tmp_path, capsys):
     assert main(['simulate', '--line', 'isfahan_line1', '--vehicle', 'isfahan_metro',
                  '--speeds-kmh', '50', '--segments', 'S01', '--bag', str(tmp_path)]) == 2
     assert 'exists' in capsys.readouterr().err
+
+
+def test_trc_simulate_histories_with_probes(tmp_path, capsys):
+    out = tmp_path / 'h'
+    code = main(['simulate', '--line', 'isfahan_line1', '--vehicle', 'isfahan_metro',
+                 '--speeds-kmh', '50', '--seeds', '2', '--segments', 'S02', '--histories',
+                 str(out), '--probes-m', '12410.2,12900'])
+    assert code == 0
+    files = sorted(p.name for p in out.iterdir())
+    assert files == ['S02_50kmh_seed0.npz', 'S02_50kmh_seed1.npz']
+    with np.load(out / files[0]) as z:
+        meta = json.loads(str(z['meta']))
+        assert meta['segment_id'] == 'S02' and meta['speed_kmh'] == 50.0
+        # the carbody centre runs through the segment; the probe near it is snapped to a node
+        assert z['chainage_m'][0] == pytest.approx(12392.0, abs=0.05)
+        assert z['chainage_m'][-1] == pytest.approx(12432.0, abs=0.05)
+        assert z['probe_requested_m'].tolist() == [12410.2]      # 12900 m is far from S02
+        assert abs(z['probe_chainage_m'][0] - 12410.2) <= 0.3 + 1e-9
+        rail, slab = z['probe0_rail_m'], z['probe0_slab_m']
+        assert rail.size == z['probe0_t_s'].size > 100
+        # FST: the slab deflects under the passing bogies, the rail more (pad on top)
+        assert 0 < slab.max() < rail.max()
+        assert z['wheel_acc_mps2'].shape == (z['t_s'].size, 4)
+    assert main(['simulate', '--line', 'isfahan_line1', '--vehicle', 'isfahan_metro',
+                 '--speeds-kmh', '50', '--segments', 'S02', '--probes-m', '1']) == 2
+    assert '--probes-m needs --histories' in capsys.readouterr().err

@@ -42,6 +42,13 @@ class Segment:
     note: str
 
     @property
+    def profile_path(self) -> Path | None:
+        """The measured profile file the severity came from, if any."""
+        if self.severity_source in ('class', 'max_amplitude_mm'):
+            return None
+        return Path(self.severity_source)
+
+    @property
     def interval(self) -> Interval:
         return Interval(segment_id=self.segment_id, start_m=self.start_m, end_m=self.end_m)
 

@@ -8,11 +8,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from trc_monitor.bags.synthetic import recording_from_run
 from trc_monitor.bags.writer import STORAGES, write_recording
@@ -22,6 +26,7 @@ from trc_monitor.errors import InputError
 from trc_monitor.prediction.table import FORMAT
 from trc_monitor.simulation.model import (
     MODEL_VERSION,
+    SegmentRun,
     SimConfig,
     load_sim_config,
     simulate_line,
@@ -47,6 +52,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    'as an MCAP bag DIR/LINE_<V>kmh')
     p.add_argument('--storage', choices=STORAGES, default='mcap',
                    help='storage of the --bag recordings (mcap)')
+    p.add_argument('--histories', default=None, metavar='DIR',
+                   help='write the time histories of every run as DIR/SEG_<V>kmh_seed<K>.npz')
+    p.add_argument('--probes-m', default=None, metavar='X[,X...]',
+                   help='line chainages where the histories also hold rail and slab '
+                   'displacement')
 
 
 def _speeds(text: str) -> list[float]:
@@ -59,6 +69,19 @@ def _speeds(text: str) -> list[float]:
         if not 0 < v < 1000:
             raise InputError(f'--speeds-kmh: {v!r} must be > 0 km/h')
         out.append(v)
+    return out
+
+
+def _chainages(text: str) -> list[float]:
+    out = []
+    for part in text.split(','):
+        try:
+            x = float(part)
+        except ValueError as err:
+            raise InputError(f'--probes-m: {part!r} is not a number') from err
+        if not math.isfinite(x):
+            raise InputError(f'--probes-m: {x!r} must be a finite chainage')
+        out.append(x)
     return out
 
 
@@ -86,6 +109,37 @@ class Progress:
         self.open = True
         if done == total:
             self.close()
+
+
+def history_writer(out: Path, line: Line) -> Callable[[SegmentRun], None]:
+    """A callback that writes one run's histories as a numpy .npz file (line chainages)."""
+    out.mkdir(parents=True, exist_ok=True)
+
+    def write(run: SegmentRun) -> None:
+        r = run.result
+        assert r is not None
+        arrays: dict[str, Any] = {
+            't_s': r.t_s, 'chainage_m': r.chainage_m + run.start_m,
+            'carbody_acc_mps2': r.carbody_acc_mps2, 'bogie_acc_mps2': r.bogie_acc_mps2,
+            'wheel_acc_mps2': r.wheel_acc_mps2, 'contact_force_n': r.contact_force_n,
+            'rail_under_wheels_m': r.rail_disp_m,
+            'probe_chainage_m': np.array([p.chainage_m + run.start_m for p in r.probes]),
+            'probe_requested_m': np.array([p.requested_m + run.start_m for p in r.probes])}
+        for i, p in enumerate(r.probes):
+            arrays[f'probe{i}_t_s'] = p.t_s
+            arrays[f'probe{i}_rail_m'] = p.rail_m
+            arrays[f'probe{i}_slab_m'] = p.slab_m
+        arrays['meta'] = np.array(json.dumps({
+            'line': line.name, 'segment_id': run.segment_id, 'speed_kmh': run.speed_kmh,
+            'seed': run.seed, 'wz': run.wz, 'model_version': MODEL_VERSION,
+            'units': 'SI; accelerations and displacements z down; chainage in line metres'}))
+        name = f'{run.segment_id}_{run.speed_kmh:g}kmh_seed{run.seed}.npz'
+        try:
+            np.savez_compressed(out / name, **arrays)
+        except OSError as err:
+            raise InputError(f'--histories: cannot write {out / name}: {err}') from err
+
+    return write
 
 
 def write_bags(out: Path, *, line: Line, vehicle: Vehicle, speeds: list[float],
@@ -127,8 +181,13 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f'--bag: {clash[0]} exists; remove it or choose another folder')
     bar = Progress()
     try:
+        probes = tuple(_chainages(args.probes_m)) if args.probes_m else ()
+        if probes and not args.histories:
+            raise InputError('--probes-m needs --histories DIR to write the histories to')
         rows = simulate_line(line=line, vehicle=vehicle, speeds_kmh=speeds, seeds=args.seeds,
-                             conf=conf, progress=bar)
+                             conf=conf, progress=bar, probes_m=probes,
+                             histories=history_writer(Path(args.histories), line)
+                             if args.histories else None)
     finally:
         bar.close()
     if args.bag:

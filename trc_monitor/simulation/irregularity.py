@@ -117,4 +117,30 @@ def read_profile(path: str | Path) -> Profile:
     if np.any(np.diff(x) <= 0):
         k = int(np.flatnonzero(np.diff(x) <= 0)[0]) + 3
         raise InputError(f'{p}: line {k}: chainage does not increase')
-    return Profile(x_m=x - x[0], r_m=r, source=str(p))
+    return Profile(x_m=x, r_m=r, source=str(p))
+
+
+def extend_profile(profile: Profile, *, start_m: float, end_m: float, taper_m: float = 10.0,
+                   dx_m: float = 0.05) -> Profile:
+    """A measured profile made to cover ``[start_m, end_m]`` (line chainage).
+
+    Beyond its ends the rail is taken as smooth (r = 0), joined to the first and the last
+    measured value by a half-cosine over ``taper_m`` outside the measured range, so the measured
+    values themselves are never changed and no step excites the vehicle. A profile that covers
+    the segment plus the wheel span on each side is not affected by this at all.
+    """
+    x0, x1 = float(profile.x_m[0]), float(profile.x_m[-1])
+    xs, rs = [profile.x_m], [profile.r_m]
+    if start_m < x0:
+        xb = np.arange(start_m, x0, dx_m)
+        w = np.clip((xb - (x0 - taper_m)) / taper_m, 0.0, 1.0)
+        xs.insert(0, xb)
+        rs.insert(0, profile.r_m[0] * 0.5 * (1 - np.cos(np.pi * w)))
+    if end_m > x1:
+        xa = np.arange(x1 + dx_m, end_m + dx_m, dx_m)
+        w = np.clip((x1 + taper_m - xa) / taper_m, 0.0, 1.0)
+        xs.append(xa)
+        rs.append(profile.r_m[-1] * 0.5 * (1 - np.cos(np.pi * w)))
+    return Profile(x_m=np.concatenate(xs), r_m=np.concatenate(rs), scale=profile.scale,
+                   source=profile.source + (f' (smooth rail beyond {x0:g}-{x1:g} m)'
+                                            if start_m < x0 or end_m > x1 else ''))

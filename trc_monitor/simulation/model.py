@@ -25,7 +25,12 @@ from trc_monitor.catalog.vehicles import Vehicle
 from trc_monitor.comfort.sperling import MIN_WINDOW_S, sperling_wz
 from trc_monitor.errors import CatalogError, InputError
 from trc_monitor.resources import config_path
-from trc_monitor.simulation.irregularity import Profile, random_profile
+from trc_monitor.simulation.irregularity import (
+    Profile,
+    extend_profile,
+    random_profile,
+    read_profile,
+)
 from trc_monitor.simulation.ring import simulate_ring
 from trc_monitor.simulation.solver import SimResult, SimSettings, hertz_constant, simulate
 from trc_monitor.simulation.track import TrackModel
@@ -128,15 +133,20 @@ class SegmentRun:
     wz: float
     profile_scale: float
     contact_loss_steps: int
+    result: SimResult | None = None           # the histories (run chainage; see start_m)
+    start_m: float = 0.0                      # line chainage of run chainage 0
 
 
 def simulate_segment(*, segment: Segment, line: Line, vehicle: Vehicle, speed_kmh: float,
                      seed: int, conf: SimConfig, profile: Profile | None = None,
-                     solver: str = 'ring') -> SegmentRun:
+                     solver: str = 'ring', probes_m: tuple[float, ...] = (),
+                     keep: bool = False) -> SegmentRun:
     """W_z of one traverse of ``segment`` by ``vehicle`` at ``speed_kmh`` (one seed).
 
     ``solver`` is ``'ring'`` (the fast solver, :mod:`trc_monitor.simulation.ring`) or
-    ``'reference'`` (the plain solver on a fixed full-length track).
+    ``'reference'`` (the plain solver on a fixed full-length track). ``probes_m`` are line
+    chainages where rail and slab displacements are recorded; ``keep`` returns the histories
+    in ``SegmentRun.result`` (their chainages are run chainages: add ``SegmentRun.start_m``).
     """
     choice('solver', solver, SOLVERS)
     v = speed_kmh / 3.6
@@ -159,26 +169,48 @@ def simulate_segment(*, segment: Segment, line: Line, vehicle: Vehicle, speed_km
     if local.x_m[0] > 0:
         raise InputError(f'the profile starts at {profile.x_m[0]:g} m; segment '
                          f'{segment.segment_id} needs it from {start:g} m')
+    run_probes = tuple(x - start for x in probes_m)
     if solver == 'ring':
         res = simulate_ring(track=track_model(segment.track, conf), vehicle=sv, profile=local,
                             length_m=seg_len, settings=st,
-                            ring_gap_m=conf.settings['ring_gap_m'])
+                            ring_gap_m=conf.settings['ring_gap_m'], probes_m=run_probes)
     else:
         res = simulate(track=track_model(segment.track, conf), vehicle=sv, profile=local,
-                       length_m=seg_len, settings=st)
+                       length_m=seg_len, settings=st, probes_m=run_probes)
     try:
         wz = float(sperling_wz(res.carbody_acc_mps2, st.output_rate_hz))
     except InputError as err:
         raise InputError(f'segment {segment.segment_id} ({seg_len:g} m) at {speed_kmh:g} km/h: '
                          f'{err}') from err
     return SegmentRun(segment_id=segment.segment_id, speed_kmh=speed_kmh, seed=seed, wz=wz,
-                      profile_scale=profile.scale, contact_loss_steps=res.contact_losses)
+                      profile_scale=profile.scale, contact_loss_steps=res.contact_losses,
+                      result=res if keep else None, start_m=start)
+
+
+def measured_profile(segment: Segment, vehicle: Vehicle, conf: SimConfig) -> Profile:
+    """The segment's measured profile, made to cover its run (see ``extend_profile``)."""
+    path = segment.profile_path
+    assert path is not None
+    prof = read_profile(path)
+    if prof.x_m[0] > segment.start_m or prof.x_m[-1] < segment.end_m:
+        raise InputError(f'{path}: the profile covers {prof.x_m[0]:g}-{prof.x_m[-1]:g} m; '
+                         f'segment {segment.segment_id} is {segment.start_m:g}-'
+                         f'{segment.end_m:g} m')
+    span = float(side_vehicle(vehicle, conf).wheel_offsets_m.max())
+    return extend_profile(prof, start_m=segment.start_m - conf.settings['settle_m'] - 1.0,
+                          end_m=segment.end_m + span + 1.0)
 
 
 def simulate_line(*, line: Line, vehicle: Vehicle, speeds_kmh: list[float], seeds: int,
-                  conf: SimConfig, progress: Callable[[int, int, str], None] | None = None
+                  conf: SimConfig, progress: Callable[[int, int, str], None] | None = None,
+                  probes_m: tuple[float, ...] = (),
+                  histories: Callable[[SegmentRun], None] | None = None
                   ) -> list[dict[str, Any]]:
-    """Rows of a prediction table: every segment x speed, W_z mean and spread over seeds."""
+    """Rows of a prediction table: every segment x speed, W_z mean and spread over seeds.
+
+    ``histories``, when given, receives every run with its time histories (and the rail and
+    slab at those of ``probes_m`` that lie in or near the segment).
+    """
     if seeds < 1:
         raise InputError(f'{seeds=} must be >= 1')
     jobs = [(seg, v) for v in speeds_kmh for seg in line.segments]
@@ -187,21 +219,33 @@ def simulate_line(*, line: Line, vehicle: Vehicle, speeds_kmh: list[float], seed
         if dur < MIN_WINDOW_S:
             raise InputError(f'segment {seg.segment_id} ({seg.end_m - seg.start_m:g} m) at '
                              f'{v:g} km/h lasts {dur:.2f} s; W_z needs >= {MIN_WINDOW_S:g} s')
-    total, done = len(jobs) * seeds, 0
+    measured = {seg.segment_id: measured_profile(seg, vehicle, conf) for seg in line.segments
+                if seg.profile_path is not None}
+    total = sum(1 if seg.segment_id in measured else seeds for seg, _ in jobs)
+    done = 0
     rows = []
     for seg, v in jobs:
         wz = []
-        for k in range(seeds):
+        prof = measured.get(seg.segment_id)
+        for k in range(1 if prof is not None else seeds):   # a measured rail is one rail
             if progress is not None:
                 progress(done, total, f'{seg.segment_id} {v:g} km/h seed {k}')
+            near = tuple(x for x in probes_m
+                         if seg.start_m - conf.settings['settle_m'] <= x <= seg.end_m + 10.0)
             run = simulate_segment(segment=seg, line=line, vehicle=vehicle, speed_kmh=v, seed=k,
-                                   conf=conf)
+                                   conf=conf, profile=prof, probes_m=near,
+                                   keep=histories is not None)
+            if histories is not None:
+                histories(run)
             wz.append(run.wz)
             done += 1
-        rows.append({'segment_id': seg.segment_id, 'speed_kmh': v,
-                     'wz_mean': float(np.mean(wz)),
-                     'wz_std': float(np.std(wz, ddof=1)) if len(wz) > 1 else 0.0,
-                     'seeds': len(wz), 'wz_runs': wz})
+        row: dict[str, Any] = {'segment_id': seg.segment_id, 'speed_kmh': v,
+                               'wz_mean': float(np.mean(wz)),
+                               'wz_std': float(np.std(wz, ddof=1)) if len(wz) > 1 else 0.0,
+                               'seeds': len(wz), 'wz_runs': wz}
+        if prof is not None:
+            row['profile'] = prof.source
+        rows.append(row)
     if progress is not None:
         progress(total, total, 'done')
     return rows

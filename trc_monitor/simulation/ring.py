@@ -42,6 +42,7 @@ from trc_monitor.simulation.irregularity import Profile
 from trc_monitor.simulation.solver import (
     GAMMA,
     Newmark,
+    ProbeHistory,
     SimResult,
     SimSettings,
     check_profile,
@@ -190,8 +191,8 @@ def _run_chunk(state_t: NDArray[np.float64], state_v: NDArray[np.float64],
                mv: NDArray[np.float64], cv: NDArray[np.float64], kinv_v: NDArray[np.float64],
                fg: NDArray[np.float64], pos0: NDArray[np.float64], irr: NDArray[np.float64],
                step0: int, dt: float, speed: float, le: float, ring_m: float, per: int,
-               ch: float, coef: NDArray[np.float64], rec: NDArray[np.float64]
-               ) -> int:  # pragma: no cover - compiled
+               ch: float, coef: NDArray[np.float64], rec: NDArray[np.float64],
+               probe_dofs: NDArray[np.int64]) -> int:  # pragma: no cover - compiled
     """Advance ``irr.shape[0]`` steps; returns the number of steps with a loss of contact."""
     a0, a1, a2, a3, a4, a5 = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5]
     ut, vt, at = state_t[0], state_t[1], state_t[2]
@@ -320,6 +321,8 @@ def _run_chunk(state_t: NDArray[np.float64], state_v: NDArray[np.float64],
             for i in range(4):
                 r += nf[j, i] * ut[idx[j, i]]
             rec[s, 12 + j] = r
+        for i in range(probe_dofs.size):
+            rec[s, _NREC + i] = ut[probe_dofs[i]]
     return losses
 
 
@@ -359,12 +362,15 @@ def _split(a: sp.csr_matrix) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
 
 
 def simulate_ring(*, track: TrackModel, vehicle: SideVehicle, profile: Profile,
-                  length_m: float, settings: SimSettings, ring_gap_m: float = 60.0
-                  ) -> SimResult:
+                  length_m: float, settings: SimSettings, ring_gap_m: float = 60.0,
+                  probes_m: tuple[float, ...] = ()) -> SimResult:
     """Run the vehicle over ``length_m`` of track (after ``settle_m``) on a ring of track.
 
     Same inputs and result as :func:`trc_monitor.simulation.solver.simulate` (the reference);
     ``ring_gap_m`` is the free track between the rear wheel and the front wheel round the ring.
+    A probe's ring node stands for its chainage only while the vehicle is near: from half the
+    gap before the front wheel reaches it until half the gap after the rear wheel has passed,
+    so its history covers that pass (``ProbeHistory.t_s``).
     """
     s = settings
     length = positive('length_m', length_m)
@@ -423,35 +429,56 @@ def simulate_ring(*, track: TrackModel, vehicle: SideVehicle, profile: Profile,
                                       np.array([nfv @ state_t[0][idx] for idx, nfv in geo]), ch)
     forces = w_static.copy()
 
+    probe_nodes, probe_x = [], []
+    for xp in probes_m:
+        if not math.isfinite(xp):
+            raise InputError(f'probe at {xp!r} m must be a finite chainage')
+        rp = xp - float(offsets.min())
+        k = int(round(rp / le))
+        probe_x.append(xp + (k * le - rp))
+        probe_nodes.append(k % n_nodes)
+    probe_dofs = np.array([k * D + off for k in probe_nodes for off in (RAIL, SLAB)],
+                          dtype=np.int64)
+    nrec = _NREC + probe_dofs.size
+
     steps = int(math.ceil(total / s.speed_mps / dt))
     out_dt = 1.0 / s.output_rate_hz
     t_first = s.settle_m / s.speed_mps
     n_out = max(int(math.floor((steps * dt - t_first) / out_dt)) + 1, 0)
-    out = np.zeros((n_out, _NREC))
+    out = np.zeros((n_out, nrec))
     t_grid = t_first + out_dt * np.arange(n_out)
     losses = 0
-    prev = np.zeros((1, _NREC))              # the state at t = 0 (rest, static)
+    prev = np.zeros((1, nrec))               # the state at t = 0 (rest, static)
     prev[0, 8:12] = w_static
+    prev[0, _NREC:] = state_t[0][probe_dofs]
     k_out = 0
     for c0 in range(0, steps, _CHUNK):
         m = min(_CHUNK, steps - c0)
         sc = s.speed_mps * np.arange(c0 + 1, c0 + 1 + m, dtype=np.float64) * dt
         irr = wheel_irregularity(profile, offsets, sc, s.ramp_m)
-        rec = np.empty((m, _NREC))
+        rec = np.empty((m, nrec))
         losses += _run_chunk(state_t, state_v, forces, mb, mw, cb, cw, chol, y_border, s_inv,
                              b01, b0n, z0, mv, cv, kinv_v, fg, pos0, irr, c0, dt, s.speed_mps,
-                             le, ring_m, per, ch, coef, rec)
+                             le, ring_m, per, ch, coef, rec, probe_dofs)
         block = np.vstack((prev, rec))
         hi = int(np.searchsorted(t_grid, block[-1, 0] + 1e-12, side='right'))
         if hi > k_out:
-            for col in range(1, _NREC):
+            for col in range(1, nrec):
                 out[k_out:hi, col] = np.interp(t_grid[k_out:hi], block[:, 0], block[:, col])
             out[k_out:hi, 0] = t_grid[k_out:hi]
             k_out = hi
         prev = rec[-1:]
     out = out[:k_out]
+    half = 0.5 * (ring_m - span)
+    probes = []
+    for i, xp in enumerate(probe_x):
+        sc = out[:, 0] * s.speed_mps
+        here = (xp >= sc + offsets.min() - half) & (xp <= sc + offsets.max() + half)
+        probes.append(ProbeHistory(requested_m=float(probes_m[i]), chainage_m=xp,
+                                   t_s=out[here, 0], rail_m=out[here, _NREC + 2 * i],
+                                   slab_m=out[here, _NREC + 2 * i + 1]))
     return SimResult(t_s=out[:, 0], chainage_m=out[:, 0] * s.speed_mps,
                      carbody_acc_mps2=out[:, 1], bogie_acc_mps2=out[:, 2:4],
                      wheel_acc_mps2=out[:, 4:8], contact_force_n=out[:, 8:12],
                      rail_disp_m=out[:, 12:16], static_wheel_load_n=float(w_static[0]),
-                     steps=steps, contact_losses=losses)
+                     steps=steps, contact_losses=losses, probes=tuple(probes))

@@ -35,6 +35,7 @@ from trc_monitor.simulation.track import (
     DOF_PER_NODE,
     HALF_BANDWIDTH,
     RAIL,
+    SLAB,
     TrackModel,
     assemble,
     shape_functions,
@@ -90,6 +91,23 @@ class SimResult:
     static_wheel_load_n: float
     steps: int
     contact_losses: int                       # steps where some wheel lost contact
+    probes: tuple[ProbeHistory, ...] = ()     # rail and slab at chosen chainages
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProbeHistory:
+    """Rail and slab displacement (z down, m) at one track node, on the output grid.
+
+    ``chainage_m`` is the run chainage of the node the probe was snapped to (nodes lie one
+    element apart); ``t_s`` are the output times at which the solver represents that point of
+    the track (the whole run for the reference solver; the pass of the vehicle for the ring).
+    """
+
+    requested_m: float
+    chainage_m: float
+    t_s: NDArray[np.float64]
+    rail_m: NDArray[np.float64]
+    slab_m: NDArray[np.float64]
 
 
 class Newmark:
@@ -154,8 +172,12 @@ def static_vehicle_state(vehicle: SideVehicle, rail_m: NDArray[np.float64],
 
 
 def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, length_m: float,
-             settings: SimSettings) -> SimResult:
-    """Run the vehicle over ``length_m`` of track (after ``settle_m``) at constant speed."""
+             settings: SimSettings, probes_m: tuple[float, ...] = ()) -> SimResult:
+    """Run the vehicle over ``length_m`` of track (after ``settle_m``) at constant speed.
+
+    ``probes_m`` are run chainages (0 = the carbody centre at the start) at which the rail and
+    slab displacements are recorded, at the nearest track node.
+    """
     s = settings
     length = positive('length_m', length_m)
     le, period = track.element_m, track.pad_spacing_m
@@ -204,6 +226,16 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
             out.append((idx, nf))
         return out
 
+    probe_nodes = []
+    for xp in probes_m:
+        k = int(round((xp - x0) / le))
+        if not (math.isfinite(xp) and 0 <= k < n_nodes):
+            raise InputError(f'probe at {xp!r} m is off the simulated track '
+                             f'({x0:.1f} to {x0 + (n_nodes - 1) * le:.1f} m)')
+        probe_nodes.append(k)
+    probe_dofs = np.array([k * 6 + off for k in probe_nodes for off in (RAIL, SLAB)],
+                          dtype=np.int64)
+
     # static equilibrium on the smooth track
     w_static = static_wheel_loads_n(vehicle)
     geo = contact_geometry(0.0)
@@ -221,7 +253,7 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
     out_dt = 1.0 / s.output_rate_hz
     t_first = s.settle_m / s.speed_mps
     n_out = int(math.floor((steps * s.dt_s - t_first) / out_dt)) + 1
-    rec = np.zeros((max(n_out, 0), 1 + 1 + 2 + 4 + 4 + 4))
+    rec = np.zeros((max(n_out, 0), 1 + 1 + 2 + 4 + 4 + 4 + probe_dofs.size))
     prev_row: NDArray[np.float64] | None = None
     k_out = 0
     losses = 0
@@ -268,7 +300,7 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
         v_v, a_v = nm.update(u_v_new, u_v, v_v, a_v)
         u_t, u_v = u_t_new, u_v_new
         row = np.concatenate(([t], a_v[[0]], a_v[[2, 4]], a_v[6:10], f,
-                              [nf @ u_t[idx] for idx, nf in geo]))
+                              [nf @ u_t[idx] for idx, nf in geo], u_t[probe_dofs]))
         while k_out < n_out and prev_row is not None and t_first + k_out * out_dt <= t + 1e-12:
             tk = t_first + k_out * out_dt
             w = (tk - prev_row[0]) / s.dt_s
@@ -276,8 +308,11 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
             k_out += 1
         prev_row = row
     rec = rec[:k_out]
+    probes = tuple(ProbeHistory(requested_m=float(xp), chainage_m=x0 + k * le, t_s=rec[:, 0],
+                                rail_m=rec[:, 16 + 2 * i], slab_m=rec[:, 17 + 2 * i])
+                   for i, (xp, k) in enumerate(zip(probes_m, probe_nodes)))
     return SimResult(t_s=rec[:, 0], chainage_m=rec[:, 0] * s.speed_mps,
                      carbody_acc_mps2=rec[:, 1], bogie_acc_mps2=rec[:, 2:4],
                      wheel_acc_mps2=rec[:, 4:8], contact_force_n=rec[:, 8:12],
                      rail_disp_m=rec[:, 12:16], static_wheel_load_n=float(w_static[0]),
-                     steps=steps, contact_losses=losses)
+                     steps=steps, contact_losses=losses, probes=probes)
