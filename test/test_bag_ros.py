@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from bag_data import sine_recording
 
@@ -74,6 +75,16 @@ def test_live_playback_equals_replay(tmp_path):
                 live_seg.append(m)
             elif conn.topic == '/trc/comfort_index':
                 live_idx.append(m)
+    # the definitions are embedded: an independent MCAP reader decodes the custom messages
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with next(out.glob('*.mcap')).open('rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        decoded = [m for _, _, _, m in reader.iter_decoded_messages(
+            topics=['/trc/segment_comfort'])]
+    assert [m.segment_id for m in decoded] == [m.segment_id for m in live_seg]
+    np.testing.assert_array_equal([m.wz_measured for m in decoded],
+                                  [m.wz_measured for m in live_seg])    # NaN: no value
     segs = offline['segments']
     assert [m.segment_id for m in live_seg] == [s['segment_id'] for s in segs]
     assert [s['segment_id'] for s in segs] == ['S01', 'S02', 'S03', 'S04']

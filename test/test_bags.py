@@ -406,3 +406,17 @@ def test_sqlite_rows_out_of_time_order_are_read_in_time_order(tmp_path):
                                                                report=rep)])
     assert rep.log_backwards == {} and (np.diff(logs) >= 0).all()
     assert logs.size == rec.imu_stamp_ns.size
+
+
+def test_playback_clock_scales_the_recorded_pace():
+    from trc_monitor.bags.playback import PlaybackClock, parse_topics
+    c = PlaybackClock(first_log_ns=T0, start_ns=5_000, rate=2.0)
+    assert c.due_ns(T0) == 5_000 and c.due_ns(T0 + 10**9) == 5_000 + 5 * 10**8
+    assert c.bag_time_ns(5_000 + 5 * 10**8) == T0 + 10**9       # /clock runs at 2x
+    for t in (T0, T0 + 123_456_789, T0 + 7 * 10**9):
+        assert abs(c.bag_time_ns(c.due_ns(t)) - t) <= 1            # rounded to whole ns
+    with pytest.raises(ValueError, match='rate'):
+        PlaybackClock(first_log_ns=0, start_ns=0, rate=0.0)
+    assert parse_topics(['/a,/b', '/c']) == ('/a', '/b', '/c')
+    with pytest.raises(ValueError, match="'imu' is not an absolute topic name"):
+        parse_topics(['imu'])
