@@ -420,3 +420,31 @@ def test_playback_clock_scales_the_recorded_pace():
     assert parse_topics(['/a,/b', '/c']) == ('/a', '/b', '/c')
     with pytest.raises(ValueError, match="'imu' is not an absolute topic name"):
         parse_topics(['imu'])
+
+
+def test_mcap_topics_from_the_summary_or_a_full_scan(tmp_path):
+    """A channel first used late (odometry written after every Imu message) is still found:
+    with its count from the summary, or by walking the records of a file cut short."""
+    rec = sine_recording(2.0)
+    path = mcap_library_file(tmp_path / 'x.mcap', rec, 'ZSTD')
+    info = open_bag(path)
+    assert {(t.name, t.count) for t in info.topics} == {('/imu/data', 1280), ('/odom', 100)}
+    data = path.read_bytes()
+    path.write_bytes(data[:len(data) - 200])           # the summary and footer are gone
+    info = open_bag(path)
+    assert {(t.name, t.msgtype, t.count) for t in info.topics} == {
+        ('/imu/data', IMU_TYPE, None), ('/odom', ODOM_TYPE, None)}
+
+
+def test_a_long_hole_in_the_recording_is_crossed_at_once(tmp_path):
+    rec = sine_recording(4.0)
+    later = rec.imu_stamp_ns >= T0 + 2 * 10**9
+    jump = 10**16                                   # 116 days of nothing
+    st = np.where(later, rec.imu_stamp_ns + jump, rec.imu_stamp_ns)
+    ot = np.where(rec.odom_stamp_ns >= T0 + 2 * 10**9, rec.odom_stamp_ns + jump,
+                  rec.odom_stamp_ns)
+    write_recording(tmp_path / 'b', replace(rec, imu_stamp_ns=st, odom_stamp_ns=ot))
+    info = open_bag(tmp_path / 'b')
+    got = list(slices(read_streams(info, '/imu/data', '/odom', report=ReadReport()),
+                      int(8e9)))
+    assert len(got) <= 3 and sum(s[0].log_ns.size for s in got) == st.size

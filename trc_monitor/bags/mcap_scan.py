@@ -107,18 +107,56 @@ class McapScanner:
             enc, _ = _string(content, p)
             self.channels[cid] = (topic, sid, enc)
 
-    def topics(self) -> list[TopicInfo]:
+    def topics(self, counts: dict[int, int] | None = None) -> list[TopicInfo]:
         """The channels seen so far (by :meth:`blocks` or :meth:`scan_channels`)."""
         out = []
-        for _cid, (topic, sid, enc) in sorted(self.channels.items()):
+        for cid, (topic, sid, enc) in sorted(self.channels.items()):
             name = self.schemas.get(sid, ('?', ''))[0]
-            out.append(TopicInfo(name=topic, msgtype=name, encoding=enc, count=None))
+            out.append(TopicInfo(name=topic, msgtype=name, encoding=enc,
+                                 count=(counts or {}).get(cid)))
         return out
 
-    def scan_channels(self) -> None:
-        """Read records from the start until the first chunk with messages: channels found."""
-        for _ in self.blocks(set(), stop_after_first=True):
-            pass
+    def scan_channels(self) -> dict[int, int]:
+        """Find the channels: from the summary section when the file has one (with message
+        counts per channel), else by walking every record (a file cut short has no summary)."""
+        counts = self._summary()
+        if counts is None:
+            for _ in self.blocks(set()):
+                pass
+            return {}
+        return counts
+
+    def _summary(self) -> dict[int, int] | None:
+        size = self.path.stat().st_size
+        if size < 8 + 37 + 8:
+            return None
+        with self.path.open('rb') as fh:
+            fh.seek(size - 8 - 29)
+            tail = fh.read(29 + 8)
+            if tail[-8:] != MAGIC or tail[0] != OP_FOOTER:
+                return None
+            start, _ = struct.unpack_from('<QQ', tail, 9)
+            if start == 0 or start >= size - 37:
+                return None
+            fh.seek(start)
+            data = fh.read(size - 8 - 29 - start)
+        counts: dict[int, int] = {}
+        p = 0
+        while p + 9 <= len(data):
+            op = data[p]
+            (n,) = struct.unpack_from('<Q', data, p + 1)
+            content = data[p + 9:p + 9 + n]
+            if len(content) < n:
+                return None
+            if op == 0x0B and n >= 46:                     # Statistics
+                (mlen,) = struct.unpack_from('<I', content, 42)
+                for q in range(46, 46 + mlen, 10):
+                    cid, c = struct.unpack_from('<HQ', content, q)
+                    counts[cid] = c
+            else:
+                self._note_record(op, content)
+            p += 9 + n
+        return counts if self.channels else None
 
     def _wanted(self, topics: dict[str, int]) -> NDArray[np.int64]:
         top = max(self.channels, default=-1) + 1
@@ -128,8 +166,7 @@ class McapScanner:
                 w[cid] = topics[topic]
         return w
 
-    def blocks(self, topics: dict[str, int] | set[str], *,
-               stop_after_first: bool = False) -> Iterator[RawBlock]:
+    def blocks(self, topics: dict[str, int] | set[str]) -> Iterator[RawBlock]:
         """Raw messages of ``topics`` (name -> stream index), one block per chunk."""
         want = topics if isinstance(topics, dict) else {}
         try:
@@ -140,10 +177,9 @@ class McapScanner:
             head = fh.read(8)
             if head != MAGIC:
                 raise BagError(f'{self.path}: not an MCAP file (starts with {head[:8]!r})')
-            yield from self._records(fh, want, stop_after_first)
+            yield from self._records(fh, want)
 
-    def _records(self, fh: BinaryIO, want: dict[str, int],
-                 stop_after_first: bool) -> Iterator[RawBlock]:
+    def _records(self, fh: BinaryIO, want: dict[str, int]) -> Iterator[RawBlock]:
         rep = self.report
         size = self.path.stat().st_size
         pos = 8
@@ -172,8 +208,6 @@ class McapScanner:
                 block = self._chunk(content, pos, want)
                 if block is not None:
                     yield block
-                    if stop_after_first:
-                        return
             elif op == OP_MESSAGE and len(content) >= 22:
                 cid, = struct.unpack_from('<H', content, 0)
                 topic = self.channels.get(cid, ('',))[0]
@@ -225,9 +259,6 @@ class McapScanner:
             rep.problem(f'{self.path.name}: chunk at byte {pos} is cut inside at record byte '
                         f'{stop}; its first {k} wanted messages kept', skipped_chunks=0)
         rep.chunks += 1
-        if k == 0 and not want:
-            return RawBlock(stream=chan[:0], log_ns=log[:0], buf=buf, offsets=offs[:0],
-                            lengths=lens[:0]) if self.channels else None
         return RawBlock(stream=chan[:k], log_ns=log[:k], buf=buf, offsets=offs[:k],
                         lengths=lens[:k])
 

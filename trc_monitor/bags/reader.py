@@ -137,8 +137,7 @@ def open_bag(path: str | Path) -> BagInfo:
         topics = tuple(_sqlite_topics(files[0]))
     else:
         scan = McapScanner(files[0], ReadReport())
-        scan.scan_channels()
-        topics = tuple(scan.topics())
+        topics = tuple(scan.topics(scan.scan_channels()))
     return BagInfo(path=p, storage=storage, files=files, topics=topics, custom=custom,
                    compression_mode=mode.lower(), has_metadata=meta is not None, notes=notes)
 

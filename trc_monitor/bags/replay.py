@@ -97,6 +97,9 @@ def slices(blocks: Iterator[tuple[ImuArrays, OdomArrays]], slice_ns: int
         while newest >= edge:
             ni = int(np.searchsorted(ai.log_ns, edge, side='left'))
             no = int(np.searchsorted(ao.log_ns, edge, side='left'))
+            if ni == 0 and no == 0:               # a hole in the recording: skip it at once
+                edge = int(min(x.log_ns[0] for x in (ai, ao) if x.log_ns.size)) + slice_ns
+                continue
             si, ai = _cut_imu(ai, ni)
             so, ao = _cut_odom(ao, no)
             yield si, so

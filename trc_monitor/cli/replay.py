@@ -83,10 +83,10 @@ def run(args: argparse.Namespace) -> int:
             values[name] = getattr(args, opt)
     if args.prediction_table:
         values.update(prediction_source='table', prediction_table=args.prediction_table)
-    imu = choose_topic(info, args.imu_topic or (values.get('imu_topic') if args.params
-                                                else None), IMU_TYPE, 'IMU')
-    odom = choose_topic(info, args.odom_topic or (values.get('odom_topic') if args.params
-                                                  else None), ODOM_TYPE, 'odometry')
+    # a topic named here or in --params is checked; otherwise the one of its type is used
+    imu = choose_topic(info, args.imu_topic or values.get('imu_topic'), IMU_TYPE, 'IMU')
+    odom = choose_topic(info, args.odom_topic or values.get('odom_topic'), ODOM_TYPE,
+                        'odometry')
     values.update(imu_topic=imu, odom_topic=odom)
     cfg = build_config({k: v for k, v in values.items() if k in PARAMETERS})
     res = replay(info, cfg, make_store(cfg), imu_topic=imu, odom_topic=odom,
