@@ -7,8 +7,9 @@ comfort_monitor:
     prediction_topic: /trc/segment_prediction
     line: isfahan_line1
     vehicle: isfahan_metro
-    prediction_source: paper_model     # paper_model | table | none
+    prediction_source: paper_model     # paper_model | refit | table | none
     prediction_table: ''
+    prediction_model: ''               # refit.json of trc study (prediction_source refit)
     vertical_axis: '+z'                # signed sensor axis pointing up
     lateral_axis: '+y'                 # signed sensor axis pointing left, or 'none'
     gravity_mps2: 9.80665

@@ -11,6 +11,7 @@ the top level or inside chunks, so no summary section is needed.
 from __future__ import annotations
 
 import struct
+import sys
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -24,6 +25,11 @@ from numpy.typing import NDArray
 
 from trc_monitor.bags.records import RawBlock, ReadReport, TopicInfo
 from trc_monitor.errors import BagError
+
+if sys.version_info >= (3, 14):
+    from compression import zstd
+else:  # the same module, from PyPI
+    from backports import zstd
 
 MAGIC = b'\x89MCAP0\r\n'
 OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END = 0x02, 3, 4, 5, 6, 0x0F

@@ -16,8 +16,8 @@ from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.tracks import get_track
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.errors import InputError
-from trc_monitor.prediction.cases import predict_case, predict_line
-from trc_monitor.prediction.model import MODEL_VERSION
+from trc_monitor.prediction.cases import Model, predict_case, predict_line
+from trc_monitor.prediction.model import MODEL_VERSION, predict
 from trc_monitor.prediction.report import prediction_record, segment_record
 from trc_monitor.prediction.severity import (
     SEVERITIES,
@@ -39,7 +39,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     sev.add_argument('--severity', choices=SEVERITIES, help='irregularity class (with --track)')
     sev.add_argument('--max-amplitude-mm', type=float, metavar='MM',
                      help='largest irregularity amplitude, classed by §4.1 (with --track)')
+    p.add_argument('--model', default=None, metavar='REFIT.json',
+                   help="a refitted model from trc study instead of the paper's")
     p.add_argument('--json', action='store_true', help='print JSON instead of a table')
+
+
+def _model(args: argparse.Namespace) -> tuple[Model, str]:
+    if args.model is None:
+        return predict, MODEL_VERSION
+    from trc_monitor.study.refit_model import load_refit
+    m = load_refit(args.model)
+    return m.predict, m.version
 
 
 def _flag(rec: dict[str, Any]) -> str:
@@ -51,9 +61,13 @@ def _case(args: argparse.Namespace) -> dict[str, Any]:
         raise InputError('--track needs --severity low|medium|high or --max-amplitude-mm')
     severity = (severity_from_class(args.severity) if args.severity is not None
                 else severity_from_amplitude(args.max_amplitude_mm))
+    model, version = _model(args)
     pred = predict_case(track=get_track(args.track), vehicle=get_vehicle(args.vehicle),
-                        speed_kmh=args.speed_kmh, severity=severity)
-    return {'track': args.track, 'vehicle': args.vehicle, **prediction_record(pred)}
+                        speed_kmh=args.speed_kmh, severity=severity, model=model)
+    rec = {'track': args.track, 'vehicle': args.vehicle, **prediction_record(pred)}
+    if args.model is not None:
+        rec['sensitivities'] = []            # the exact derivatives are the paper model's
+    return dict(rec, model_version=version)
 
 
 def _line(args: argparse.Namespace) -> dict[str, Any]:
@@ -61,10 +75,11 @@ def _line(args: argparse.Namespace) -> dict[str, Any]:
         raise InputError('--severity and --max-amplitude-mm go with --track; a line takes each '
                          "segment's severity from config/lines.yaml")
     line, vehicle = get_line(args.line), get_vehicle(args.vehicle)
+    model, version = _model(args)
     segs = [segment_record(sp) for sp in predict_line(line=line, vehicle=vehicle,
-                                                      speed_kmh=args.speed_kmh)]
+                                                      speed_kmh=args.speed_kmh, model=model)]
     return {'line': line.name, 'vehicle': vehicle.name, 'speed_kmh': args.speed_kmh,
-            'model_version': MODEL_VERSION,
+            'model_version': version,
             'vc_assumed': any(s['vc_assumed'] for s in segs),
             'extrapolated': any(s['extrapolated'] for s in segs), 'segments': segs}
 

@@ -9,8 +9,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
-import time
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -22,6 +20,7 @@ from trc_monitor.bags.synthetic import recording_from_run
 from trc_monitor.bags.writer import STORAGES, write_recording
 from trc_monitor.catalog.lines import Line, get_line
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
+from trc_monitor.cli.progress import Progress
 from trc_monitor.errors import InputError
 from trc_monitor.prediction.table import FORMAT
 from trc_monitor.simulation.model import (
@@ -83,32 +82,6 @@ def _chainages(text: str) -> list[float]:
             raise InputError(f'--probes-m: {x!r} must be a finite chainage')
         out.append(x)
     return out
-
-
-class Progress:
-    """A one-line progress bar with an ETA on stderr."""
-
-    def __init__(self) -> None:
-        self.t0 = time.monotonic()
-        self.open = False
-
-    def close(self) -> None:
-        """End the bar's line (after an error, so the error starts a line of its own)."""
-        if self.open:
-            print(file=sys.stderr)
-            self.open = False
-
-    def __call__(self, done: int, total: int, what: str) -> None:
-        frac = done / total if total else 1.0
-        el = time.monotonic() - self.t0
-        eta = el / frac - el if frac > 0 else float('nan')
-        bar = '#' * int(30 * frac)
-        eta_s = f'{eta:5.0f} s' if eta == eta else '    ?'
-        print(f'\rsimulate [{bar:<30}] {done}/{total} ETA {eta_s}  {what:<24}', end='',
-              file=sys.stderr, flush=True)
-        self.open = True
-        if done == total:
-            self.close()
 
 
 def history_writer(out: Path, line: Line) -> Callable[[SegmentRun], None]:

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 from trc_monitor.catalog.lines import Line
 from trc_monitor.catalog.vehicles import Vehicle
-from trc_monitor.prediction.cases import predict_case
-from trc_monitor.prediction.model import MODEL_VERSION
+from trc_monitor.prediction.cases import Model, predict_case
+from trc_monitor.prediction.model import MODEL_VERSION, predict
 from trc_monitor.prediction.table import PredictionTable, SpeedCurve
 
 SOURCE_NONE, SOURCE_PAPER_MODEL, SOURCE_TABLE, SOURCE_SIMULATION = 0, 1, 2, 3
@@ -41,12 +41,20 @@ class PredictionStore:
     def __init__(self, line: Line) -> None:
         self.line = line
         self._paper: Vehicle | None = None
+        self._model: Model = predict
+        self._version = MODEL_VERSION
         self._curves: dict[str, _Curve] = {}
         self._paper_cache: dict[tuple[str, float], Lookup] = {}
 
-    def use_paper_model(self, vehicle: Vehicle) -> None:
-        """Every segment from the paper model (later tables or messages override per segment)."""
+    def use_paper_model(self, vehicle: Vehicle, *, model: Model | None = None,
+                        version: str | None = None) -> None:
+        """Every segment from the paper model (later tables or messages override per segment).
+
+        ``model``/``version``: another model with the paper's query, e.g. a ``trc study`` refit.
+        """
         self._paper = vehicle
+        self._model = predict if model is None else model
+        self._version = MODEL_VERSION if version is None else version
         self._curves.clear()
         self._paper_cache.clear()
 
@@ -84,8 +92,8 @@ class PredictionStore:
             if seg is None:
                 return None
             p = predict_case(track=seg.track, vehicle=self._paper, speed_kmh=speed_mps * 3.6,
-                             severity=seg.severity)
-            hit = Lookup(wz=p.wz, source=SOURCE_PAPER_MODEL, version=MODEL_VERSION,
+                             severity=seg.severity, model=self._model)
+            hit = Lookup(wz=p.wz, source=SOURCE_PAPER_MODEL, version=self._version,
                          extrapolated=p.extrapolated)
             if len(self._paper_cache) > 4096:
                 self._paper_cache.clear()

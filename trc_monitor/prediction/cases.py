@@ -1,6 +1,7 @@
 """The prediction model applied to catalog entries: one case, or every segment of a line."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from trc_monitor._validate import positive
@@ -22,11 +23,18 @@ def case_inputs(*, track: TrackSystem, vehicle: Vehicle, speed_kmh: float,
                             dr_secondary=None if drs is None else drs[1])
 
 
+Model = Callable[[PredictionInputs], Prediction]
+
+
 def predict_case(*, track: TrackSystem, vehicle: Vehicle, speed_kmh: float,
-                 severity: Severity) -> Prediction:
-    """The predicted W_z of one track, vehicle, speed and severity."""
-    return predict(case_inputs(track=track, vehicle=vehicle, speed_kmh=speed_kmh,
-                               severity=severity))
+                 severity: Severity, model: Model = predict) -> Prediction:
+    """The predicted W_z of one track, vehicle, speed and severity.
+
+    ``model`` is the paper's (default) or another with the same query, e.g. a refit of
+    ``trc study`` (:func:`trc_monitor.study.refit_model.load_refit`).
+    """
+    return model(case_inputs(track=track, vehicle=vehicle, speed_kmh=speed_kmh,
+                             severity=severity))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -39,7 +47,8 @@ class SegmentPrediction:
     prediction: Prediction
 
 
-def predict_line(*, line: Line, vehicle: Vehicle, speed_kmh: float) -> list[SegmentPrediction]:
+def predict_line(*, line: Line, vehicle: Vehicle, speed_kmh: float,
+                 model: Model = predict) -> list[SegmentPrediction]:
     """Predict every segment of ``line`` for ``vehicle`` running at ``speed_kmh``.
 
     Where a segment has a speed limit below the running speed the train runs at the limit, so the
@@ -52,5 +61,5 @@ def predict_line(*, line: Line, vehicle: Vehicle, speed_kmh: float) -> list[Segm
         out.append(SegmentPrediction(
             segment=seg, speed_kmh=used, speed_capped=used < v,
             prediction=predict_case(track=seg.track, vehicle=vehicle, speed_kmh=used,
-                                    severity=seg.severity)))
+                                    severity=seg.severity, model=model)))
     return out

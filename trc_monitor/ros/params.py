@@ -24,7 +24,7 @@ from trc_monitor.monitor.predictions import PredictionStore
 from trc_monitor.prediction.table import read_prediction_table
 from trc_monitor.resources import comfort_defaults
 
-PREDICTION_SOURCES = ('paper_model', 'table', 'none')
+PREDICTION_SOURCES = ('paper_model', 'refit', 'table', 'none')
 
 #: name -> (default, description, changeable at run time)
 PARAMETERS: dict[str, tuple[Any, str, bool]] = {
@@ -33,8 +33,9 @@ PARAMETERS: dict[str, tuple[Any, str, bool]] = {
     'prediction_topic': ('/trc/segment_prediction', 'SegmentPrediction input', False),
     'line': ('isfahan_line1', 'line of config/lines.yaml the train runs on', False),
     'vehicle': ('isfahan_metro', 'vehicle of config/vehicles.yaml (paper model)', False),
-    'prediction_source': ('paper_model', 'paper_model, table or none', False),
+    'prediction_source': ('paper_model', 'paper_model, refit, table or none', False),
     'prediction_table': ('', 'prediction table file (with prediction_source table)', False),
+    'prediction_model': ('', 'refit.json of trc study (with prediction_source refit)', False),
     'vertical_axis': ('+z', 'signed sensor axis pointing up: +x -x +y -y +z -z', False),
     'lateral_axis': ('+y', "signed sensor axis pointing left, or 'none'", False),
     'gravity_mps2': (9.80665, 'gravity removed from the vertical axis [m/s^2]', False),
@@ -73,6 +74,7 @@ class MonitorConfig:
     vehicle: Vehicle | None
     prediction_source: str
     prediction_table: str
+    prediction_model: str
     imu_topic: str
     odom_topic: str
     prediction_topic: str
@@ -137,10 +139,13 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
     source = choice('prediction_source', p['prediction_source'], PREDICTION_SOURCES)
     if source == 'table' and not p['prediction_table']:
         raise InputError("prediction_source='table' needs prediction_table, a file")
-    vehicle = get_vehicle(p['vehicle']) if source == 'paper_model' else None
+    if source == 'refit' and not p['prediction_model']:
+        raise InputError("prediction_source='refit' needs prediction_model, a refit.json")
+    vehicle = get_vehicle(p['vehicle']) if source in ('paper_model', 'refit') else None
     return MonitorConfig(
         settings=settings, line=line, vehicle=vehicle, prediction_source=source,
-        prediction_table=p['prediction_table'], imu_topic=_topic('imu_topic', p['imu_topic']),
+        prediction_table=p['prediction_table'], prediction_model=p['prediction_model'],
+        imu_topic=_topic('imu_topic', p['imu_topic']),
         odom_topic=_topic('odom_topic', p['odom_topic']),
         prediction_topic=_topic('prediction_topic', p['prediction_topic']),
         diagnostics_period_s=positive('diagnostics_period_s', p['diagnostics_period_s']),
@@ -153,6 +158,10 @@ def make_store(cfg: MonitorConfig) -> PredictionStore:
     store = PredictionStore(cfg.line)
     if cfg.prediction_source == 'paper_model' and cfg.vehicle is not None:
         store.use_paper_model(cfg.vehicle)
+    elif cfg.prediction_source == 'refit' and cfg.vehicle is not None:
+        from trc_monitor.study.refit_model import load_refit
+        m = load_refit(cfg.prediction_model)
+        store.use_paper_model(cfg.vehicle, model=m.predict, version=m.version)
     elif cfg.prediction_source == 'table':
         store.load_table(read_prediction_table(cfg.prediction_table))
     return store

@@ -1,0 +1,1 @@
+"""Parametric studies of the interaction model: grids, execution on Dask, refits."""
