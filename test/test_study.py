@@ -259,3 +259,51 @@ def test_published_normalisation_is_the_paper_model_and_a_refit_predicts_like_it
     hit = make_store(cfg).lookup('S01', 50 / 3.6)
     assert hit.wz == pytest.approx(ref['wz_predicted'], rel=1e-6)
     assert hit.version.startswith('refit/tiny/paper')
+
+
+def test_a_killed_study_process_resumes_and_loses_nothing(tmp_path):
+    """SIGINT to a running ``trc study`` process, then the same command again."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    grid_file = tmp_path / 'g.yaml'
+    grid_file.write_text(TINY.replace('speeds_kmh: [60, 100]', 'speeds_kmh: [30, 40]')
+                         .replace('seeds: 2', 'seeds: 3'))   # 12 cases of ~0.4 s
+    grid = load_grid(grid_file)
+    trc = str(Path(sys.executable).parent / 'trc')
+    cmd = [trc, 'study', str(grid_file), '--out', str(tmp_path / 'a'), '--workers', '1']
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    cases = tmp_path / 'a' / 'cases'
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list(cases.glob('*.json'))) < 2:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=60)
+    kept = len(list(cases.glob('*.json')))
+    assert 2 <= kept < len(grid.cases())               # stopped part-way, results kept
+    assert not list(cases.glob('*.tmp*'))
+    done = subprocess.run(cmd + ['--json'], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary['complete'] and summary['ran_now'] == len(grid.cases()) - kept
+    whole, _ = run_study(grid, tmp_path / 'b', workers=1)
+    again, ran = run_study(grid, tmp_path / 'a', workers=1)
+    assert ran == 0 and [r.wz for r in again] == [r.wz for r in whole]
+
+
+def test_an_existing_cluster_by_address(tmp_path):
+    """--scheduler: the cases go to a cluster that was already running (and stays up)."""
+    import logging
+
+    from dask.distributed import LocalCluster
+    grid_file = tmp_path / 'g.yaml'
+    grid_file.write_text(TINY.replace('seeds: 2', 'seeds: 1'))
+    grid = load_grid(grid_file)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=':0', silence_logs=logging.CRITICAL) as cluster:
+        res, ran = run_study(grid, tmp_path / 'a', scheduler=cluster.scheduler_address)
+        assert ran == len(grid.cases()) == 4
+        assert len(cluster.workers) == 1                     # not closed by the study
+    local, _ = run_study(grid, tmp_path / 'b', workers=1)
+    assert [r.wz for r in res] == [r.wz for r in local]
