@@ -18,7 +18,7 @@ setup(
     install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'pyyaml', 'rosbags', 'mcap',
                       'mcap-ros2-support', 'lz4',
                       'backports.zstd; python_version < "3.14"', 'matplotlib',
-                      'dask[distributed]'],
+                      'dask[distributed]', 'pyarrow'],
     zip_safe=True,
     maintainer='trc_monitor maintainers',
     maintainer_email='maintainers@trc-monitor.invalid',

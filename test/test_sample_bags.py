@@ -4,9 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from trc_monitor.bags.reader import open_bag
+from trc_monitor.bags.reader import bag_values, open_bag
 from trc_monitor.bags.replay import replay
-from trc_monitor.cli.replay import bag_values
 from trc_monitor.ros.params import build_config, make_store
 
 BAGS = Path(__file__).resolve().parents[1] / 'bags'

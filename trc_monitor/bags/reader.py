@@ -27,13 +27,14 @@ from trc_monitor._validate import choice
 from trc_monitor.bags.cdr import STATUS_TEXT, decode_imu_bulk, decode_odometry_bulk
 from trc_monitor.bags.mcap_scan import McapScanner
 from trc_monitor.bags.records import (
+    CUSTOM_PARAMETERS,
     ImuArrays,
     OdomArrays,
     RawBlock,
     ReadReport,
     TopicInfo,
 )
-from trc_monitor.errors import BagError
+from trc_monitor.errors import BagError, InputError
 
 DECODERS = ('fast', 'rosbags')
 SQLITE_ROWS = 65536
@@ -356,3 +357,16 @@ def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: str
                 report.count(report.log_backwards, name, back)
                 last[name] = arr.log_ns[-1]
         yield imu, odom
+
+
+def bag_values(info: BagInfo) -> dict[str, Any]:
+    """Monitor parameters from the bag's ``trc_monitor.*`` custom metadata."""
+    out: dict[str, Any] = {}
+    for key, (name, kind) in CUSTOM_PARAMETERS.items():
+        if key in info.custom:
+            try:
+                out[name] = kind(info.custom[key])
+            except ValueError as err:
+                raise InputError(f'{info.path}: custom_data {key}={info.custom[key]!r} is not '
+                                 f'a {kind.__name__}') from err
+    return out

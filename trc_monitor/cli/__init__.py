@@ -6,12 +6,12 @@ import sys
 from collections.abc import Sequence
 
 from trc_monitor import __version__
-from trc_monitor.cli import bagtools, catalog, predict, replay, simulate, study, wz
+from trc_monitor.cli import bagtools, catalog, fleet, predict, replay, simulate, study, wz
 from trc_monitor.errors import TrcError
 
 COMMANDS = {'wz': wz, 'catalog': catalog, 'predict': predict, 'simulate': simulate,
             'replay': replay, 'play': bagtools, 'record': bagtools,
-            'study': study}
+            'study': study, 'fleet': fleet, 'fleet-synth': fleet}
 
 
 def build_parser() -> argparse.ArgumentParser:

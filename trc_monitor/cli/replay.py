@@ -13,8 +13,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.bags.reader import DECODERS, BagInfo, choose_topic, open_bag
-from trc_monitor.bags.records import CUSTOM_PARAMETERS, IMU_TYPE, ODOM_TYPE
+from trc_monitor.bags.reader import DECODERS, bag_values, choose_topic, open_bag
+from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE
 from trc_monitor.bags.replay import replay
 from trc_monitor.bags.report import replay_json, segments_csv, text_report
 from trc_monitor.errors import InputError
@@ -57,19 +57,6 @@ def params_file(path: str) -> dict[str, Any]:
     except (KeyError, TypeError) as err:
         raise InputError(f'--params {path!r}: no {NODE}: ros__parameters: mapping') from err
     return dict(values)
-
-
-def bag_values(info: BagInfo) -> dict[str, Any]:
-    """Monitor parameters from the bag's ``trc_monitor.*`` custom metadata."""
-    out: dict[str, Any] = {}
-    for key, (name, kind) in CUSTOM_PARAMETERS.items():
-        if key in info.custom:
-            try:
-                out[name] = kind(info.custom[key])
-            except ValueError as err:
-                raise InputError(f'{info.path}: custom_data {key}={info.custom[key]!r} is not '
-                                 f'a {kind.__name__}') from err
-    return out
 
 
 def run(args: argparse.Namespace) -> int:

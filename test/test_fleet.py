@@ -1,0 +1,121 @@
+"""trc fleet: a synthetic fleet end to end, resumable and idempotent, damaged bags skipped."""
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from trc_monitor.bags.reader import open_bag
+from trc_monitor.cli import main
+from trc_monitor.errors import InputError
+from trc_monitor.fleet.pipeline import run_fleet
+from trc_monitor.fleet.sources import expand_inputs, identify, load_mapping
+from trc_monitor.fleet.synth import FleetSpec, make_fleet
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = ROOT / 'bags' / 'isfahan_line1_50kmh'
+
+
+@pytest.fixture(scope='module')
+def fleet(tmp_path_factory):
+    out = tmp_path_factory.mktemp('fleet')
+    make_fleet(BASE, out, FleetSpec(trains=2, days=2, degrade={'S07': 0.1}))
+    return out
+
+
+def tables(dataset):
+    import pyarrow.dataset as ds
+    out = {}
+    for name in ('windows', 'traverses'):
+        t = ds.dataset(dataset / name, format='parquet', partitioning='hive').to_table()
+        out[name] = t.sort_by([('bag', 'ascending'), ('t_start_ns', 'ascending')]).to_pylist()
+    return out
+
+
+def test_a_fleet_end_to_end_equals_replay_of_each_bag(fleet, tmp_path, capsys):
+    assert main(['fleet', str(fleet), '--out', str(tmp_path / 'ds'), '--workers', '2',
+                 '--json']) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc['done_now'] == 4 and doc['skipped'] == [] and doc['messages'] == 4 * 19874
+    t = tables(tmp_path / 'ds')
+    assert {r['line'] for r in t['traverses']} == {'isfahan_line1'}
+    assert {str(r['date']) for r in t['traverses']} == {'2026-05-01', '2026-05-02'}
+    assert {r['vehicle_id'] for r in t['traverses']} == {'train00', 'train01'}
+    # each bag's traverses are what trc replay reports for it
+    one = sorted(fleet.iterdir())[0]
+    assert main(['replay', str(one), '--json']) == 0
+    rep = json.loads(capsys.readouterr().out)
+    rows = [r for r in t['traverses'] if r['run_id'] == 'day00-train00']
+    assert [r['segment_id'] for r in rows] == [s['segment_id'] for s in rep['segments']]
+    assert [r['wz_measured'] for r in rows] == [s['wz_measured'] for s in rep['segments']]
+    # readable without our code: DuckDB over the Hive layout
+    duckdb = pytest.importorskip('duckdb')
+    n = duckdb.sql(f"select count(*) from read_parquet('{tmp_path}/ds/traverses/**/*.parquet',"
+                   " hive_partitioning=true) where segment_id = 'S07'").fetchall()[0][0]
+    assert n == 4
+    # the injected degradation shows: S07 rises from day 0 to day 1 on both trains
+    s07 = {(r['vehicle_id'], str(r['date'])): r['wz_measured'] for r in t['traverses']
+           if r['segment_id'] == 'S07'}
+    for v in ('train00', 'train01'):
+        assert s07[(v, '2026-05-02')] / s07[(v, '2026-05-01')] == pytest.approx(1.1 ** 0.3,
+                                                                                 rel=0.01)
+
+
+def test_an_interrupted_run_completes_to_the_same_dataset(fleet, tmp_path):
+    bags = expand_inputs([str(fleet)])
+    whole = run_fleet(bags, tmp_path / 'a', mapping=[], default_line=None, workers=1)
+    assert whole.done_now == 4
+    part = run_fleet(bags, tmp_path / 'b', mapping=[], default_line=None, workers=1,
+                     max_bags=2)
+    assert part.done_now == 2
+    # a crash after a bag's Parquet files but before its state file
+    state = sorted((tmp_path / 'b' / '_state').glob('*.json'))
+    state[0].unlink()
+    rest = run_fleet(bags, tmp_path / 'b', mapping=[], default_line=None, workers=1)
+    assert rest.done_now == 3 and rest.done_before == 1
+    again = run_fleet(bags, tmp_path / 'b', mapping=[], default_line=None, workers=1)
+    assert again.done_now == 0 and again.done_before == 4
+    assert tables(tmp_path / 'a') == tables(tmp_path / 'b')
+    names = sorted(p.relative_to(tmp_path / 'a') for p in (tmp_path / 'a').rglob('*.parquet'))
+    assert names == sorted(p.relative_to(tmp_path / 'b')
+                           for p in (tmp_path / 'b').rglob('*.parquet'))
+    assert not list((tmp_path / 'b').rglob('*.tmp*'))
+
+
+def test_damaged_bags_are_skipped_with_a_report(fleet, tmp_path, capsys):
+    src = tmp_path / 'in'
+    shutil.copytree(sorted(fleet.iterdir())[0], src / 'good')
+    bad = src / 'cut'
+    shutil.copytree(sorted(fleet.iterdir())[1], bad)
+    f = next(bad.glob('*.mcap'))
+    f.write_bytes(f.read_bytes()[:3000])            # almost nothing left
+    (src / 'junk.mcap').write_bytes(b'not an mcap file at all')
+    assert main(['fleet', str(src), '--out', str(tmp_path / 'ds'), '--workers', '1']) == 0
+    out = capsys.readouterr().out
+    assert '1 processed now' in out and '2 skipped' in out
+    assert 'junk.mcap: not an MCAP file' in out
+    assert 'cut' in out and 'no readable messages' in out
+    assert main(['fleet', str(src), '--out', str(tmp_path / 'ds'), '--workers', '1']) == 0
+    assert '0 processed now, 1 already' in capsys.readouterr().out
+
+
+def test_identity_rules_sidecar_then_mapping_then_metadata(fleet, tmp_path):
+    bag = tmp_path / 'b'
+    shutil.copytree(sorted(fleet.iterdir())[0], bag)
+    info = open_bag(bag)
+    ident = identify(bag, info, [], None)
+    assert (ident.vehicle_id, ident.run_id, ident.line) == ('train00', 'day00-train00',
+                                                            'isfahan_line1')
+    mapping = tmp_path / 'map.yaml'
+    mapping.write_text("- {match: '*/b', vehicle_id: 'T-101', run_id: 'morning'}\n")
+    ident = identify(bag, info, load_mapping(mapping), None)
+    assert (ident.vehicle_id, ident.run_id) == ('T-101', 'morning')
+    (bag / 'trc.yaml').write_text('vehicle_id: T-202\n')
+    ident = identify(bag, info, load_mapping(mapping), None)
+    assert (ident.vehicle_id, ident.run_id) == ('T-202', 'morning')
+    assert 'vehicle_id from sidecar' in ident.sources and 'run_id from mapping' in ident.sources
+    (bag / 'trc.yaml').write_text('train: 7\n')
+    with pytest.raises(InputError, match="unknown sidecar key 'train'"):
+        identify(bag, info, [], None)
+    with pytest.raises(InputError, match='matches nothing'):
+        expand_inputs([str(tmp_path / 'nothing*')])

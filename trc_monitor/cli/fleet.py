@@ -1,0 +1,92 @@
+"""``trc fleet``, ``trc fleet-synth``: many recordings into one Parquet dataset.
+
+``trc fleet INPUTS... --out DATASET`` replays every bag not yet in the dataset (by content
+hash and pipeline version) on Dask and writes per-window and per-traverse tables, partitioned
+by line and date. ``trc fleet-synth OUT --trains N --days M`` makes a synthetic fleet from a
+sample bag, optionally with degrading segments. The rules for a bag's vehicle, run and line
+are in :mod:`trc_monitor.fleet.sources`; the dataset's layout and schema in docs/fleet.md.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from trc_monitor.cli.progress import Progress
+from trc_monitor.errors import InputError
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('fleet', help='many bags into one Parquet dataset (Dask)',
+                       description=__doc__)
+    p.add_argument('inputs', nargs='+', help='bags, folders of bags, or globs')
+    p.add_argument('--out', required=True, metavar='DATASET', help='the dataset folder')
+    p.add_argument('--line', default=None, help='line of bags that name none')
+    p.add_argument('--mapping', default=None, metavar='YAML',
+                   help='bag glob -> vehicle_id, run_id, line')
+    p.add_argument('--scheduler', default=None, metavar='ADDRESS',
+                   help='an existing Dask scheduler')
+    p.add_argument('--workers', type=int, default=None, help='local workers (the cores)')
+    p.add_argument('--max-bags', type=int, default=None, help='stop after this many new bags')
+    p.add_argument('--json', action='store_true', help='print a JSON summary')
+    p.set_defaults(command='fleet')
+    s = sub.add_parser('fleet-synth', help='a synthetic fleet from a sample bag',
+                       description=__doc__)
+    s.add_argument('out', help='folder for the bags')
+    s.add_argument('--base', default='bags/isfahan_line1_50kmh', help='the bag to resample')
+    s.add_argument('--trains', type=int, default=4)
+    s.add_argument('--days', type=int, default=5)
+    s.add_argument('--vehicle-spread', type=float, default=0.10,
+                   help='vehicle factors spread over 1 +- this (0.10)')
+    s.add_argument('--degrade', default='', metavar='SEG:RATE[,SEG:RATE]',
+                   help='segments whose vertical acceleration grows by RATE per day')
+    s.add_argument('--seed', type=int, default=0)
+    s.set_defaults(command='fleet-synth')
+
+
+def _degrade(text: str) -> dict[str, float]:
+    out = {}
+    for part in filter(None, text.split(',')):
+        sid, _, rate = part.partition(':')
+        try:
+            out[sid] = float(rate)
+        except ValueError as err:
+            raise InputError(f'--degrade: {part!r} is not SEG:RATE') from err
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.command == 'fleet-synth':
+        from trc_monitor.fleet.synth import FleetSpec, make_fleet
+        spec = FleetSpec(trains=args.trains, days=args.days, vehicle_spread=args.vehicle_spread,
+                         degrade=_degrade(args.degrade), seed=args.seed)
+        paths = make_fleet(args.base, args.out, spec)
+        print(f'wrote {len(paths)} bags into {args.out}')
+        return 0
+    from trc_monitor.fleet.pipeline import run_fleet
+    from trc_monitor.fleet.sources import expand_inputs, load_mapping
+    for name in ('workers', 'max_bags'):
+        v = getattr(args, name)
+        if v is not None and v < 1:
+            raise InputError(f'--{name.replace("_", "-")} {v!r} must be >= 1')
+    bags = expand_inputs(args.inputs)
+    if not bags:
+        raise InputError('no bags in ' + ' '.join(args.inputs))
+    bar = Progress('fleet')
+    try:
+        s = run_fleet(bags, Path(args.out), mapping=load_mapping(args.mapping),
+                      default_line=args.line, scheduler=args.scheduler, workers=args.workers,
+                      max_bags=args.max_bags, progress=bar)
+    finally:
+        bar.close()
+    doc = {'bags': s.bags, 'done_before': s.done_before, 'done_now': s.done_now,
+           'skipped': [{'bag': b, 'reason': r} for b, r in s.skipped],
+           'messages': s.messages, 'wall_s': round(s.wall_s, 2)}
+    if args.json:
+        print(json.dumps(doc, indent=1))
+    else:
+        print(f'{s.bags} bags: {s.done_now} processed now, {s.done_before} already in '
+              f'{args.out}, {len(s.skipped)} skipped ({s.wall_s:.1f} s)')
+        for b, r in s.skipped:
+            print(f'  skipped {b}: {r}')
+    return 0

@@ -1,0 +1,1 @@
+"""Fleet pipelines: many recordings into one Parquet dataset, trends and degradation."""
