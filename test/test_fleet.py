@@ -119,3 +119,26 @@ def test_identity_rules_sidecar_then_mapping_then_metadata(fleet, tmp_path):
         identify(bag, info, [], None)
     with pytest.raises(InputError, match='matches nothing'):
         expand_inputs([str(tmp_path / 'nothing*')])
+
+
+def test_the_report_finds_the_injected_degradation_and_the_vehicles(tmp_path):
+    from trc_monitor.fleet.report import fleet_report
+    runs = {}
+    for name, degrade in (('null', {}), ('worn', {'S07': 0.05})):
+        bags = make_fleet(BASE, tmp_path / name, FleetSpec(trains=3, days=5, degrade=degrade,
+                                                           seed=11))
+        run_fleet(bags, tmp_path / f'{name}_ds', mapping=[], default_line=None, workers=2)
+        runs[name] = fleet_report(tmp_path / f'{name}_ds', tmp_path / f'{name}.html')
+    worn = runs['worn']['isfahan_line1']
+    null = runs['null']['isfahan_line1']
+    assert worn['flagged'] == ['S07'] and null['flagged'] == []
+    top = worn['segments'][0]
+    assert top['segment'] == 'S07' and top['p_value'] < 0.05 / 9
+    # +5 % of acceleration a day is (1.05^d)^0.3 on W_z: about +1.5 %/day at the start
+    assert 1.0 < top['slope_pct_per_day'] < 1.6
+    # vehicle factors 0.9 / 1.0 / 1.1 on acceleration are ^0.3 on W_z, relative to their mean
+    f = null['vehicles']
+    assert f['train02'] / f['train00'] == pytest.approx((1.1 / 0.9) ** 0.3, rel=0.01)
+    for fig in null['figures']:
+        assert (tmp_path / fig).stat().st_size > 10_000
+    assert 'S07' in (tmp_path / 'worn.html').read_text()

@@ -11,7 +11,8 @@ from trc_monitor.errors import TrcError
 
 COMMANDS = {'wz': wz, 'catalog': catalog, 'predict': predict, 'simulate': simulate,
             'replay': replay, 'play': bagtools, 'record': bagtools,
-            'study': study, 'fleet': fleet, 'fleet-synth': fleet}
+            'study': study, 'fleet': fleet, 'fleet-synth': fleet,
+            'fleet-report': fleet}
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -42,6 +42,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='segments whose vertical acceleration grows by RATE per day')
     s.add_argument('--seed', type=int, default=0)
     s.set_defaults(command='fleet-synth')
+    r = sub.add_parser('fleet-report', help='trends, degradation and vehicles of a dataset',
+                       description=__doc__)
+    r.add_argument('dataset', help='a trc fleet dataset folder')
+    r.add_argument('--out', default='fleet_report.html', metavar='HTML',
+                   help='the report (figures beside it)')
+    r.add_argument('--line', default=None, help='only this line')
+    r.add_argument('--alpha', type=float, default=0.05,
+                   help='fleet-wide false-alarm probability of the trend test (0.05)')
+    r.add_argument('--min-rise', type=float, default=0.02,
+                   help='smallest rise of W_z over the span that is flagged (0.02)')
+    r.add_argument('--json', action='store_true', help='print the results as JSON')
+    r.set_defaults(command='fleet-report')
 
 
 def _degrade(text: str) -> dict[str, float]:
@@ -56,6 +68,25 @@ def _degrade(text: str) -> dict[str, float]:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.command == 'fleet-report':
+        from trc_monitor.fleet.report import fleet_report
+        if not 0 < args.alpha < 1 or args.min_rise < 0:
+            raise InputError(f'--alpha {args.alpha!r} must be in (0, 1) and --min-rise '
+                             f'{args.min_rise!r} >= 0')
+        res = fleet_report(Path(args.dataset), Path(args.out), line=args.line,
+                           alpha=args.alpha, min_rise=args.min_rise)
+        if args.json:
+            print(json.dumps(res, indent=1))
+        else:
+            for ln, r in res.items():
+                print(f'{ln}: {r["traverses"]} traverses; flagged: '
+                      + (', '.join(r['flagged']) or 'none'))
+                for seg in r['segments'][:5]:
+                    print(f'  {seg["segment"]:<6} latest {seg["latest"]:.3f}  '
+                          f'{seg["slope_pct_per_day"]:+.2f} %/day  p {seg["p_value"]:.2g}'
+                          + ('  FLAGGED' if seg['flagged'] else ''))
+            print(f'report: {args.out}')
+        return 0
     if args.command == 'fleet-synth':
         from trc_monitor.fleet.synth import FleetSpec, make_fleet
         spec = FleetSpec(trains=args.trains, days=args.days, vehicle_spread=args.vehicle_spread,
