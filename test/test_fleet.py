@@ -142,3 +142,33 @@ def test_the_report_finds_the_injected_degradation_and_the_vehicles(tmp_path):
     for fig in null['figures']:
         assert (tmp_path / fig).stat().st_size > 10_000
     assert 'S07' in (tmp_path / 'worn.html').read_text()
+
+
+def test_a_killed_fleet_process_is_completed_by_a_rerun(tmp_path):
+    """SIGKILL to the whole process group (a crash), then the same command again."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    bags = make_fleet(BASE, tmp_path / 'in', FleetSpec(trains=3, days=3, seed=5))
+    trc = str(Path(sys.executable).parent / 'trc')
+    cmd = [trc, 'fleet', str(tmp_path / 'in'), '--out', str(tmp_path / 'ds'), '--workers', '1']
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    state = tmp_path / 'ds' / '_state'
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list(state.glob('*.json'))) < 2:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    kept = len(list(state.glob('*.json')))
+    assert 2 <= kept < len(bags)
+    done = subprocess.run(cmd + ['--json'], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(done.stdout)
+    assert doc['done_before'] == kept and doc['done_now'] == len(bags) - kept
+    whole = run_fleet(bags, tmp_path / 'whole', mapping=[], default_line=None, workers=1)
+    assert whole.done_now == len(bags)
+    assert tables(tmp_path / 'ds') == tables(tmp_path / 'whole')
+    assert not [p for p in (tmp_path / 'ds').rglob('*') if '.tmp' in p.name]

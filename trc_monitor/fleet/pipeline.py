@@ -16,7 +16,8 @@ the Parquet files of a bag without its state file. A re-run then writes the same
 under the same names.
 
 Workers compute; only the driver writes. A cluster's workers therefore need to read the bags,
-not the dataset.
+not the dataset. One driver at a time per dataset: at its start it removes the temporary files
+a crashed run left behind.
 """
 from __future__ import annotations
 
@@ -219,6 +220,8 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
         (dataset / '_state').mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise InputError(f'--out {str(dataset)!r}: cannot create: {err}') from err
+    for stale in dataset.rglob('.*.tmp*'):     # left by a crash mid-write (one driver only)
+        stale.unlink(missing_ok=True)
     state: dict[str, dict[str, Any]] = {}
     for p in (dataset / '_state').glob('*.json'):
         try:
