@@ -448,3 +448,25 @@ def test_a_long_hole_in_the_recording_is_crossed_at_once(tmp_path):
     got = list(slices(read_streams(info, '/imu/data', '/odom', report=ReadReport()),
                       int(8e9)))
     assert len(got) <= 3 and sum(s[0].log_ns.size for s in got) == st.size
+
+
+@pytest.mark.parametrize('mode', ['MESSAGE', 'FILE'])
+def test_per_message_and_whole_file_compression_use_the_general_path(tmp_path, mode):
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+    rec = sine_recording(2.0)
+    out = tmp_path / 'b'
+    w = Writer(out, version=9)
+    w.set_compression(getattr(CompressionMode, mode), CompressionFormat.ZSTD)
+    with w:
+        ci = w.add_connection('/imu/data', IMU_TYPE, typestore=TS)
+        co = w.add_connection('/odom', ODOM_TYPE, typestore=TS)
+        for k, t in enumerate(rec.imu_stamp_ns.tolist()):
+            w.write(ci, t, TS.serialize_cdr(imu_msg(t, rec.accel_mps2[k], 'imu'), IMU_TYPE))
+        for k, t in enumerate(rec.odom_stamp_ns.tolist()):
+            w.write(co, t, TS.serialize_cdr(odom_msg(t, rec.pose_x_m[k], rec.speed_mps[k], 'odom',
+                                                     'base'), ODOM_TYPE))
+    imu, acc, ox, rep = read_all(out)
+    assert any('general (rosbags) decoder' in p for p in rep.problems)
+    assert np.array_equal(imu, rec.imu_stamp_ns) and np.array_equal(acc, rec.accel_mps2)
+    assert np.array_equal(ox, rec.pose_x_m)
