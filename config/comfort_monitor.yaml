@@ -1,5 +1,5 @@
 # ROS 2 parameters of comfort_monitor: comfort_monitor --ros-args --params-file THIS_FILE
-# Every parameter, its default and its meaning: trc_monitor/ros/params.py and docs/monitor.md.
+# Every parameter, its default and its meaning: trc_monitor/monitor/config.py and docs/monitor.md.
 comfort_monitor:
   ros__parameters:
     imu_topic: /imu/data

@@ -14,8 +14,8 @@ from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE, ReadReport
 from trc_monitor.bags.replay import replay, slices
 from trc_monitor.bags.writer import write_recording
 from trc_monitor.errors import BagError
+from trc_monitor.monitor.config import build_config, make_store
 from trc_monitor.monitor.core import MonitorCore
-from trc_monitor.ros.params import build_config, make_store
 
 CUSTOM = {'trc_monitor.line': 'tehran_line1', 'trc_monitor.vehicle': 'tehran_metro',
           'trc_monitor.start_chainage_m': '0.0'}

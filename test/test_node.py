@@ -11,9 +11,9 @@ from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 
 from trc_monitor.comfort.rolling import WindowSettings, rolling_comfort  # noqa: E402
+from trc_monitor.monitor.config import build_config  # noqa: E402
 from trc_monitor.ros.comfort_monitor import ComfortMonitor  # noqa: E402
 from trc_monitor.ros.convert import to_time  # noqa: E402
-from trc_monitor.ros.params import build_config  # noqa: E402
 
 
 class Spy:

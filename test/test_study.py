@@ -252,7 +252,7 @@ def test_published_normalisation_is_the_paper_model_and_a_refit_predicts_like_it
     assert got['model_version'].startswith('refit/tiny/paper')
     assert got['extrapolated'] is False and got['sensitivities'] == []
     # the monitor's store takes the same model
-    from trc_monitor.ros.params import build_config, make_store
+    from trc_monitor.monitor.config import build_config, make_store
     cfg = build_config({'line': 'isfahan_line1', 'vehicle': 'isfahan_metro',
                         'prediction_source': 'refit',
                         'prediction_model': str(tmp_path / 'refit.json')})

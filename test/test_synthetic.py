@@ -13,7 +13,7 @@ from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.cli import main
 from trc_monitor.errors import InputError
-from trc_monitor.ros.params import build_config, make_store
+from trc_monitor.monitor.config import build_config, make_store
 from trc_monitor.simulation.model import load_sim_config, simulate_run, simulate_segment
 
 

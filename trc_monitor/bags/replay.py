@@ -19,9 +19,9 @@ from trc_monitor.bags.reader import BagInfo, read_streams
 from trc_monitor.bags.records import ImuArrays, OdomArrays, ReadReport
 from trc_monitor.errors import BagError, InputError
 from trc_monitor.monitor.alerts import Alert
+from trc_monitor.monitor.config import MonitorConfig
 from trc_monitor.monitor.core import IndexRecord, MonitorCore, MonitorOutput, SegmentRecord
 from trc_monitor.monitor.predictions import PredictionStore
-from trc_monitor.ros.params import MonitorConfig
 
 MAX_SLICE_S = 10.0
 

@@ -18,8 +18,8 @@ from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE
 from trc_monitor.bags.replay import replay
 from trc_monitor.bags.report import replay_json, segments_csv, text_report
 from trc_monitor.errors import InputError
+from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
 from trc_monitor.resources import load_yaml
-from trc_monitor.ros.params import PARAMETERS, build_config, make_store
 
 NODE = 'comfort_monitor'
 

@@ -37,9 +37,9 @@ from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE
 from trc_monitor.bags.replay import replay
 from trc_monitor.errors import InputError, TrcError
 from trc_monitor.fleet.sources import BagIdentity, content_hash, identify
+from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
 from trc_monitor.monitor.predictions import SOURCE_NAMES
 from trc_monitor.prediction.model import MODEL_VERSION as PREDICTION_VERSION
-from trc_monitor.ros.params import PARAMETERS, build_config, make_store
 
 PIPELINE_VERSION = 'trc-fleet/1'
 

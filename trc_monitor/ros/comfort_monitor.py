@@ -26,11 +26,11 @@ from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort, Seg
 
 from trc_monitor.errors import TrcError
 from trc_monitor.io.imu_cdr import decode_imu
+from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
 from trc_monitor.monitor.core import MonitorCore, MonitorOutput
 from trc_monitor.monitor.predictions import SOURCE_CODES
 from trc_monitor.resources import comfort_defaults
 from trc_monitor.ros import convert
-from trc_monitor.ros.params import PARAMETERS, build_config, make_store
 from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
 
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,

@@ -1,8 +1,10 @@
-"""comfort_monitor's parameters: names, defaults, and the typed settings they build.
+"""The monitor's settings: parameter names, defaults, and the typed settings they build.
 
-Building :class:`MonitorConfig` is the one validation: the node calls it at start-up and again
-on every parameter change, and a change that does not validate is rejected with its reason.
-Pure Python (no rclpy), so the tests check it directly.
+They are ``comfort_monitor``'s ROS parameters and also what ``trc replay`` and ``trc fleet`` take
+(from a bag's metadata, a parameter file or options), so live, replay and fleet run one
+configuration. Building :class:`MonitorConfig` is the one validation: the node calls it at
+start-up and again on every parameter change, and a change that does not validate is rejected
+with its reason. Pure Python (no rclpy).
 """
 from __future__ import annotations
 
