@@ -1,8 +1,9 @@
 """The study's figures (PNG, matplotlib Agg) and an HTML page that gathers them.
 
 - ``speed_<severity>.png``: the equivalents of Figures 11-14. TRC against speed, one panel per
-  resilient layer, one line per rail pad (subgrades averaged). The band is the spread over
-  seeds (mean +- 1 standard deviation).
+  resilient layer, one line per rail pad. The line is the mean over seeds and subgrades, and
+  the band is +- 1 standard deviation of the same values (the subgrade adds 0.4 % at most in
+  the §4.1 study, so the band is the seeds' spread).
 - ``damping.png``: Figures 15-17. TRC against the primary and the secondary damping ratio,
   one line per track and speed.
 - ``variation.png``: Figure 18. The percentage variation of TRC against phi, with the fitted
