@@ -95,3 +95,15 @@ def test_bad_input_is_one_error_line(bag, capsys, args, match):
     assert main(['replay', *args]) == 2
     err = capsys.readouterr().err
     assert err.startswith('error: ') and match in err and 'Traceback' not in err
+
+
+def test_play_and_record_refuse_bad_paths_with_one_line(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+    trc = str(Path(sys.executable).parent / 'trc')
+    for args, match in ((['play', str(tmp_path / 'none')], 'no such bag'),
+                        (['record', str(tmp_path), '--topics', '/a'], 'exists')):
+        p = subprocess.run([trc, *args], capture_output=True, text=True, timeout=60)
+        assert p.returncode == 2 and p.stderr.startswith('error: ') and match in p.stderr
+        assert 'Traceback' not in p.stderr

@@ -172,3 +172,12 @@ def test_a_killed_fleet_process_is_completed_by_a_rerun(tmp_path):
     assert whole.done_now == len(bags)
     assert tables(tmp_path / 'ds') == tables(tmp_path / 'whole')
     assert not [p for p in (tmp_path / 'ds').rglob('*') if '.tmp' in p.name]
+
+
+def test_bad_dataset_and_unreachable_scheduler_are_one_error_line(tmp_path, capsys):
+    from trc_monitor._dask import connect
+    assert main(['fleet-report', str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('error: ') and 'no traverses/ folder' in err
+    with pytest.raises(InputError, match=r"--scheduler 'tcp://127.0.0.1:1': cannot connect"):
+        connect('tcp://127.0.0.1:1', timeout_s=1.0)

@@ -55,6 +55,10 @@ def test_the_paper_grids_expand_to_the_paper_cells():
     (('length_m: 60.0', 'length_m: 40.0'), 'lasts 1.44 s at 100 km/h'),
     (('seeds: 2', 'seeds: 0'), 'must be an integer >= 1'),
     (('severities: [high]', 'severities: [awful]'), "'awful' is not one of"),
+    (('structure_track: isfahan_fst', 'structure_track: nowhere'),
+     "track 'nowhere' is not in the catalog"),
+    (('structure_track: isfahan_fst', 'structure_track: table4_case01'), 'has no structure'),
+    (('vehicle: chr3', 'vehicle: tgv'), "'tgv'"),
 ])
 def test_bad_grids_name_the_key(tmp_path, change, match):
     p = tmp_path / 'g.yaml'

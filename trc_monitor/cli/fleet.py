@@ -33,7 +33,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser('fleet-synth', help='a synthetic fleet from a sample bag',
                        description=__doc__)
     s.add_argument('out', help='folder for the bags')
-    s.add_argument('--base', default='bags/isfahan_line1_50kmh', help='the bag to resample')
+    s.add_argument('--base', default=None,
+                   help='the bag to resample (default: the sample bags/isfahan_line1_50kmh)')
     s.add_argument('--trains', type=int, default=4)
     s.add_argument('--days', type=int, default=5)
     s.add_argument('--vehicle-spread', type=float, default=0.10,
@@ -91,7 +92,9 @@ def run(args: argparse.Namespace) -> int:
         from trc_monitor.fleet.synth import FleetSpec, make_fleet
         spec = FleetSpec(trains=args.trains, days=args.days, vehicle_spread=args.vehicle_spread,
                          degrade=_degrade(args.degrade), seed=args.seed)
-        paths = make_fleet(args.base, args.out, spec)
+        base = args.base or str(Path(__file__).resolve().parents[2] / 'bags'
+                                / 'isfahan_line1_50kmh')
+        paths = make_fleet(base, args.out, spec)
         print(f'wrote {len(paths)} bags into {args.out}')
         return 0
     from trc_monitor.fleet.pipeline import run_fleet

@@ -32,6 +32,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from trc_monitor._dask import connect
 from trc_monitor.bags.reader import bag_values, choose_topic, open_bag
 from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE
 from trc_monitor.bags.replay import replay
@@ -248,7 +249,7 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
         todo = todo[:max_bags]
     if todo:
         if scheduler:
-            client, cluster = Client(scheduler), None
+            client, cluster = connect(scheduler), None
         else:
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
                                    threads_per_worker=1, processes=True,

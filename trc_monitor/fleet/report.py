@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from trc_monitor.errors import InputError
 from trc_monitor.fleet.trends import (
     DAY_NS,
     Effects,
@@ -108,6 +109,8 @@ def fleet_report(dataset: Path, out_html: Path, *, line: str | None = None,
                  alpha: float = 0.05, min_rise: float = 0.02) -> dict[str, Any]:
     """Write the report and its figures beside ``out_html``; returns the per-line results."""
     import pyarrow.dataset as ds
+    if not (dataset / 'traverses').is_dir():
+        raise InputError(f'{dataset}: no traverses/ folder: is it a trc fleet dataset?')
     lines = [line] if line else sorted(set(ds.dataset(
         dataset / 'traverses', format='parquet', partitioning='hive').to_table(
         columns=['line'])['line'].to_pylist()))

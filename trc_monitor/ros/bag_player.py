@@ -18,6 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from trc_monitor.bags.playback import PlaybackClock
+from trc_monitor.bags.reader import open_bag
 from trc_monitor.errors import BagError
 from trc_monitor.ros.convert import to_time
 
@@ -42,10 +43,11 @@ class BagPlayer(Node):
         super().__init__('trc_bag_player')
         from rosbags.highlevel import AnyReader, AnyReaderError
         self.bag, self.rate, self.loop, self.clock_hz = bag, rate, loop, clock_hz
+        open_bag(bag)            # the same checks and messages as trc replay
         try:
             self.reader = AnyReader([bag])
             self.reader.open()
-        except AnyReaderError as err:
+        except (AnyReaderError, OSError) as err:
             raise BagError(f'{bag}: cannot open for playback: {err}') from err
         known = {c.topic for c in self.reader.connections}
         missing = [t for t in topics if t not in known]

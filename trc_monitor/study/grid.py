@@ -25,7 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from trc_monitor.catalog._fields import Fields
-from trc_monitor.catalog.tracks import load_tracks
+from trc_monitor.catalog.tracks import get_track, load_tracks
+from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.comfort.sperling import MIN_WINDOW_S
 from trc_monitor.errors import CatalogError
 from trc_monitor.prediction.severity import SEVERITIES
@@ -173,6 +174,10 @@ def load_grid(path: str | Path) -> StudyGrid:
                       f'{fastest:g} km/h; W_z needs >= {MIN_WINDOW_S:g} s')
     if not tracks:
         raise CatalogError(f'{p}: the grid has no tracks')
+    base = get_track(f.text('structure_track'))        # both fail here, before any work
+    if base.structure is None:
+        raise f.error('structure_track', f'{base.name!r} has no structure in tracks.yaml')
+    get_vehicle(f.text('vehicle'))
     return StudyGrid(name=f.text('name'), description=f.text('description'),
                      sources=tuple(f.texts('sources')), vehicle=f.text('vehicle'),
                      structure_track=f.text('structure_track'), length_m=length, seeds=seeds,

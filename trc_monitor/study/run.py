@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from trc_monitor._dask import connect
 from trc_monitor.catalog.tracks import get_track
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.comfort.sperling import sperling_wz
@@ -140,7 +141,7 @@ def run_study(grid: StudyGrid, out: Path, *, scheduler: str | None = None,
     ran = 0
     if todo:
         if scheduler:
-            client = Client(scheduler)
+            client = connect(scheduler)
             cluster = None
         else:
             n = workers or os.cpu_count() or 1
