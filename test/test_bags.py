@@ -385,6 +385,8 @@ def test_open_bag_errors(tmp_path):
         open_bag(tmp_path / 'bad.mcap')
     with pytest.raises(BagError, match='exists'):
         write_recording(tmp_path / 'b', sine_recording(1.0))
+    with pytest.raises(BagError, match='cannot write the bag'):
+        write_recording(tmp_path / 'f.txt' / 'bag', sine_recording(1.0))
 
 
 def test_sqlite_rows_out_of_time_order_are_read_in_time_order(tmp_path):

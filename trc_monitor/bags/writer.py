@@ -68,29 +68,37 @@ def write_recording(path: str | Path, rec: Recording, *, storage: str = 'mcap',
             raise BagError(f'{out}: exists; choose a new folder')
         shutil.rmtree(out)
     ts = _typestore()
-    t = ts.types
-    imu_t = ts.types[IMU_TYPE]
-    odom_t = ts.types[ODOM_TYPE]
-    z9, z36 = np.zeros(9), np.zeros(36)
-    acc_cov = np.diag([1e-4] * 3).ravel()
-
-    def header(t_ns: int, frame: str) -> Any:
-        return t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](
-            sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000)), frame_id=frame)
-
-    vec, quat = t['geometry_msgs/msg/Vector3'], t['geometry_msgs/msg/Quaternion']
-    ident = quat(x=0.0, y=0.0, z=0.0, w=1.0)
-    zero = vec(x=0.0, y=0.0, z=0.0)
     plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
     ilog = rec.imu_stamp_ns if rec.imu_log_ns is None else rec.imu_log_ns
     olog = rec.odom_stamp_ns if rec.odom_log_ns is None else rec.odom_log_ns
     order = np.argsort(np.r_[ilog, olog], kind='stable')
-    n_imu = len(ilog)
     writer = Writer(out, version=9, storage_plugin=plugin)
     if storage == 'mcap':
         writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     for k, v in sorted(rec.custom.items()):
         writer.set_custom_data(k, v)
+    try:
+        _write(writer, rec, ts, order, ilog, olog)
+    except OSError as err:
+        raise BagError(f'{out}: cannot write the bag: {err}') from err
+    return out
+
+
+def _write(writer: Any, rec: Recording, ts: Any, order: NDArray[np.int64],
+           ilog: NDArray[np.int64], olog: NDArray[np.int64]) -> None:
+    t = ts.types
+    imu_t, odom_t = t[IMU_TYPE], t[ODOM_TYPE]
+    z9, z36 = np.zeros(9), np.zeros(36)
+    acc_cov = np.diag([1e-4] * 3).ravel()
+    vec, quat = t['geometry_msgs/msg/Vector3'], t['geometry_msgs/msg/Quaternion']
+    ident = quat(x=0.0, y=0.0, z=0.0, w=1.0)
+    zero = vec(x=0.0, y=0.0, z=0.0)
+    n_imu = len(ilog)
+
+    def header(t_ns: int, frame: str) -> Any:
+        return t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](
+            sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000)), frame_id=frame)
+
     with writer:
         ci = writer.add_connection(rec.imu_topic, IMU_TYPE, typestore=ts)
         co = writer.add_connection(rec.odom_topic, ODOM_TYPE, typestore=ts)
@@ -121,4 +129,3 @@ def write_recording(path: str | Path, rec: Recording, *, storage: str = 'mcap',
                         linear=vec(x=float(rec.speed_mps[i]), y=0.0, z=0.0), angular=zero),
                         covariance=z36))
                 writer.write(co, int(olog[i]), ts.serialize_cdr(msg, ODOM_TYPE))
-    return out

@@ -148,6 +148,8 @@ def run(args: argparse.Namespace) -> int:
     bags: list[Path] = []
     if args.bag:
         out = Path(args.bag)
+        if out.exists() and not out.is_dir():
+            raise InputError(f'--bag {str(out)!r} is a file; give a folder for the bags')
         clash = [out / f'{line.name}_{v:g}kmh' for v in speeds
                  if (out / f'{line.name}_{v:g}kmh').exists()]
         if clash:
