@@ -5,6 +5,7 @@ Three processes on loopback: the player publishes a 13 s bag at its recorded pac
 The recorded SegmentComfort and ComfortIndex values must equal the offline replay's to 1e-9.
 """
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -34,20 +35,23 @@ PARAMS = """comfort_monitor:
 
 def test_live_playback_equals_replay(tmp_path):
     from rosbags.highlevel import AnyReader
+    # a domain of its own: the node it stops must not linger in other tests' publisher counts
+    env = dict(os.environ, ROS_DOMAIN_ID=str((int(os.environ['ROS_DOMAIN_ID']) + 117) % 232))
     bag = write_recording(tmp_path / 'in', sine_recording(13.0))
     params = tmp_path / 'params.yaml'
     params.write_text(PARAMS)
     out = tmp_path / 'rec'
     mon = subprocess.Popen([str(BIN / 'comfort_monitor'), '--ros-args', '--params-file',
-                            str(params)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                            str(params)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           env=env)
     rec = subprocess.Popen([str(BIN / 'trc'), 'record', str(out), '--topics',
                             '/trc/segment_comfort', '/trc/comfort_index', '/trc/alerts'],
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
     try:
         time.sleep(1.0)
         play = subprocess.run([str(BIN / 'trc'), 'play', str(bag), '--wait-for-subscribers',
                                '--delay-s', '0.5'],
-                              capture_output=True, text=True, timeout=60)
+                              capture_output=True, text=True, timeout=60, env=env)
         assert play.returncode == 0, play.stderr
         assert f'played {13 * 640 + 13 * 50} messages' in play.stderr
         time.sleep(0.5)

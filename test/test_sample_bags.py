@@ -1,4 +1,5 @@
-"""bags/: every sample recording replays to the results bags/README.md states for it."""
+"""bags/: every sample recording replays to the results bags/README.md states for it (a check
+that the document stays true), and one bag measures what the model simulated (physics)."""
 import re
 from pathlib import Path
 
@@ -53,3 +54,23 @@ def test_sample_bag_gives_the_stated_results(name):
         assert round(s.prediction.wz, 3) == float(pred)
         assert round(100 * s.deviation_ratio, 1) == float(dev)
         assert s.traverse.complete == (kind == 'complete')
+
+
+def test_a_sample_bag_measures_what_the_model_simulated():
+    """Independent of the numbers above: the bag's measured W_z per complete traverse against
+    the interaction model run segment by segment on the same rail (profile seed 0). The bag
+    adds sensor noise, bias and a moving start; the difference stays within 3 %."""
+    from trc_monitor.catalog.lines import get_line
+    from trc_monitor.catalog.vehicles import get_vehicle
+    from trc_monitor.simulation.model import load_sim_config, simulate_segment
+    info = open_bag(BAGS / 'isfahan_line1_50kmh')
+    cfg = build_config(bag_values(info))
+    res = replay(info, cfg, make_store(cfg), imu_topic='/imu/data', odom_topic='/odom')
+    line, veh, conf = get_line('isfahan_line1'), get_vehicle('isfahan_metro'), load_sim_config()
+    done = [s for s in res.segments if s.traverse.complete]
+    assert len(done) == 9
+    for s in done:
+        seg = next(x for x in line.segments if x.segment_id == s.traverse.segment_id)
+        alone = simulate_segment(segment=seg, line=line, vehicle=veh, speed_kmh=50.0, seed=0,
+                                 conf=conf)
+        assert s.traverse.wz == pytest.approx(alone.wz, rel=0.03), seg.segment_id

@@ -58,29 +58,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    'displacement')
 
 
-def _speeds(text: str) -> list[float]:
+def _numbers(option: str, text: str, *, lo: float, hi: float, what: str) -> list[float]:
+    """A comma-separated list of numbers in the open interval (lo, hi); errors name the item."""
     out = []
     for part in text.split(','):
         try:
             v = float(part)
         except ValueError as err:
-            raise InputError(f'--speeds-kmh: {part!r} is not a number') from err
-        if not 0 < v < 1000:
-            raise InputError(f'--speeds-kmh: {v!r} must be > 0 km/h')
+            raise InputError(f'{option}: {part!r} is not a number') from err
+        if not lo < v < hi:
+            raise InputError(f'{option}: {v!r} must be {what}')
         out.append(v)
-    return out
-
-
-def _chainages(text: str) -> list[float]:
-    out = []
-    for part in text.split(','):
-        try:
-            x = float(part)
-        except ValueError as err:
-            raise InputError(f'--probes-m: {part!r} is not a number') from err
-        if not math.isfinite(x):
-            raise InputError(f'--probes-m: {x!r} must be a finite chainage')
-        out.append(x)
     return out
 
 
@@ -134,7 +122,8 @@ def write_bags(out: Path, *, line: Line, vehicle: Vehicle, speeds: list[float],
 
 
 def run(args: argparse.Namespace) -> int:
-    speeds = _speeds(args.speeds_kmh)
+    speeds = _numbers('--speeds-kmh', args.speeds_kmh, lo=0.0, hi=1000.0,
+                      what='> 0 km/h (and below 1000)')
     line, vehicle = get_line(args.line), get_vehicle(args.vehicle)
     whole = line
     if args.segments:
@@ -156,7 +145,8 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f'--bag: {clash[0]} exists; remove it or choose another folder')
     bar = Progress()
     try:
-        probes = tuple(_chainages(args.probes_m)) if args.probes_m else ()
+        probes = (tuple(_numbers('--probes-m', args.probes_m, lo=-math.inf, hi=math.inf,
+                                 what='a finite chainage')) if args.probes_m else ())
         if probes and not args.histories:
             raise InputError('--probes-m needs --histories DIR to write the histories to')
         rows = simulate_line(line=line, vehicle=vehicle, speeds_kmh=speeds, seeds=args.seeds,

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import logging
 import os
 import time
 from collections.abc import Callable
@@ -32,7 +31,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from trc_monitor._dask import connect
+from trc_monitor._dask import dask_results
 from trc_monitor.bags.reader import bag_values, choose_topic, open_bag
 from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE
 from trc_monitor.bags.replay import replay
@@ -55,6 +54,7 @@ class BagJob:
     mapping: tuple[dict[str, str], ...] = ()
     default_line: str | None = None
     params: dict[str, Any] = field(default_factory=dict)
+    key: str = ''          # the driver's bag key when it has hashed the bag already
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -86,14 +86,13 @@ def process_bag(job: BagJob) -> BagOutput:
     t0 = time.perf_counter()
     try:
         info = open_bag(job.path)
-        digest = content_hash(info)
+        key = job.key or f'{content_hash(info)}-{version_tag()}'
     except TrcError as err:
         name = hashlib.sha256(job.path.encode()).hexdigest()[:16]
         return BagOutput(path=job.path, key=f'unreadable-{name}-{version_tag()}',
                          status='skipped', reason=str(err), identity=None, date='',
                          windows={}, traverses={}, problems=(), messages={},
                          wall_s=time.perf_counter() - t0)
-    key = f'{digest}-{version_tag()}'
     ident: BagIdentity | None = None
     try:
         ident = identify(Path(job.path), info, list(job.mapping), job.default_line)
@@ -214,8 +213,6 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
               max_bags: int | None = None,
               progress: Callable[[int, int, str], None] | None = None) -> FleetSummary:
     """Process the bags not yet in ``dataset`` (by content hash and pipeline version)."""
-    from dask.distributed import Client, LocalCluster, as_completed
-
     t0 = time.perf_counter()
     try:
         (dataset / '_state').mkdir(parents=True, exist_ok=True)
@@ -244,32 +241,19 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
                 summary.skipped.append((str(b), str(state[key].get('reason', ''))))
         else:
             todo.append(BagJob(path=str(b), mapping=tuple(mapping), default_line=default_line,
-                               params=dict(params or {})))
+                               params=dict(params or {}), key=key))
     if max_bags is not None:
         todo = todo[:max_bags]
     if todo:
-        if scheduler:
-            client, cluster = connect(scheduler), None
-        else:
-            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
-                                   threads_per_worker=1, processes=True,
-                                   dashboard_address=':0', silence_logs=logging.CRITICAL)
-            client = Client(cluster)
-        try:
-            for fut in as_completed(client.map(process_bag, todo, pure=False)):
-                out = fut.result()
-                write_output(dataset, out)
-                if out.status == 'done':
-                    summary.done_now += 1
-                    summary.messages += sum(out.messages.values())
-                else:
-                    summary.skipped.append((out.path, out.reason))
-                if progress is not None:
-                    progress(summary.done_before + summary.done_now + len(summary.skipped),
-                             len(bags), Path(out.path).name[-24:])
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        for out in dask_results(process_bag, todo, scheduler=scheduler, workers=workers):
+            write_output(dataset, out)
+            if out.status == 'done':
+                summary.done_now += 1
+                summary.messages += sum(out.messages.values())
+            else:
+                summary.skipped.append((out.path, out.reason))
+            if progress is not None:
+                progress(summary.done_before + summary.done_now + len(summary.skipped),
+                         len(bags), Path(out.path).name[-24:])
     summary.wall_s = time.perf_counter() - t0
     return summary

@@ -120,6 +120,21 @@ def sim_settings(conf: SimConfig, speed_mps: float, **over: float) -> SimSetting
                        hertz_n_per_m15=hertz_constant(st['wheel_radius_m']))
 
 
+def run_setup(vehicle: Vehicle, speed_kmh: float, conf: SimConfig
+              ) -> tuple[SimSettings, SideVehicle]:
+    """The settings and the one-side vehicle of a run at ``speed_kmh`` (which must be > 0)."""
+    v = speed_kmh / 3.6
+    if not (math.isfinite(v) and v > 0):
+        raise InputError(f'{speed_kmh=!r} must be > 0')
+    return sim_settings(conf, v), side_vehicle(vehicle, conf)
+
+
+def profile_length_m(length_m: float, st: SimSettings, sv: SideVehicle) -> float:
+    """The rail a run over ``length_m`` needs: the settling run-in, the run itself, the leading
+    wheel's lead over the carbody centre, and 1 m to spare."""
+    return length_m + st.settle_m + float(sv.wheel_offsets_m.max()) + 1.0
+
+
 def _seed(line: str, severity: str, seed: int) -> int:
     h = hashlib.sha256(f'{line}/{severity}/{seed}'.encode()).digest()
     return int.from_bytes(h[:8], 'little')
@@ -149,16 +164,11 @@ def simulate_segment(*, segment: Segment, line: Line, vehicle: Vehicle, speed_km
     in ``SegmentRun.result`` (their chainages are run chainages: add ``SegmentRun.start_m``).
     """
     choice('solver', solver, SOLVERS)
-    v = speed_kmh / 3.6
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(f'{speed_kmh=!r} must be > 0')
-    st = sim_settings(conf, v)
-    sv = side_vehicle(vehicle, conf)
-    span = float(sv.wheel_offsets_m.max())
+    st, sv = run_setup(vehicle, speed_kmh, conf)
     seg_len = segment.end_m - segment.start_m
     start = segment.start_m - st.settle_m                    # run chainage 0
     if profile is None:
-        line_len = line.end_m - line.start_m + st.settle_m + span + 1.0
+        line_len = profile_length_m(line.end_m - line.start_m, st, sv)
         full = random_profile(length_m=line_len, severity=segment.severity.name,
                               seed=_seed(line.name, segment.severity.name, seed))
         x0 = line.start_m - st.settle_m
@@ -276,15 +286,10 @@ def simulate_run(*, line: Line, vehicle: Vehicle, speed_kmh: float, seed: int,
             raise InputError(f'segment {s.segment_id} of {line.name} has track '
                              f'{s.track.name}/{s.severity.name}, not {first.track.name}/'
                              f'{first.severity.name}: one run needs one track and severity')
-    v = speed_kmh / 3.6
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(f'{speed_kmh=!r} must be > 0')
-    st = sim_settings(conf, v)
-    sv = side_vehicle(vehicle, conf)
-    span = float(sv.wheel_offsets_m.max())
+    st, sv = run_setup(vehicle, speed_kmh, conf)
     sev = first.severity.name
     length = line.end_m - line.start_m
-    full = random_profile(length_m=length + st.settle_m + span + 1.0, severity=sev,
+    full = random_profile(length_m=profile_length_m(length, st, sv), severity=sev,
                           seed=_seed(line.name, sev, seed))
     # the same realisation as simulate_segment: profile x = 0 is line.start_m - settle_m
     res = simulate_ring(track=track_model(first.track, conf), vehicle=sv, profile=full,

@@ -8,7 +8,6 @@ what is missing. The driver writes the files; workers only compute.
 from __future__ import annotations
 
 import json
-import logging
 import math
 import os
 import time
@@ -17,7 +16,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from trc_monitor._dask import connect
+from trc_monitor._dask import dask_results
 from trc_monitor.catalog.tracks import get_track
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.comfort.sperling import sperling_wz
@@ -28,8 +27,8 @@ from trc_monitor.simulation.model import (
     SimConfig,
     _seed,
     load_sim_config,
-    side_vehicle,
-    sim_settings,
+    profile_length_m,
+    run_setup,
     track_model,
 )
 from trc_monitor.simulation.ring import simulate_ring
@@ -74,13 +73,12 @@ def run_case(case: StudyCase, conf: SimConfig | None = None) -> CaseResult:
                         s.subgrade, stiffness_n_per_m2=tr.subgrade_n_per_m2)))
     vehicle = with_damping(get_vehicle(case.vehicle), dr_primary=case.dr_primary,
                            dr_secondary=case.dr_secondary)
-    st = sim_settings(conf, case.speed_kmh / 3.6)
-    sv = side_vehicle(vehicle, conf)
+    st, sv = run_setup(vehicle, case.speed_kmh, conf)
     # the same rail for every track, speed and damping of one (severity, seed): differences
     # between cells are then the track's and the vehicle's, not the profile's
-    prof = random_profile(length_m=case.length_m + st.settle_m + float(
-        sv.wheel_offsets_m.max()) + 1.0, severity=case.severity,
-        seed=_seed(f'study/{case.study}', case.severity, case.seed))
+    prof = random_profile(length_m=profile_length_m(case.length_m, st, sv),
+                          severity=case.severity,
+                          seed=_seed(f'study/{case.study}', case.severity, case.seed))
     try:
         res = simulate_ring(track=track_model(track, conf), vehicle=sv, profile=prof,
                             length_m=case.length_m, settings=st,
@@ -128,8 +126,6 @@ def run_study(grid: StudyGrid, out: Path, *, scheduler: str | None = None,
     ``workers`` processes (default: the machine's cores) is started and closed. ``max_cases``
     stops after that many new cases (what an interruption leaves; tests use it).
     """
-    from dask.distributed import Client, LocalCluster, as_completed
-
     conf = load_sim_config()
     store = ResultStore(out)
     cases = grid.cases()
@@ -140,26 +136,11 @@ def run_study(grid: StudyGrid, out: Path, *, scheduler: str | None = None,
         todo = todo[:max_cases]
     ran = 0
     if todo:
-        if scheduler:
-            client = connect(scheduler)
-            cluster = None
-        else:
-            n = workers or os.cpu_count() or 1
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=':0', silence_logs=logging.CRITICAL)
-            client = Client(cluster)
-        try:
-            futures = client.map(run_case, todo, pure=False)
-            for fut in as_completed(futures):
-                r = fut.result()            # a case's error is raised here, with its message
-                store.put(r)
-                ran += 1
-                if progress is not None:
-                    progress(done + ran, total, f'{r.case["track"]["label"]} '
-                             f'{r.case["speed_kmh"]:g} km/h')
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        for r in dask_results(run_case, todo, scheduler=scheduler, workers=workers):
+            store.put(r)
+            ran += 1
+            if progress is not None:
+                progress(done + ran, total, f'{r.case["track"]["label"]} '
+                         f'{r.case["speed_kmh"]:g} km/h')
     results = [store.get(k) for k in keys if store.has(k)]
     return results, ran
