@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
+from trc_monitor.base.interval import Interval
 from trc_monitor.comfort.distance import (
     DistanceComfort,
-    Interval,
     TraverseSettings,
     segment_comfort,
 )

@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from trc_monitor.base.severity import severity_from_amplitude, severity_from_class
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.tracks import get_track
 from trc_monitor.catalog.vehicles import get_vehicle
@@ -16,7 +17,6 @@ from trc_monitor.prediction.model import (
     sensitivities,
     vehicle_coefficient,
 )
-from trc_monitor.prediction.severity import severity_from_amplitude, severity_from_class
 
 # Paper Table 7, "prediction model" column, for the segment with the largest amplitude.
 TABLE7 = {('tehran_line1', 'tehran_metro', 'S11', 30): 1.67,

@@ -6,18 +6,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from trc_monitor.base.enums import PredictionSource
 from trc_monitor.cli import main
 from trc_monitor.errors import CatalogError
+from trc_monitor.prediction.refit import LOGLIN_NAMES, PAPER_NAMES, Data, paper_form
 from trc_monitor.simulation.model import MODEL_VERSION, load_sim_config
-from trc_monitor.study.fit import (
-    LOGLIN_NAMES,
-    PAPER_NAMES,
-    Data,
-    fit_vehicle_polynomial,
-    paper_form,
-    published_paper_params,
-    refit_track,
-)
+from trc_monitor.study.fit import fit_vehicle_polynomial, published_paper_params, refit_track
 from trc_monitor.study.grid import load_grid
 from trc_monitor.study.run import ResultStore, run_study
 from trc_monitor.study.table import Cell, cells
@@ -190,8 +184,8 @@ def test_findings_flag_an_injected_disagreement():
 
 
 def test_analysis_writes_every_figure_the_refit_and_the_report(tmp_path):
+    from trc_monitor.prediction.refit import load_refit
     from trc_monitor.study.analyse import analyse
-    from trc_monitor.study.refit_model import load_refit
     grid_file = tmp_path / 'g.yaml'
     grid_file.write_text(TINY)
     grid = load_grid(grid_file)
@@ -263,6 +257,7 @@ def test_published_normalisation_is_the_paper_model_and_a_refit_predicts_like_it
     hit = make_store(cfg).lookup('S01', 50 / 3.6)
     assert hit.wz == pytest.approx(ref['wz_predicted'], rel=1e-6)
     assert hit.version.startswith('refit/tiny/paper')
+    assert hit.source == PredictionSource.REFIT        # not published as the paper model
 
 
 def test_a_killed_study_process_resumes_and_loses_nothing(tmp_path):

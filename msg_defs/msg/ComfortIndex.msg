@@ -7,6 +7,7 @@ uint8 SOURCE_NONE=0
 uint8 SOURCE_PAPER_MODEL=1
 uint8 SOURCE_TABLE=2
 uint8 SOURCE_SIMULATION=3
+uint8 SOURCE_REFIT=4                    # a trc study refit of the paper model (refit.json)
 
 std_msgs/Header header                  # stamp: end of the window; frame_id: the IMU frame
 builtin_interfaces/Time window_start    # start of the window

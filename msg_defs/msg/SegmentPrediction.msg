@@ -4,6 +4,7 @@
 uint8 SOURCE_PAPER_MODEL=1
 uint8 SOURCE_TABLE=2
 uint8 SOURCE_SIMULATION=3
+uint8 SOURCE_REFIT=4                    # a trc study refit of the paper model (refit.json)
 
 std_msgs/Header header
 uint8 source                            # SOURCE_*

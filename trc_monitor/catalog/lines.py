@@ -15,16 +15,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.catalog._fields import Fields, catalog_root
-from trc_monitor.catalog.tracks import TrackSystem, load_tracks
-from trc_monitor.comfort.distance import Interval
-from trc_monitor.errors import CatalogError
-from trc_monitor.prediction.severity import (
+from trc_monitor.base.interval import Interval
+from trc_monitor.base.severity import (
     SEVERITIES,
     Severity,
     severity_from_amplitude,
     severity_from_class,
 )
+from trc_monitor.catalog._fields import Fields, catalog_root
+from trc_monitor.catalog.tracks import TrackSystem, load_tracks
+from trc_monitor.errors import CatalogError
 from trc_monitor.resources import config_path
 
 TOL_M = 1e-6

@@ -14,9 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from trc_monitor.base.damping import damping_ratio
 from trc_monitor.catalog._fields import Fields, catalog_root
 from trc_monitor.errors import CatalogError
-from trc_monitor.prediction.model import damping_ratio
 from trc_monitor.resources import config_path
 
 

@@ -12,6 +12,11 @@ import json
 import math
 from typing import Any
 
+from trc_monitor.base.severity import (
+    SEVERITIES,
+    severity_from_amplitude,
+    severity_from_class,
+)
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.tracks import get_track
 from trc_monitor.catalog.vehicles import get_vehicle
@@ -19,11 +24,6 @@ from trc_monitor.errors import InputError
 from trc_monitor.prediction.cases import Model, predict_case, predict_line
 from trc_monitor.prediction.model import MODEL_VERSION, predict
 from trc_monitor.prediction.report import prediction_record, segment_record
-from trc_monitor.prediction.severity import (
-    SEVERITIES,
-    severity_from_amplitude,
-    severity_from_class,
-)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -47,7 +47,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def _model(args: argparse.Namespace) -> tuple[Model, str]:
     if args.model is None:
         return predict, MODEL_VERSION
-    from trc_monitor.study.refit_model import load_refit
+    from trc_monitor.prediction.refit import load_refit
     m = load_refit(args.model)
     return m.predict, m.version
 

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trc_monitor._validate import choice, finite_array, positive
+from trc_monitor.base.interval import Interval
 from trc_monitor.comfort.resample import (
     GridChunk,
     GridSettings,
@@ -34,22 +35,6 @@ from trc_monitor.errors import InputError
 
 UNKNOWN = -2   # no position for this sample
 OUTSIDE = -1   # a known position outside every interval
-
-
-@dataclass(frozen=True, kw_only=True)
-class Interval:
-    """A stretch of track ``[start_m, end_m)`` in chainage metres."""
-
-    segment_id: str
-    start_m: float
-    end_m: float
-
-    def __post_init__(self) -> None:
-        finite_array('start_m', self.start_m)
-        finite_array('end_m', self.end_m)
-        if not self.end_m > self.start_m:
-            raise InputError(f'segment {self.segment_id!r}: end_m={self.end_m!r} must be > '
-                             f'start_m={self.start_m!r}')
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -334,5 +319,5 @@ class DistanceComfort:
         return self.accumulator.consume_grid(self.resampler.flush()) + self.accumulator.finish()
 
 
-__all__ = ['Interval', 'TraverseSettings', 'TraverseResult', 'SegmentAccumulator',
+__all__ = ['TraverseSettings', 'TraverseResult', 'SegmentAccumulator',
            'segment_comfort', 'DistanceComfort']

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from trc_monitor._validate import choice, positive
+from trc_monitor.base.enums import PredictionSource as S
 from trc_monitor.catalog.lines import Line, get_line
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.comfort.rolling import WindowSettings
@@ -26,7 +27,7 @@ from trc_monitor.monitor.predictions import PredictionStore
 from trc_monitor.prediction.table import read_prediction_table
 from trc_monitor.resources import comfort_defaults
 
-PREDICTION_SOURCES = ('paper_model', 'refit', 'table', 'none')
+PREDICTION_SOURCES = tuple(s.label for s in (S.PAPER_MODEL, S.REFIT, S.TABLE, S.NONE))
 
 #: name -> (default, description, changeable at run time)
 PARAMETERS: dict[str, tuple[Any, str, bool]] = {
@@ -161,9 +162,9 @@ def make_store(cfg: MonitorConfig) -> PredictionStore:
     if cfg.prediction_source == 'paper_model' and cfg.vehicle is not None:
         store.use_paper_model(cfg.vehicle)
     elif cfg.prediction_source == 'refit' and cfg.vehicle is not None:
-        from trc_monitor.study.refit_model import load_refit
+        from trc_monitor.prediction.refit import load_refit
         m = load_refit(cfg.prediction_model)
-        store.use_paper_model(cfg.vehicle, model=m.predict, version=m.version)
+        store.use_paper_model(cfg.vehicle, model=m.predict, version=m.version, source=S.REFIT)
     elif cfg.prediction_source == 'table':
         store.load_table(read_prediction_table(cfg.prediction_table))
     return store

@@ -7,15 +7,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from trc_monitor.base.enums import PredictionSource
 from trc_monitor.catalog.lines import Line
 from trc_monitor.catalog.vehicles import Vehicle
 from trc_monitor.prediction.cases import Model, predict_case
 from trc_monitor.prediction.model import MODEL_VERSION, predict
 from trc_monitor.prediction.table import PredictionTable, SpeedCurve
 
-SOURCE_NONE, SOURCE_PAPER_MODEL, SOURCE_TABLE, SOURCE_SIMULATION = 0, 1, 2, 3
-SOURCE_CODES = {'paper_model': SOURCE_PAPER_MODEL, 'table': SOURCE_TABLE,
-                'simulation': SOURCE_SIMULATION}
+SOURCE_NONE, SOURCE_PAPER_MODEL, SOURCE_TABLE, SOURCE_SIMULATION, SOURCE_REFIT = PredictionSource
+SOURCE_CODES: dict[str, int] = {s.label: s for s in PredictionSource if s is not SOURCE_NONE}
 SOURCE_NAMES = {code: name for name, code in SOURCE_CODES.items()}
 
 
@@ -43,18 +43,21 @@ class PredictionStore:
         self._paper: Vehicle | None = None
         self._model: Model = predict
         self._version = MODEL_VERSION
+        self._source: int = SOURCE_PAPER_MODEL
         self._curves: dict[str, _Curve] = {}
         self._paper_cache: dict[tuple[str, float], Lookup] = {}
 
     def use_paper_model(self, vehicle: Vehicle, *, model: Model | None = None,
-                        version: str | None = None) -> None:
+                        version: str | None = None, source: int = SOURCE_PAPER_MODEL) -> None:
         """Every segment from the paper model (later tables or messages override per segment).
 
-        ``model``/``version``: another model with the paper's query, e.g. a ``trc study`` refit.
+        ``model``/``version``/``source``: another model with the paper's query, e.g. a
+        ``trc study`` refit (``source=SOURCE_REFIT``).
         """
         self._paper = vehicle
         self._model = predict if model is None else model
         self._version = MODEL_VERSION if version is None else version
+        self._source = source
         self._curves.clear()
         self._paper_cache.clear()
 
@@ -93,7 +96,7 @@ class PredictionStore:
                 return None
             p = predict_case(track=seg.track, vehicle=self._paper, speed_kmh=speed_mps * 3.6,
                              severity=seg.severity, model=self._model)
-            hit = Lookup(wz=p.wz, source=SOURCE_PAPER_MODEL, version=self._version,
+            hit = Lookup(wz=p.wz, source=self._source, version=self._version,
                          extrapolated=p.extrapolated)
             if len(self._paper_cache) > 4096:
                 self._paper_cache.clear()

@@ -5,11 +5,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from trc_monitor._validate import positive
+from trc_monitor.base.severity import Severity
 from trc_monitor.catalog.lines import Line, Segment
 from trc_monitor.catalog.tracks import TrackSystem
 from trc_monitor.catalog.vehicles import Vehicle
 from trc_monitor.prediction.model import Prediction, PredictionInputs, predict
-from trc_monitor.prediction.severity import Severity
 
 
 def case_inputs(*, track: TrackSystem, vehicle: Vehicle, speed_kmh: float,
@@ -31,7 +31,7 @@ def predict_case(*, track: TrackSystem, vehicle: Vehicle, speed_kmh: float,
     """The predicted W_z of one track, vehicle, speed and severity.
 
     ``model`` is the paper's (default) or another with the same query, e.g. a refit of
-    ``trc study`` (:func:`trc_monitor.study.refit_model.load_refit`).
+    ``trc study`` (:func:`trc_monitor.prediction.refit.load_refit`).
     """
     return model(case_inputs(track=track, vehicle=vehicle, speed_kmh=speed_kmh,
                              severity=severity))

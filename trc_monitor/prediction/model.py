@@ -22,13 +22,12 @@ import math
 from dataclasses import dataclass
 
 from trc_monitor._validate import positive
+from trc_monitor.base.damping import DR_PRIMARY_REF, DR_SECONDARY_REF, phi_pct
+from trc_monitor.base.severity import Severity
 from trc_monitor.errors import InputError
-from trc_monitor.prediction.severity import Severity
+from trc_monitor.prediction.severity import severity_alpha
 
 MODEL_VERSION = 'sadeghi-tc-vc/1 (eq. 16 x exp(-1); phi per Figure 18 axes)'
-#: The CHR3 reference damping ratios of eq. 19-20 (paper §4.2, after Lei and Wang 2014).
-DR_PRIMARY_REF = 1.23
-DR_SECONDARY_REF = 0.67
 #: eq. 17 and eq. 18 coefficients, highest power first, in percent of TRC per percent of DR.
 FP_COEFFS = (3e-11, 1e-10, -1e-7, -3e-6, 1e-4, 0.0484, -0.0633)
 FS_COEFFS = (-9e-13, 2e-10, 2e-8, -1e-5, 0.0019, -0.1074, 0.073)
@@ -70,11 +69,6 @@ def track_coefficient(*, rail_pad_mn_per_m: float, resilient_layer_mn_per_m: flo
     return a * TC_SCALE * bracket
 
 
-def phi_pct(dr: float, dr_ref: float) -> float:
-    """Percentage change of a damping ratio from the reference, (DR/DR_ref - 1) x 100."""
-    return (dr / dr_ref - 1.0) * 100.0
-
-
 def suspension_factors(*, dr_primary: float, dr_secondary: float) -> tuple[float, float]:
     """F_p and F_s of eq. 17-18 (fractions, not percent), phi per Figure 18's axes."""
     fp = _polyval(FP_COEFFS, phi_pct(dr_primary, DR_PRIMARY_REF)) / 100.0
@@ -90,15 +84,6 @@ def vehicle_coefficient(*, dr_primary: float, dr_secondary: float) -> float:
             raise InputError(f'{name}={v!r} must be a damping ratio >= 0')
     fp, fs = suspension_factors(dr_primary=dr_primary, dr_secondary=dr_secondary)
     return (1.0 + fp) * (1.0 + fs)
-
-
-def damping_ratio(*, damping_n_s_per_m: float, stiffness_n_per_m: float, mass_kg: float) -> float:
-    """DR = C / sqrt(K m), eq. 12-13 (C_P, K_P, m_b primary; C_S, K_S, m_C secondary)."""
-    c = float(damping_n_s_per_m)
-    if not math.isfinite(c) or c < 0.0:
-        raise InputError(f'{damping_n_s_per_m=!r} must be >= 0')
-    return c / math.sqrt(positive('stiffness_n_per_m', stiffness_n_per_m)
-                         * positive('mass_kg', mass_kg))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -167,7 +152,7 @@ def predict(inputs: PredictionInputs) -> Prediction:
     """The predicted Sperling W_z of eq. 14, with its extrapolation flags."""
     tc = track_coefficient(rail_pad_mn_per_m=inputs.rail_pad_mn_per_m,
                            resilient_layer_mn_per_m=inputs.resilient_layer_mn_per_m,
-                           speed_kmh=inputs.speed_kmh, alpha=inputs.severity.alpha)
+                           speed_kmh=inputs.speed_kmh, alpha=severity_alpha(inputs.severity))
     if inputs.dr_primary is None or inputs.dr_secondary is None:
         vc, assumed = 1.0, True
     else:
@@ -196,7 +181,7 @@ def sensitivities(inputs: PredictionInputs) -> tuple[Sensitivity, ...]:
     sqrt(5 + 0.035 sqrt K)). VC terms: dF/dDR = F'(phi) / DR_ref (phi and F in percent).
     """
     p = predict(inputs)
-    k = inputs.severity.alpha * TC_SCALE * p.vc
+    k = severity_alpha(inputs.severity) * TC_SCALE * p.vc
     v, krp, krl = inputs.speed_kmh, inputs.rail_pad_mn_per_m, inputs.resilient_layer_mn_per_m
     rows = [
         ('speed_kmh', 'km/h', v, k * 0.2 * math.exp(-0.03) * v ** -0.8),

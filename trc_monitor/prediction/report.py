@@ -8,6 +8,7 @@ from typing import Any
 
 from trc_monitor.prediction.cases import SegmentPrediction
 from trc_monitor.prediction.model import Prediction, sensitivities
+from trc_monitor.prediction.severity import severity_alpha
 
 
 def prediction_record(p: Prediction) -> dict[str, Any]:
@@ -21,7 +22,7 @@ def prediction_record(p: Prediction) -> dict[str, Any]:
         'vc': p.vc,
         'vc_assumed': p.vc_assumed,
         'severity': i.severity.name,
-        'alpha': i.severity.alpha,
+        'alpha': severity_alpha(i.severity),
         'max_amplitude_mm': i.severity.max_amplitude_mm,
         'rail_pad_mn_per_m': i.rail_pad_mn_per_m,
         'resilient_layer_mn_per_m': i.resilient_layer_mn_per_m,

@@ -20,10 +20,13 @@ from typing import Any
 
 import numpy as np
 
+from trc_monitor.base.enums import PredictionSource
 from trc_monitor.errors import CatalogError
 
 FORMAT = 'trc_monitor/prediction-table/1'
-SOURCES = ('paper_model', 'table', 'simulation')
+#: What a table may name as its source: the labels of PAPER_MODEL, TABLE and SIMULATION.
+SOURCES = tuple(s.label for s in PredictionSource if s not in (PredictionSource.NONE,
+                                                             PredictionSource.REFIT))
 
 
 @dataclass(frozen=True, kw_only=True)

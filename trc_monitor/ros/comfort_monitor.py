@@ -24,6 +24,7 @@ from rclpy.qos import (
 from sensor_msgs.msg import Imu
 from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort, SegmentPrediction
 
+from trc_monitor.base.enums import PredictionSource
 from trc_monitor.errors import TrcError
 from trc_monitor.io.imu_cdr import decode_imu
 from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
@@ -41,9 +42,7 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                           reliability=ReliabilityPolicy.RELIABLE)
-MSG_SOURCE = {SegmentPrediction.SOURCE_PAPER_MODEL: 'paper_model',
-              SegmentPrediction.SOURCE_TABLE: 'table',
-              SegmentPrediction.SOURCE_SIMULATION: 'simulation'}
+MSG_SOURCE = {int(s): s.label for s in PredictionSource}
 
 
 class ComfortMonitor(Node):

@@ -18,6 +18,7 @@ from trc_monitor_msgs.msg import SegmentPrediction
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.errors import InputError, TrcError
+from trc_monitor.monitor.predictions import SOURCE_CODES, SOURCE_TABLE
 from trc_monitor.prediction.table import (
     FORMAT,
     PredictionTable,
@@ -46,9 +47,7 @@ def table_messages(table: PredictionTable, line_name: str) -> list[SegmentPredic
         if c is None:
             continue
         m = SegmentPrediction()
-        m.source = {'paper_model': SegmentPrediction.SOURCE_PAPER_MODEL,
-                    'simulation': SegmentPrediction.SOURCE_SIMULATION}.get(
-                        table.source, SegmentPrediction.SOURCE_TABLE)
+        m.source = int(SOURCE_CODES.get(table.source, SOURCE_TABLE))
         m.model_version, m.line, m.segment_id = table.model_version, line.name, seg.segment_id
         m.chainage_start_m, m.chainage_end_m = float(seg.start_m), float(seg.end_m)
         m.speed_mps, m.wz_mean = list(c.speed_mps), list(c.wz_mean)

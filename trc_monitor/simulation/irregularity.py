@@ -30,8 +30,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trc_monitor._validate import choice, finite_array, positive
+from trc_monitor.base.severity import FRA_CLASS, LIMIT_MM, SEVERITIES
 from trc_monitor.errors import InputError
-from trc_monitor.prediction.severity import FRA_CLASS, LIMIT_MM, SEVERITIES
 
 OMEGA1_PER_M = 0.0233
 OMEGA2_PER_M = 0.131

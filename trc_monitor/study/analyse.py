@@ -1,7 +1,7 @@
 """After a study: the cell table, the refit model file, the findings table, figures, report.
 
 Everything goes into the study folder: ``cells.csv``, ``refit.json`` (a track study; the
-prediction source :mod:`trc_monitor.study.refit_model` reads it), ``vehicle_fit.json`` (a
+prediction source :mod:`trc_monitor.prediction.refit` reads it), ``vehicle_fit.json`` (a
 damping study), ``findings.md``, the PNG figures and ``report.html``.
 """
 from __future__ import annotations
@@ -14,7 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from trc_monitor.prediction.model import DR_PRIMARY_REF, DR_SECONDARY_REF, FP_COEFFS, FS_COEFFS
+from trc_monitor.base.damping import DR_PRIMARY_REF, DR_SECONDARY_REF
+from trc_monitor.prediction.model import FP_COEFFS, FS_COEFFS
+from trc_monitor.prediction.refit import REFIT_FORMAT
 from trc_monitor.simulation.model import MODEL_VERSION
 from trc_monitor.study.figures import (
     damping_figures,
@@ -30,7 +32,6 @@ from trc_monitor.study.fit import (
     refit_track,
 )
 from trc_monitor.study.grid import StudyGrid
-from trc_monitor.study.refit_model import REFIT_FORMAT
 from trc_monitor.study.table import Cell, cells_csv
 
 

@@ -19,8 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from trc_monitor.prediction.model import DR_PRIMARY_REF, DR_SECONDARY_REF, FP_COEFFS, FS_COEFFS
-from trc_monitor.study.fit import LOGLIN_NAMES, PAPER_NAMES, Refit, predict_form, track_data
+from trc_monitor.base.damping import DR_PRIMARY_REF, DR_SECONDARY_REF
+from trc_monitor.prediction.model import FP_COEFFS, FS_COEFFS
+from trc_monitor.prediction.refit import LOGLIN_NAMES, PAPER_NAMES, predict_form
+from trc_monitor.study.fit import Refit, track_data
 from trc_monitor.study.table import Cell
 
 

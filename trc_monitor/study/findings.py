@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trc_monitor.base.damping import DR_PRIMARY_REF, DR_SECONDARY_REF
 from trc_monitor.study.table import Cell
 
 
@@ -111,10 +112,10 @@ def check_findings(cells: list[Cell]) -> list[Finding]:
                        agree=(0.35 <= med <= 2.0) if ratio else None, rule='median 35-200 %'))
     # damping
     for attr, ref, name, paper, rule, ok_of in (
-            ('dr_primary', 1.23, 'primary damping changes TRC by at most 16 %', '<= 16 %',
-             'ours <= 32 %', lambda x: x <= 0.32),
-            ('dr_secondary', 0.67, 'secondary damping changes TRC by up to 45 %', '45 %',
-             'within 0.5x-2x of 45 %', lambda x: _band(x, 0.45))):
+            ('dr_primary', DR_PRIMARY_REF, 'primary damping changes TRC by at most 16 %',
+             '<= 16 %', 'ours <= 32 %', lambda x: x <= 0.32),
+            ('dr_secondary', DR_SECONDARY_REF, 'secondary damping changes TRC by up to 45 %',
+             '45 %', 'within 0.5x-2x of 45 %', lambda x: _band(x, 0.45))):
         cs = [c for c in cells if getattr(c, attr) is not None]
         base = {(c.track, c.speed_kmh): c.wz_mean for c in cs
                 if abs(getattr(c, attr) - ref) < 1e-9}

@@ -17,6 +17,9 @@ insignificant, and a prediction query does not carry it.
 DR_ref - 1)``. It is a polynomial of degree 6 (as printed, highest power first) fitted by
 least squares.
 
+The forms are evaluated by :mod:`trc_monitor.prediction.refit` (also the prediction source
+that reads ``refit.json``); this module fits them.
+
 **Choosing a form.** Forms are compared by k-fold cross-validated RMSE (seeded folds), never
 by in-sample R^2.
 """
@@ -29,13 +32,19 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
+from trc_monitor.base.severity import SEVERITIES
 from trc_monitor.errors import InputError
-from trc_monitor.prediction.severity import ALPHA, SEVERITIES
+from trc_monitor.prediction.refit import (
+    FORMS,
+    LOGLIN_NAMES,
+    PAPER_NAMES,
+    Data,
+    loglinear_design,
+    paper_form,
+    predict_form,
+)
+from trc_monitor.prediction.severity import ALPHA
 from trc_monitor.study.table import Cell
-
-FORMS = ('paper', 'loglinear')
-PAPER_NAMES = ('s_low', 's_medium', 'b0', 'b1', 'b2', 'b3', 'b4', 'b5')
-LOGLIN_NAMES = ('c_low', 'c_medium', 'c_high', 'c_speed', 'c_pad', 'c_layer')
 
 
 def published_paper_params() -> dict[str, float]:
@@ -45,22 +54,6 @@ def published_paper_params() -> dict[str, float]:
             'b0': -0.03 + math.log(ALPHA['high'] * e), 'b1': 0.2,
             'b2': 1.4 * math.sqrt(ALPHA['high'] * e), 'b3': 0.01 * math.sqrt(ALPHA['high'] * e),
             'b4': 5.0 * (ALPHA['high'] * e) ** 2, 'b5': 0.035 * (ALPHA['high'] * e) ** 2}
-
-
-@dataclass(frozen=True, kw_only=True)
-class Data:
-    """Cells as arrays: speed km/h, pad / layer / subgrade MN/m, severity index, W_z."""
-
-    v: NDArray[np.float64]
-    krp: NDArray[np.float64]
-    krl: NDArray[np.float64]
-    ksg: NDArray[np.float64]
-    sev: NDArray[np.int64]
-    wz: NDArray[np.float64]
-
-    def take(self, idx: NDArray[np.int64]) -> Data:
-        return Data(v=self.v[idx], krp=self.krp[idx], krl=self.krl[idx], ksg=self.ksg[idx],
-                    sev=self.sev[idx], wz=self.wz[idx])
 
 
 def track_data(cells: list[Cell]) -> Data:
@@ -76,20 +69,6 @@ def track_data(cells: list[Cell]) -> Data:
                 wz=np.array([c.wz_mean for c in cs]))
 
 
-def paper_form(p: NDArray[np.float64], d: Data) -> NDArray[np.float64]:
-    s = np.array([p[0], p[1], 1.0])[d.sev]
-    inner = np.maximum(p[6] + p[7] * np.sqrt(d.krl), 0.0)
-    return s * (np.exp(p[2] + p[3] * np.log(d.v)) + (p[4] + p[5] * np.sqrt(d.krp)) ** 2
-                + np.sqrt(inner))
-
-
-def _loglin_design(d: Data) -> NDArray[np.float64]:
-    x = np.zeros((d.v.size, 6))
-    x[np.arange(d.v.size), d.sev] = 1.0
-    x[:, 3], x[:, 4], x[:, 5] = np.log(d.v), np.log(d.krp), np.log(d.krl)
-    return x
-
-
 def fit_form(form: str, d: Data) -> NDArray[np.float64]:
     if form == 'paper':
         p0 = np.array([published_paper_params()[k] for k in PAPER_NAMES])
@@ -97,15 +76,9 @@ def fit_form(form: str, d: Data) -> NDArray[np.float64]:
                             max_nfev=5000)
         return np.asarray(sol.x)
     if form == 'loglinear':
-        coef, *_ = np.linalg.lstsq(_loglin_design(d), np.log(d.wz), rcond=None)
+        coef, *_ = np.linalg.lstsq(loglinear_design(d), np.log(d.wz), rcond=None)
         return np.asarray(coef)
     raise InputError(f'{form=} must be one of {FORMS}')
-
-
-def predict_form(form: str, p: NDArray[np.float64], d: Data) -> NDArray[np.float64]:
-    if form == 'paper':
-        return paper_form(p, d)
-    return np.asarray(np.exp(_loglin_design(d) @ p))
 
 
 def cv_rmse(form: str, d: Data, *, folds: int = 5, seed: int = 0) -> float:

@@ -24,12 +24,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from trc_monitor.base.severity import SEVERITIES
 from trc_monitor.catalog._fields import Fields
 from trc_monitor.catalog.tracks import get_track, load_tracks
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.comfort.sperling import MIN_WINDOW_S
 from trc_monitor.errors import CatalogError
-from trc_monitor.prediction.severity import SEVERITIES
 from trc_monitor.resources import load_yaml
 
 SCHEMA = 'trc_monitor/study/1'

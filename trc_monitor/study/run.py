@@ -8,7 +8,6 @@ what is missing. The driver writes the files; workers only compute.
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from collections.abc import Callable
@@ -17,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from trc_monitor._dask import dask_results
+from trc_monitor.base.damping import damping_from_ratio
 from trc_monitor.catalog.tracks import get_track
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.comfort.sperling import sperling_wz
@@ -49,10 +49,14 @@ def with_damping(v: Vehicle, *, dr_primary: float | None, dr_secondary: float | 
     """The vehicle with damping set from damping ratios, C = DR sqrt(K m) (paper eq. 12-13)."""
     out = v
     if dr_primary is not None:
-        c = dr_primary * math.sqrt(v.primary.stiffness_n_per_m * v.bogie_mass_kg)
+        c = damping_from_ratio(damping_ratio=dr_primary,
+                               stiffness_n_per_m=v.primary.stiffness_n_per_m,
+                               mass_kg=v.bogie_mass_kg)
         out = replace(out, primary=replace(out.primary, damping_n_s_per_m=c))
     if dr_secondary is not None:
-        c = dr_secondary * math.sqrt(v.secondary.stiffness_n_per_m * v.carbody_mass_kg)
+        c = damping_from_ratio(damping_ratio=dr_secondary,
+                               stiffness_n_per_m=v.secondary.stiffness_n_per_m,
+                               mass_kg=v.carbody_mass_kg)
         out = replace(out, secondary=replace(out.secondary, damping_n_s_per_m=c))
     return out
 
