@@ -14,8 +14,8 @@ from trc_monitor.simulation.irregularity import (
     read_profile,
 )
 from trc_monitor.simulation.model import (
-    _seed,
     load_sim_config,
+    profile_seed,
     simulate_line,
     simulate_segment,
 )
@@ -54,7 +54,7 @@ def test_a_measured_profile_equal_to_the_generated_one_gives_the_same_wz(tmp_pat
     line = get_line('isfahan_line1')
     seg = line.segments[1]
     length = line.end_m - line.start_m + conf.settings['settle_m'] + 20.0
-    gen = random_profile(length_m=length, severity='low', seed=_seed(line.name, 'low', 0))
+    gen = random_profile(length_m=length, severity='low', seed=profile_seed(line.name, 'low', 0))
     x = gen.x_m + line.start_m - conf.settings['settle_m']
     keep = (x >= seg.start_m - 40.0) & (x <= seg.end_m + 20.0)
     csv_path = write_csv(tmp_path / 'rail.csv', x[keep], gen.r_m[keep])

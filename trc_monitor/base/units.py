@@ -1,8 +1,5 @@
-"""Unit conversions used across the package (one definition each)."""
+"""Unit conversions used across the package (one definition each): 1 km/h = 1000 m / 3600 s."""
 from __future__ import annotations
-
-#: Metres per second in one kilometre per hour (1000 m / 3600 s).
-MPS_PER_KMH = 1.0 / 3.6
 
 
 def kmh_to_mps(speed_kmh: float) -> float:

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from trc_monitor.base.enums import PredictionSource
+from trc_monitor.base.units import kmh_to_mps
 from trc_monitor.errors import CatalogError
 
 FORMAT = 'trc_monitor/prediction-table/1'
@@ -95,8 +96,8 @@ def table_from_rows(data: Any, *, where: str = 'prediction table') -> Prediction
     for i, r in enumerate(segments):
         try:
             seg = str(r['segment_id'])
-            row = (float(r['speed_kmh']) / 3.6, float(r['wz_mean']), float(r.get('wz_std', 0.0)),
-                   int(r.get('seeds', 1)))
+            row = (kmh_to_mps(float(r['speed_kmh'])), float(r['wz_mean']),
+                   float(r.get('wz_std', 0.0)), int(r.get('seeds', 1)))
         except (KeyError, TypeError, ValueError) as err:
             raise CatalogError(f'{p}: segments[{i}]: {err!r}; each row needs segment_id, '
                                'speed_kmh and wz_mean') from err

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from trc_monitor._validate import choice
+from trc_monitor.base.units import kmh_to_mps
 from trc_monitor.catalog._fields import Fields, catalog_root
 from trc_monitor.catalog.lines import Line, Segment
 from trc_monitor.catalog.tracks import TrackSystem
@@ -123,7 +124,7 @@ def sim_settings(conf: SimConfig, speed_mps: float, **over: float) -> SimSetting
 def run_setup(vehicle: Vehicle, speed_kmh: float, conf: SimConfig
               ) -> tuple[SimSettings, SideVehicle]:
     """The settings and the one-side vehicle of a run at ``speed_kmh`` (which must be > 0)."""
-    v = speed_kmh / 3.6
+    v = kmh_to_mps(speed_kmh)
     if not (math.isfinite(v) and v > 0):
         raise InputError(f'{speed_kmh=!r} must be > 0')
     return sim_settings(conf, v), side_vehicle(vehicle, conf)
@@ -135,9 +136,123 @@ def profile_length_m(length_m: float, st: SimSettings, sv: SideVehicle) -> float
     return length_m + st.settle_m + float(sv.wheel_offsets_m.max()) + 1.0
 
 
-def _seed(line: str, severity: str, seed: int) -> int:
-    h = hashlib.sha256(f'{line}/{severity}/{seed}'.encode()).digest()
+def profile_seed(key: str, severity: str, seed: int) -> int:
+    """The random seed of the rail profile ``(key, severity, seed)``: 64 bits of SHA-256.
+
+    Parameters
+    ----------
+    key : str
+        Names the family of rails: a line's name, or ``'study/<name>'`` for a study.
+    severity : str
+        The severity class of the profile.
+    seed : int
+        The realisation within the family.
+
+    Returns
+    -------
+    int
+        A seed for :func:`~trc_monitor.simulation.irregularity.random_profile`; the same
+        arguments give the same rail on every machine.
+    """
+    h = hashlib.sha256(f'{key}/{severity}/{seed}'.encode()).digest()
     return int.from_bytes(h[:8], 'little')
+
+
+#: Makes the rail of a run once its settings and vehicle are known.
+ProfileMaker = Callable[[SimSettings, SideVehicle], Profile]
+
+
+def random_rail(*, key: str, severity: str, seed: int, length_m: float) -> ProfileMaker:
+    """The random rail of ``(key, severity, seed)`` long enough for a run over ``length_m``.
+
+    Parameters
+    ----------
+    key, severity, seed
+        As for :func:`profile_seed`.
+    length_m : float
+        The length the run covers after settling [m]; the rail adds the run-in and the
+        vehicle's length (:func:`profile_length_m`).
+
+    Returns
+    -------
+    ProfileMaker
+        Profile x = 0 is the start of the run (the carbody centre ``settle_m`` before the
+        measured stretch).
+    """
+    def make(st: SimSettings, sv: SideVehicle) -> Profile:
+        return random_profile(length_m=profile_length_m(length_m, st, sv), severity=severity,
+                              seed=profile_seed(key, severity, seed))
+    return make
+
+
+@dataclass(frozen=True, kw_only=True)
+class Traverse:
+    """What one run of :func:`run_traverse` gives: the histories and how they were made."""
+
+    result: SimResult
+    settings: SimSettings
+    profile: Profile            # in run chainage (x = 0 where the run starts)
+    wz: float | None            # W_z of the carbody over the run; None when not measured
+
+
+def run_traverse(*, track: TrackSystem, vehicle: Vehicle, speed_kmh: float, length_m: float,
+                 conf: SimConfig, profile: ProfileMaker, solver: str = 'ring',
+                 probes_m: tuple[float, ...] = (), measure: bool = True,
+                 context: str = '') -> Traverse:
+    """The one run sequence of the interaction model: settings, rail, solver, W_z.
+
+    Every simulation of the package (a segment, a whole line, a study case) runs through here:
+    the settings and one-side vehicle at ``speed_kmh`` (:func:`run_setup`), the rail from
+    ``profile``, the track model of ``track``, the solver over ``length_m`` after the settling
+    run, and the Sperling W_z (paper eq. 7) of the carbody acceleration.
+
+    Parameters
+    ----------
+    track : TrackSystem
+        The track system (it needs its ``structure``).
+    vehicle : Vehicle
+        The catalog vehicle; missing values come from the estimates of ``conf``.
+    speed_kmh : float
+        Constant speed, > 0 [km/h].
+    length_m : float
+        The stretch measured after the settling run [m].
+    conf : SimConfig
+        The simulation settings.
+    profile : ProfileMaker
+        Makes the rail in run chainage, e.g. :func:`random_rail`.
+    solver : {'ring', 'reference'}
+        The fast ring solver or the plain reference solver on a fixed track.
+    probes_m : tuple of float
+        Run chainages where the rail and slab displacements are recorded.
+    measure : bool
+        Compute W_z (False for runs kept only for their histories).
+    context : str
+        Prefixed to an error of the W_z computation (e.g. the run is too short).
+
+    Returns
+    -------
+    Traverse
+    """
+    choice('solver', solver, SOLVERS)
+    st, sv = run_setup(vehicle, speed_kmh, conf)
+    prof = profile(st, sv)
+    model = track_model(track, conf)
+    if solver == 'ring':
+        res = simulate_ring(track=model, vehicle=sv, profile=prof, length_m=length_m,
+                            settings=st, ring_gap_m=conf.settings['ring_gap_m'],
+                            probes_m=probes_m)
+    else:
+        res = simulate(track=model, vehicle=sv, profile=prof, length_m=length_m, settings=st,
+                       probes_m=probes_m)
+    wz = None
+    if measure:
+        try:
+            wz = float(sperling_wz(res.carbody_acc_mps2, st.output_rate_hz))
+        except InputError as err:
+            if not context:
+                raise
+            raise InputError(f'{context}: {err}') from err
+    return Traverse(result=res, settings=st, profile=prof, wz=wz)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -164,37 +279,37 @@ def simulate_segment(*, segment: Segment, line: Line, vehicle: Vehicle, speed_km
     in ``SegmentRun.result`` (their chainages are run chainages: add ``SegmentRun.start_m``).
     """
     choice('solver', solver, SOLVERS)
-    st, sv = run_setup(vehicle, speed_kmh, conf)
     seg_len = segment.end_m - segment.start_m
-    start = segment.start_m - st.settle_m                    # run chainage 0
-    if profile is None:
-        line_len = profile_length_m(line.end_m - line.start_m, st, sv)
-        full = random_profile(length_m=line_len, severity=segment.severity.name,
-                              seed=_seed(line.name, segment.severity.name, seed))
-        x0 = line.start_m - st.settle_m
-        profile = Profile(x_m=full.x_m + x0, r_m=full.r_m, scale=full.scale,
-                          source=full.source)
-    local = Profile(x_m=profile.x_m - start, r_m=profile.r_m, scale=profile.scale,
-                    source=profile.source)
-    if local.x_m[0] > 0:
-        raise InputError(f'the profile starts at {profile.x_m[0]:g} m; segment '
-                         f'{segment.segment_id} needs it from {start:g} m')
-    run_probes = tuple(x - start for x in probes_m)
-    if solver == 'ring':
-        res = simulate_ring(track=track_model(segment.track, conf), vehicle=sv, profile=local,
-                            length_m=seg_len, settings=st,
-                            ring_gap_m=conf.settings['ring_gap_m'], probes_m=run_probes)
-    else:
-        res = simulate(track=track_model(segment.track, conf), vehicle=sv, profile=local,
-                       length_m=seg_len, settings=st, probes_m=run_probes)
-    try:
-        wz = float(sperling_wz(res.carbody_acc_mps2, st.output_rate_hz))
-    except InputError as err:
-        raise InputError(f'segment {segment.segment_id} ({seg_len:g} m) at {speed_kmh:g} km/h: '
-                         f'{err}') from err
-    return SegmentRun(segment_id=segment.segment_id, speed_kmh=speed_kmh, seed=seed, wz=wz,
-                      profile_scale=profile.scale, contact_loss_steps=res.contact_losses,
-                      result=res if keep else None, start_m=start)
+    settle_m = conf.settings['settle_m']
+    start = segment.start_m - settle_m                       # run chainage 0
+    given = profile
+    whole_line = random_rail(key=line.name, severity=segment.severity.name, seed=seed,
+                             length_m=line.end_m - line.start_m)
+
+    def rail(st: SimSettings, sv: SideVehicle) -> Profile:
+        line_prof = given
+        if line_prof is None:           # the line's rail: profile x = 0 is line.start_m - settle
+            full = whole_line(st, sv)
+            x0 = line.start_m - st.settle_m
+            line_prof = Profile(x_m=full.x_m + x0, r_m=full.r_m, scale=full.scale,
+                                source=full.source)
+        local = Profile(x_m=line_prof.x_m - start, r_m=line_prof.r_m, scale=line_prof.scale,
+                        source=line_prof.source)
+        if local.x_m[0] > 0:
+            raise InputError(f'the profile starts at {line_prof.x_m[0]:g} m; segment '
+                             f'{segment.segment_id} needs it from {start:g} m')
+        return local
+
+    tr = run_traverse(track=segment.track, vehicle=vehicle, speed_kmh=speed_kmh,
+                      length_m=seg_len, conf=conf, profile=rail, solver=solver,
+                      probes_m=tuple(x - start for x in probes_m),
+                      context=f'segment {segment.segment_id} ({seg_len:g} m) at '
+                      f'{speed_kmh:g} km/h')
+    assert tr.wz is not None
+    return SegmentRun(segment_id=segment.segment_id, speed_kmh=speed_kmh, seed=seed, wz=tr.wz,
+                      profile_scale=tr.profile.scale,
+                      contact_loss_steps=tr.result.contact_losses,
+                      result=tr.result if keep else None, start_m=start)
 
 
 def measured_profile(segment: Segment, vehicle: Vehicle, conf: SimConfig) -> Profile:
@@ -225,7 +340,7 @@ def simulate_line(*, line: Line, vehicle: Vehicle, speeds_kmh: list[float], seed
         raise InputError(f'{seeds=} must be >= 1')
     jobs = [(seg, v) for v in speeds_kmh for seg in line.segments]
     for seg, v in jobs:                          # fail before any work, not after hours
-        dur = (seg.end_m - seg.start_m) / (v / 3.6)
+        dur = (seg.end_m - seg.start_m) / kmh_to_mps(v)
         if dur < MIN_WINDOW_S:
             raise InputError(f'segment {seg.segment_id} ({seg.end_m - seg.start_m:g} m) at '
                              f'{v:g} km/h lasts {dur:.2f} s; W_z needs >= {MIN_WINDOW_S:g} s')
@@ -286,13 +401,11 @@ def simulate_run(*, line: Line, vehicle: Vehicle, speed_kmh: float, seed: int,
             raise InputError(f'segment {s.segment_id} of {line.name} has track '
                              f'{s.track.name}/{s.severity.name}, not {first.track.name}/'
                              f'{first.severity.name}: one run needs one track and severity')
-    st, sv = run_setup(vehicle, speed_kmh, conf)
-    sev = first.severity.name
     length = line.end_m - line.start_m
-    full = random_profile(length_m=profile_length_m(length, st, sv), severity=sev,
-                          seed=_seed(line.name, sev, seed))
     # the same realisation as simulate_segment: profile x = 0 is line.start_m - settle_m
-    res = simulate_ring(track=track_model(first.track, conf), vehicle=sv, profile=full,
-                        length_m=length, settings=st, ring_gap_m=conf.settings['ring_gap_m'])
-    return LineRun(result=res, start_chainage_m=line.start_m - st.settle_m,
+    tr = run_traverse(track=first.track, vehicle=vehicle, speed_kmh=speed_kmh, length_m=length,
+                      conf=conf, profile=random_rail(key=line.name, severity=first.severity.name,
+                                                     seed=seed, length_m=length),
+                      measure=False)
+    return LineRun(result=tr.result, start_chainage_m=line.start_m - tr.settings.settle_m,
                    speed_kmh=speed_kmh, seed=seed)

@@ -41,8 +41,12 @@ from trc_monitor.errors import InputError
 from trc_monitor.simulation.irregularity import Profile
 from trc_monitor.simulation.solver import (
     GAMMA,
+    NEWTON_MAX_ITER,
+    NEWTON_RTOL,
+    REC_COLUMNS,
+    RECORD_BLOCK,
     Newmark,
-    ProbeHistory,
+    OutputRecorder,
     SimResult,
     SimSettings,
     check_profile,
@@ -66,8 +70,6 @@ from trc_monitor.simulation.vehicle import (
     vehicle_matrices,
 )
 
-_CHUNK = 4096
-_NREC = 16          # t, carbody, 2 bogies, 4 wheels, 4 forces, 4 rail displacements
 D = DOF_PER_NODE
 
 
@@ -192,7 +194,8 @@ def _run_chunk(state_t: NDArray[np.float64], state_v: NDArray[np.float64],
                fg: NDArray[np.float64], pos0: NDArray[np.float64], irr: NDArray[np.float64],
                step0: int, dt: float, speed: float, le: float, ring_m: float, per: int,
                ch: float, coef: NDArray[np.float64], rec: NDArray[np.float64],
-               probe_dofs: NDArray[np.int64]) -> int:  # pragma: no cover - compiled
+               probe_dofs: NDArray[np.int64], newton_max_iter: int,
+               newton_rtol: float) -> int:  # pragma: no cover - compiled
     """Advance ``irr.shape[0]`` steps; returns the number of steps with a loss of contact."""
     a0, a1, a2, a3, a4, a5 = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5]
     ut, vt, at = state_t[0], state_t[1], state_t[2]
@@ -258,7 +261,7 @@ def _run_chunk(state_t: NDArray[np.float64], state_v: NDArray[np.float64],
                         acc += nf[j, i] * nf[k, m] * _zval(z0, idx[j, i], idx[k, m], per_dofs)
                 amat[j, k] = acc
         f = forces.copy()
-        for _ in range(30):                         # Newton on the four contact forces
+        for _ in range(newton_max_iter):            # Newton on the four contact forces
             big = 1.0
             for j in range(4):
                 delta = d0[j]
@@ -276,7 +279,7 @@ def _run_chunk(state_t: NDArray[np.float64], state_v: NDArray[np.float64],
             for j in range(4):
                 f[j] = max(f[j] - step[j], 0.0)
                 worst = max(worst, abs(step[j]))
-            if worst < 1e-6 * big:
+            if worst < newton_rtol * big:
                 break
         lost = False
         for j in range(4):
@@ -321,8 +324,9 @@ def _run_chunk(state_t: NDArray[np.float64], state_v: NDArray[np.float64],
             for i in range(4):
                 r += nf[j, i] * ut[idx[j, i]]
             rec[s, 12 + j] = r
+        first_probe = rec.shape[1] - probe_dofs.size    # after the REC_COLUMNS columns
         for i in range(probe_dofs.size):
-            rec[s, _NREC + i] = ut[probe_dofs[i]]
+            rec[s, first_probe + i] = ut[probe_dofs[i]]
     return losses
 
 
@@ -439,46 +443,28 @@ def simulate_ring(*, track: TrackModel, vehicle: SideVehicle, profile: Profile,
         probe_nodes.append(k % n_nodes)
     probe_dofs = np.array([k * D + off for k in probe_nodes for off in (RAIL, SLAB)],
                           dtype=np.int64)
-    nrec = _NREC + probe_dofs.size
+    nrec = REC_COLUMNS + probe_dofs.size
 
     steps = int(math.ceil(total / s.speed_mps / dt))
-    out_dt = 1.0 / s.output_rate_hz
-    t_first = s.settle_m / s.speed_mps
-    n_out = max(int(math.floor((steps * dt - t_first) / out_dt)) + 1, 0)
-    out = np.zeros((n_out, nrec))
-    t_grid = t_first + out_dt * np.arange(n_out)
+    first = np.zeros(nrec)                   # the state at t = 0 (rest, static)
+    first[8:12] = w_static
+    first[12:16] = [nfv @ state_t[0][idx] for idx, nfv in geo]
+    first[REC_COLUMNS:] = state_t[0][probe_dofs]
+    recorder = OutputRecorder(s, steps, first)
     losses = 0
-    prev = np.zeros((1, nrec))               # the state at t = 0 (rest, static)
-    prev[0, 8:12] = w_static
-    prev[0, _NREC:] = state_t[0][probe_dofs]
-    k_out = 0
-    for c0 in range(0, steps, _CHUNK):
-        m = min(_CHUNK, steps - c0)
+    for c0 in range(0, steps, RECORD_BLOCK):
+        m = min(RECORD_BLOCK, steps - c0)
         sc = s.speed_mps * np.arange(c0 + 1, c0 + 1 + m, dtype=np.float64) * dt
         irr = wheel_irregularity(profile, offsets, sc, s.ramp_m)
         rec = np.empty((m, nrec))
         losses += _run_chunk(state_t, state_v, forces, mb, mw, cb, cw, chol, y_border, s_inv,
                              b01, b0n, z0, mv, cv, kinv_v, fg, pos0, irr, c0, dt, s.speed_mps,
-                             le, ring_m, per, ch, coef, rec, probe_dofs)
-        block = np.vstack((prev, rec))
-        hi = int(np.searchsorted(t_grid, block[-1, 0] + 1e-12, side='right'))
-        if hi > k_out:
-            for col in range(1, nrec):
-                out[k_out:hi, col] = np.interp(t_grid[k_out:hi], block[:, 0], block[:, col])
-            out[k_out:hi, 0] = t_grid[k_out:hi]
-            k_out = hi
-        prev = rec[-1:]
-    out = out[:k_out]
+                             le, ring_m, per, ch, coef, rec, probe_dofs, NEWTON_MAX_ITER,
+                             NEWTON_RTOL)
+        recorder.add(rec)
     half = 0.5 * (ring_m - span)
-    probes = []
-    for i, xp in enumerate(probe_x):
-        sc = out[:, 0] * s.speed_mps
-        here = (xp >= sc + offsets.min() - half) & (xp <= sc + offsets.max() + half)
-        probes.append(ProbeHistory(requested_m=float(probes_m[i]), chainage_m=xp,
-                                   t_s=out[here, 0], rail_m=out[here, _NREC + 2 * i],
-                                   slab_m=out[here, _NREC + 2 * i + 1]))
-    return SimResult(t_s=out[:, 0], chainage_m=out[:, 0] * s.speed_mps,
-                     carbody_acc_mps2=out[:, 1], bogie_acc_mps2=out[:, 2:4],
-                     wheel_acc_mps2=out[:, 4:8], contact_force_n=out[:, 8:12],
-                     rail_disp_m=out[:, 12:16], static_wheel_load_n=float(w_static[0]),
-                     steps=steps, contact_losses=losses, probes=tuple(probes))
+    sc = recorder.t_s * s.speed_mps               # the carbody centre on the output grid
+    probes = tuple((probes_m[i], xp, (xp >= sc + offsets.min() - half)
+                    & (xp <= sc + offsets.max() + half)) for i, xp in enumerate(probe_x))
+    return recorder.result(static_wheel_load_n=float(w_static[0]), contact_losses=losses,
+                           probes=probes)

@@ -49,6 +49,16 @@ from trc_monitor.simulation.vehicle import (
 )
 
 BETA, GAMMA = 0.25, 0.5
+#: Newton's method on the four contact forces, both solvers: at most NEWTON_MAX_ITER iterations,
+#: stopped when no force moves by more than NEWTON_RTOL x max(1 N, the largest force)
+#: (docs/interaction-model.md explains the limit).
+NEWTON_MAX_ITER = 30
+NEWTON_RTOL = 1e-6
+#: Recorded columns of a step: t, carbody, 2 bogies, 4 wheels, 4 contact forces, 4 rail
+#: displacements under the wheels; probe columns (rail, slab per probe) follow.
+REC_COLUMNS = 16
+#: Steps handed to the recorder at once (bounds the solver's memory, not the histories').
+RECORD_BLOCK = 4096
 
 
 def hertz_constant(wheel_radius_m: float) -> float:
@@ -133,6 +143,85 @@ class Newmark:
         a_new = self.a0 * (u_new - u) - self.a2 * v - self.a3 * a
         v_new = v + self.dt * ((1.0 - GAMMA) * a + GAMMA * a_new)
         return v_new, a_new
+
+
+class OutputRecorder:
+    """The output grid of a run and the :class:`SimResult` built on it, for both solvers.
+
+    A solver hands over its step records in blocks (rows of :data:`REC_COLUMNS` columns and its
+    probe columns, time first); each column is interpolated linearly onto the output grid,
+    ``t = settle_m / speed + k / output_rate_hz``, which starts at the end of the settling run.
+
+    Parameters
+    ----------
+    settings : SimSettings
+        The run's settings (speed, step, settling distance, output rate).
+    steps : int
+        The number of steps the run will take.
+    first_row : ndarray
+        The record at t = 0 (the static state), so a grid point before the first step is
+        interpolated rather than lost.
+    """
+
+    def __init__(self, settings: SimSettings, steps: int, first_row: NDArray[np.float64]
+                 ) -> None:
+        s = settings
+        out_dt = 1.0 / s.output_rate_hz
+        t_first = s.settle_m / s.speed_mps
+        n_out = max(int(math.floor((steps * s.dt_s - t_first) / out_dt)) + 1, 0)
+        self.settings = settings
+        self.steps = steps
+        self.t_grid = t_first + out_dt * np.arange(n_out)
+        self.out = np.zeros((n_out, first_row.size))
+        self._prev = np.asarray(first_row, dtype=np.float64)[None, :]
+        self._k = 0
+
+    def add(self, rows: NDArray[np.float64]) -> None:
+        """Interpolate the grid points up to the last of ``rows`` (consecutive steps)."""
+        if not len(rows):
+            return
+        block = np.vstack((self._prev, rows))
+        hi = int(np.searchsorted(self.t_grid, block[-1, 0] + 1e-12, side='right'))
+        k = self._k
+        if hi > k:
+            for col in range(1, block.shape[1]):
+                self.out[k:hi, col] = np.interp(self.t_grid[k:hi], block[:, 0], block[:, col])
+            self.out[k:hi, 0] = self.t_grid[k:hi]
+            self._k = hi
+        self._prev = rows[-1:]
+
+    @property
+    def t_s(self) -> NDArray[np.float64]:
+        """The output times recorded so far."""
+        return self.out[:self._k, 0]
+
+    def result(self, *, static_wheel_load_n: float, contact_losses: int,
+               probes: tuple[tuple[float, float, NDArray[np.bool_] | None], ...] = ()
+               ) -> SimResult:
+        """The histories recorded so far as a :class:`SimResult`.
+
+        Parameters
+        ----------
+        static_wheel_load_n : float
+            The static load of one wheel [N].
+        contact_losses : int
+            Steps in which some wheel lost contact.
+        probes : tuple of (requested_m, chainage_m, rows)
+            One per probe, in the order of its columns; ``rows`` selects the output rows at
+            which the probe's node stands for its chainage (None: every row).
+        """
+        out = self.out[:self._k]
+        hist = []
+        for i, (requested, chainage, rows) in enumerate(probes):
+            sel = slice(None) if rows is None else rows
+            hist.append(ProbeHistory(requested_m=float(requested), chainage_m=chainage,
+                                     t_s=out[sel, 0], rail_m=out[sel, REC_COLUMNS + 2 * i],
+                                     slab_m=out[sel, REC_COLUMNS + 2 * i + 1]))
+        return SimResult(t_s=out[:, 0], chainage_m=out[:, 0] * self.settings.speed_mps,
+                         carbody_acc_mps2=out[:, 1], bogie_acc_mps2=out[:, 2:4],
+                         wheel_acc_mps2=out[:, 4:8], contact_force_n=out[:, 8:12],
+                         rail_disp_m=out[:, 12:16], static_wheel_load_n=static_wheel_load_n,
+                         steps=self.steps, contact_losses=contact_losses, probes=tuple(hist))
 
 
 def check_profile(profile: Profile, vehicle: SideVehicle, total_m: float) -> None:
@@ -250,12 +339,10 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
     forces = w_static.copy()
 
     steps = int(math.ceil(total / s.speed_mps / s.dt_s))
-    out_dt = 1.0 / s.output_rate_hz
-    t_first = s.settle_m / s.speed_mps
-    n_out = int(math.floor((steps * s.dt_s - t_first) / out_dt)) + 1
-    rec = np.zeros((max(n_out, 0), 1 + 1 + 2 + 4 + 4 + 4 + probe_dofs.size))
-    prev_row: NDArray[np.float64] | None = None
-    k_out = 0
+    first = np.concatenate(([0.0], np.zeros(7), w_static,
+                            [nf @ u_t[idx] for idx, nf in geo], u_t[probe_dofs]))
+    recorder = OutputRecorder(s, steps, first)
+    rows: list[NDArray[np.float64]] = []
     losses = 0
     behind = 0                                   # rail DOFs below this have been passed
     for step in range(1, steps + 1):
@@ -282,14 +369,14 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
             a_mat[j] += nf @ zmat[idx]
             d0[j] = v0[6 + j] - nf @ u0[idx] - r_w[j]
         f = forces
-        for _ in range(20):                                      # Newton on F
+        for _ in range(NEWTON_MAX_ITER):                         # Newton on F
             delta = d0 - a_mat @ f
             pos = np.maximum(delta, 0.0)
             res = f - ch * pos ** 1.5
             jac = np.eye(4) + (1.5 * ch * np.sqrt(pos))[:, None] * a_mat
             step_f = np.linalg.solve(jac, res)
             f = np.maximum(f - step_f, 0.0)
-            if np.max(np.abs(step_f)) < 1e-6 * max(1.0, float(np.max(np.abs(f)))):
+            if np.max(np.abs(step_f)) < NEWTON_RTOL * max(1.0, float(np.max(np.abs(f)))):
                 break
         forces = f
         if np.any(f <= 0.0):
@@ -299,20 +386,11 @@ def simulate(*, track: TrackModel, vehicle: SideVehicle, profile: Profile, lengt
         v_t, a_t = nm.update(u_t_new, u_t, v_t, a_t)
         v_v, a_v = nm.update(u_v_new, u_v, v_v, a_v)
         u_t, u_v = u_t_new, u_v_new
-        row = np.concatenate(([t], a_v[[0]], a_v[[2, 4]], a_v[6:10], f,
-                              [nf @ u_t[idx] for idx, nf in geo], u_t[probe_dofs]))
-        while k_out < n_out and prev_row is not None and t_first + k_out * out_dt <= t + 1e-12:
-            tk = t_first + k_out * out_dt
-            w = (tk - prev_row[0]) / s.dt_s
-            rec[k_out] = prev_row + w * (row - prev_row)
-            k_out += 1
-        prev_row = row
-    rec = rec[:k_out]
-    probes = tuple(ProbeHistory(requested_m=float(xp), chainage_m=x0 + k * le, t_s=rec[:, 0],
-                                rail_m=rec[:, 16 + 2 * i], slab_m=rec[:, 17 + 2 * i])
-                   for i, (xp, k) in enumerate(zip(probes_m, probe_nodes)))
-    return SimResult(t_s=rec[:, 0], chainage_m=rec[:, 0] * s.speed_mps,
-                     carbody_acc_mps2=rec[:, 1], bogie_acc_mps2=rec[:, 2:4],
-                     wheel_acc_mps2=rec[:, 4:8], contact_force_n=rec[:, 8:12],
-                     rail_disp_m=rec[:, 12:16], static_wheel_load_n=float(w_static[0]),
-                     steps=steps, contact_losses=losses, probes=probes)
+        rows.append(np.concatenate(([t], a_v[[0]], a_v[[2, 4]], a_v[6:10], f,
+                                    [nf @ u_t[idx] for idx, nf in geo], u_t[probe_dofs])))
+        if len(rows) == RECORD_BLOCK or step == steps:
+            recorder.add(np.array(rows))
+            rows = []
+    return recorder.result(static_wheel_load_n=float(w_static[0]), contact_losses=losses,
+                           probes=tuple((xp, x0 + k * le, None)
+                                        for xp, k in zip(probes_m, probe_nodes)))

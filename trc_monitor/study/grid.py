@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from trc_monitor.base.severity import SEVERITIES
+from trc_monitor.base.units import kmh_to_mps
 from trc_monitor.catalog._fields import Fields
 from trc_monitor.catalog.tracks import get_track, load_tracks
 from trc_monitor.catalog.vehicles import get_vehicle
@@ -169,8 +170,8 @@ def load_grid(path: str | Path) -> StudyGrid:
             raise g.error('primary_dr', 'damping ratios must be >= 0')
     length = f.number('length_m')
     fastest = max(speeds)
-    if length / (fastest / 3.6) < MIN_WINDOW_S:
-        raise f.error('length_m', f'{length!r} m lasts {length / (fastest / 3.6):.2f} s at '
+    if length / kmh_to_mps(fastest) < MIN_WINDOW_S:
+        raise f.error('length_m', f'{length!r} m lasts {length / kmh_to_mps(fastest):.2f} s at '
                       f'{fastest:g} km/h; W_z needs >= {MIN_WINDOW_S:g} s')
     if not tracks:
         raise CatalogError(f'{p}: the grid has no tracks')

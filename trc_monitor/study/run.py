@@ -19,19 +19,14 @@ from trc_monitor._dask import dask_results
 from trc_monitor.base.damping import damping_from_ratio
 from trc_monitor.catalog.tracks import get_track
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
-from trc_monitor.comfort.sperling import sperling_wz
 from trc_monitor.errors import InputError, TrcError
-from trc_monitor.simulation.irregularity import random_profile
 from trc_monitor.simulation.model import (
     MODEL_VERSION,
     SimConfig,
-    _seed,
     load_sim_config,
-    profile_length_m,
-    run_setup,
-    track_model,
+    random_rail,
+    run_traverse,
 )
-from trc_monitor.simulation.ring import simulate_ring
 from trc_monitor.study.grid import StudyCase, StudyGrid
 
 
@@ -77,22 +72,19 @@ def run_case(case: StudyCase, conf: SimConfig | None = None) -> CaseResult:
                         s.subgrade, stiffness_n_per_m2=tr.subgrade_n_per_m2)))
     vehicle = with_damping(get_vehicle(case.vehicle), dr_primary=case.dr_primary,
                            dr_secondary=case.dr_secondary)
-    st, sv = run_setup(vehicle, case.speed_kmh, conf)
     # the same rail for every track, speed and damping of one (severity, seed): differences
     # between cells are then the track's and the vehicle's, not the profile's
-    prof = random_profile(length_m=profile_length_m(case.length_m, st, sv),
-                          severity=case.severity,
-                          seed=_seed(f'study/{case.study}', case.severity, case.seed))
+    rail = random_rail(key=f'study/{case.study}', severity=case.severity, seed=case.seed,
+                       length_m=case.length_m)
     try:
-        res = simulate_ring(track=track_model(track, conf), vehicle=sv, profile=prof,
-                            length_m=case.length_m, settings=st,
-                            ring_gap_m=conf.settings['ring_gap_m'])
-        wz = float(sperling_wz(res.carbody_acc_mps2, st.output_rate_hz))
+        run = run_traverse(track=track, vehicle=vehicle, speed_kmh=case.speed_kmh,
+                           length_m=case.length_m, conf=conf, profile=rail)
     except TrcError as err:
         raise InputError(f'case {case.track.label} {case.severity} {case.speed_kmh:g} km/h '
                          f'seed {case.seed}: {err}') from err
-    return CaseResult(key=case.key(MODEL_VERSION, conf.settings), wz=wz,
-                      contact_loss_steps=res.contact_losses,
+    assert run.wz is not None
+    return CaseResult(key=case.key(MODEL_VERSION, conf.settings), wz=run.wz,
+                      contact_loss_steps=run.result.contact_losses,
                       wall_s=time.perf_counter() - t0, case=asdict(case))
 
 
