@@ -1,9 +1,7 @@
-"""Bulk decoding of fixed-layout CDR messages: many ``sensor_msgs/Imu`` or ``nav_msgs/Odometry``.
+"""The CDR layouts the monitor reads, and their decoders: one message, or many in bulk.
 
-The serialized messages of one topic lie in one byte buffer; ``offsets`` and ``lengths`` say where
-each one is. A compiled loop (numba) reads the few fields the monitor needs straight from the
-bytes, so no message object is built. The layouts (plain CDR, XCDR1; alignment counted from the
-first byte after the 4-byte encapsulation header) are:
+This module owns the layouts of ``sensor_msgs/Imu`` and ``nav_msgs/Odometry`` in CDR (plain
+CDR, XCDR1; alignment counted from the first byte after the 4-byte encapsulation header):
 
 ``sensor_msgs/Imu``
     stamp (int32 sec, uint32 nanosec), frame_id (uint32 length with NUL, bytes), then, aligned to
@@ -15,25 +13,106 @@ first byte after the 4-byte encapsulation header) are:
     680 bytes of doubles.
 
 Only the strings move the doubles. Either byte order is read (encapsulation 0x0001 little
-endian, 0x0000 big endian). A message that is too short, or of another encapsulation, is not
-guessed at: its ``status`` is non-zero (:data:`STATUS_TEXT`) and its values are NaN, and the caller
-reports and drops it. :func:`trc_monitor.io.imu_cdr.decode_imu` is the one-message version the
-live node uses; the tests check both against rosbags' general deserializer.
+endian, 0x0000 big endian); no message object is built.
+
+* :func:`decode_imu` decodes one Imu message (the live node's ``raw=True`` subscription) with
+  two ``struct`` unpacks; a buffer that is too short (it must reach the end of
+  linear_acceleration) or of another encapsulation raises
+  :class:`~trc_monitor.errors.InputError`.
+* :func:`decode_imu_bulk` and :func:`decode_odometry_bulk` decode the serialized messages of one
+  topic lying in one byte buffer (``offsets`` and ``lengths`` say where each one is) in a
+  compiled loop (numba). A message that is too short (it must hold all its doubles), or of
+  another encapsulation, is not guessed at: its ``status`` is non-zero (:data:`STATUS_TEXT`,
+  :class:`~trc_monitor.base.enums.DecodeStatus`) and its values are NaN, and the caller reports
+  and drops it.
+
+The tests check both against rclpy's serializer and rosbags' general deserializer.
 """
 from __future__ import annotations
+
+import struct
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from trc_monitor.base.enums import DecodeStatus
 from trc_monitor.errors import InputError
 
-OK, SHORT, ENCAPSULATION = 0, 1, 2
+# plain ints, so that the compiled loops see constants
+OK, SHORT, ENCAPSULATION = (int(DecodeStatus.OK), int(DecodeStatus.SHORT),
+                            int(DecodeStatus.ENCAPSULATION))
 STATUS_TEXT = {SHORT: 'ends before the fields read', ENCAPSULATION: 'not plain CDR'}
+#: Bytes of the encapsulation header, the stamp and the frame_id length.
+HEADER_BYTES = 16
+#: Offsets from the aligned start of the doubles, and the doubles' length, per message type.
 IMU_ACCEL = 200
 ODOM_TWIST = 344
 IMU_DOUBLES = 296
 ODOM_DOUBLES = 680
+
+
+def doubles_start(p: int) -> int:
+    """Byte offset from the buffer start of the first double, aligned to 8.
+
+    Parameters
+    ----------
+    p : int
+        The position after the last string, relative to the data start (after the 4-byte
+        encapsulation header); for an Imu it is ``12 + len(frame_id) + 1``.
+
+    Returns
+    -------
+    int
+    """
+    return 4 + ((p + 7) // 8) * 8
+
+
+# the same function for the compiled loops
+_doubles_start = numba.njit(cache=True, inline='always')(doubles_start)
+
+
+def _order(buf: bytes | memoryview) -> str:
+    if len(buf) < 4:
+        raise InputError(f'Imu CDR of {len(buf)} bytes is shorter than its header')
+    kind = buf[1]
+    if buf[0] != 0 or kind not in (0, 1):
+        raise InputError(f'Imu CDR encapsulation {bytes(buf[:2]).hex()} is not plain CDR')
+    return '<' if kind == 1 else '>'
+
+
+def decode_imu(buf: bytes | memoryview) -> tuple[int, float, float, float, str]:
+    """Decode one serialized ``sensor_msgs/Imu``.
+
+    Parameters
+    ----------
+    buf : bytes or memoryview
+        The CDR bytes, encapsulation header first.
+
+    Returns
+    -------
+    tuple
+        ``(stamp_ns, ax, ay, az, frame_id)``: the header stamp in ns, linear_acceleration in
+        m/s^2 and the frame.
+
+    Raises
+    ------
+    InputError
+        When the buffer is shorter than the fields read or not plain CDR; the message says
+        which.
+    """
+    bo = _order(buf)
+    if len(buf) < HEADER_BYTES:
+        raise InputError(f'Imu CDR of {len(buf)} bytes is too short for a header')
+    sec, nsec, flen = struct.unpack_from(bo + 'iII', buf, 4)
+    start = doubles_start(12 + flen)
+    end = start + IMU_ACCEL + 24
+    if end > len(buf):
+        raise InputError(f'Imu CDR of {len(buf)} bytes ends before linear_acceleration '
+                         f'(needs {end}; frame_id length {flen})')
+    ax, ay, az = struct.unpack_from(bo + 'ddd', buf, start + IMU_ACCEL)
+    frame = bytes(buf[HEADER_BYTES:HEADER_BYTES + max(flen - 1, 0)]).decode('utf-8', 'replace')
+    return sec * 1_000_000_000 + nsec, ax, ay, az, frame
 
 
 @numba.njit(cache=True, inline='always')
@@ -56,7 +135,7 @@ def _f64(buf: NDArray[np.uint8], p: int, little: bool) -> float:
 @numba.njit(cache=True)
 def _header(buf: NDArray[np.uint8], o: int, n: int) -> tuple[int, bool, int, int]:
     """(status, little, stamp_ns, position after frame_id relative to the data start)."""
-    if n < 16:
+    if n < HEADER_BYTES:
         return SHORT, True, 0, 0
     if buf[o] != 0 or buf[o + 1] > 1:
         return ENCAPSULATION, True, 0, 0
@@ -79,7 +158,7 @@ def _imu_loop(buf: NDArray[np.uint8], offs: NDArray[np.int64], lens: NDArray[np.
         st, lit, t, p = _header(buf, o, n)
         start = 0
         if st == OK:
-            start = 4 + ((p + 7) // 8) * 8
+            start = _doubles_start(p)
             if start + IMU_DOUBLES > n:
                 st = SHORT
         if st == OK:
@@ -106,7 +185,7 @@ def _odom_loop(buf: NDArray[np.uint8], offs: NDArray[np.int64], lens: NDArray[np
                 st = SHORT
             else:
                 p += 4 + _u32(buf, o + 4 + p, little)
-                start = 4 + ((p + 7) // 8) * 8
+                start = _doubles_start(p)
                 if start + ODOM_DOUBLES > n:
                     st = SHORT
                 else:

@@ -24,9 +24,9 @@ from rclpy.qos import (
 from sensor_msgs.msg import Imu
 from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort, SegmentPrediction
 
+from trc_monitor.bags.cdr import decode_imu
 from trc_monitor.base.enums import PredictionSource
 from trc_monitor.errors import TrcError
-from trc_monitor.io.imu_cdr import decode_imu
 from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
 from trc_monitor.monitor.core import MonitorCore, MonitorOutput
 from trc_monitor.monitor.predictions import SOURCE_CODES
