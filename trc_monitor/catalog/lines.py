@@ -22,7 +22,7 @@ from trc_monitor.base.severity import (
     severity_from_amplitude,
     severity_from_class,
 )
-from trc_monitor.catalog._fields import Fields, catalog_root
+from trc_monitor.catalog.fields import Fields, catalog_root
 from trc_monitor.catalog.tracks import TrackSystem, load_tracks
 from trc_monitor.errors import CatalogError
 from trc_monitor.resources import config_path
@@ -32,6 +32,12 @@ TOL_M = 1e-6
 
 @dataclass(frozen=True, kw_only=True)
 class Segment:
+    """One segment of a line: a chainage interval with its track, severity and speed limit.
+
+    ``severity_source`` is ``'class'``, ``'max_amplitude_mm'`` or the path of the measured profile
+    file the severity came from.
+    """
+
     segment_id: str
     start_m: float
     end_m: float
@@ -50,11 +56,14 @@ class Segment:
 
     @property
     def interval(self) -> Interval:
+        """The segment as the comfort core's :class:`~trc_monitor.base.interval.Interval`."""
         return Interval(segment_id=self.segment_id, start_m=self.start_m, end_m=self.end_m)
 
 
 @dataclass(frozen=True, kw_only=True)
 class Gap:
+    """A listed hole ``[start_m, end_m)`` between two adjacent segments, and why it is there."""
+
     start_m: float
     end_m: float
     reason: str
@@ -62,6 +71,8 @@ class Gap:
 
 @dataclass(frozen=True, kw_only=True)
 class Line:
+    """A line of the catalog: its segments in increasing chainage and the gaps between them."""
+
     name: str
     description: str
     sources: tuple[str, ...]
@@ -70,10 +81,12 @@ class Line:
 
     @property
     def start_m(self) -> float:
+        """Chainage of the start of the first segment [m]."""
         return self.segments[0].start_m
 
     @property
     def end_m(self) -> float:
+        """Chainage of the end of the last segment [m]."""
         return self.segments[-1].end_m
 
     def segment_at(self, chainage_m: float) -> Segment | None:
@@ -84,6 +97,7 @@ class Line:
         return None
 
     def intervals(self) -> list[Interval]:
+        """Every segment as an :class:`~trc_monitor.base.interval.Interval`, in order."""
         return [s.interval for s in self.segments]
 
 
@@ -199,6 +213,13 @@ def load_lines(path: Path | None = None, tracks_path: Path | None = None) -> dic
 
 
 def get_line(name: str, path: Path | None = None) -> Line:
+    """One line of the catalog by name (the shipped catalog by default).
+
+    Raises
+    ------
+    CatalogError
+        When there is no such line; the message lists the names there are.
+    """
     lines = load_lines(path)
     if name not in lines:
         raise CatalogError(f'line {name!r} is not in the catalog; known: '

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.catalog._fields import Fields, catalog_root
+from trc_monitor.catalog.fields import Fields, catalog_root
 from trc_monitor.errors import CatalogError
 from trc_monitor.resources import config_path
 
@@ -69,15 +69,19 @@ class TrackSystem:
 
     @property
     def rail_pad_mn_per_m(self) -> float:
+        """The rail pad stiffness in the prediction model's unit, MN/m."""
         return self.rail_pad_stiffness_n_per_m / 1e6
 
     @property
     def resilient_layer_mn_per_m(self) -> float:
+        """The resilient layer stiffness in MN/m, the prediction model's unit (N/m^2 / 1e6)."""
         return self.resilient_layer_stiffness_n_per_m2 / 1e6
 
 
 @dataclass(frozen=True, kw_only=True)
 class TrackCatalog:
+    """The track catalog: track systems by name and the stiffness levels of Table 3."""
+
     tracks: Mapping[str, TrackSystem]
     levels: Mapping[str, Mapping[str, float]]   # Table 3, by LEVEL_KINDS
 

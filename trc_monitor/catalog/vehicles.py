@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from trc_monitor.base.damping import damping_ratio
-from trc_monitor.catalog._fields import Fields, catalog_root
+from trc_monitor.catalog.fields import Fields, catalog_root
 from trc_monitor.errors import CatalogError
 from trc_monitor.resources import config_path
 
@@ -48,6 +48,7 @@ class Vehicle:
 
     @property
     def damping_known(self) -> bool:
+        """True when both the primary and the secondary damping are given."""
         return (self.primary.damping_n_s_per_m is not None
                 and self.secondary.damping_n_s_per_m is not None)
 

@@ -121,6 +121,7 @@ class Prediction:
 
     @property
     def extrapolated(self) -> bool:
+        """True when some input lies outside the fitted range (see ``extrapolation``)."""
         return bool(self.extrapolation)
 
 

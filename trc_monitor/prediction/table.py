@@ -62,6 +62,8 @@ class SpeedCurve:
 
 @dataclass(frozen=True, kw_only=True)
 class PredictionTable:
+    """A validated prediction table: where it came from and one speed curve per segment id."""
+
     source: str
     model_version: str
     line: str

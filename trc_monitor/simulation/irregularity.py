@@ -62,6 +62,18 @@ class Profile:
     source: str = ''
 
     def at(self, x_m: ArrayLike) -> NDArray[np.float64]:
+        """The irregularity at ``x_m`` (linear interpolation; the end values beyond the ends).
+
+        Parameters
+        ----------
+        x_m : array_like
+            Chainages of the profile [m].
+
+        Returns
+        -------
+        ndarray
+            r [m], the shape of ``x_m``.
+        """
         return np.interp(np.asarray(x_m, dtype=np.float64), self.x_m, self.r_m)
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from trc_monitor._validate import choice
 from trc_monitor.base.units import kmh_to_mps
-from trc_monitor.catalog._fields import Fields, catalog_root
+from trc_monitor.catalog.fields import Fields, catalog_root
 from trc_monitor.catalog.lines import Line, Segment
 from trc_monitor.catalog.tracks import TrackSystem
 from trc_monitor.catalog.vehicles import Vehicle
@@ -49,11 +49,21 @@ SOLVERS = ('ring', 'reference')
 
 @dataclass(frozen=True, kw_only=True)
 class SimConfig:
+    """The simulation settings of ``config/simulation.yaml`` and its per-vehicle estimates."""
+
     settings: dict[str, float]
     estimates: dict[str, dict[str, Any]]
 
 
 def load_sim_config(path: Path | None = None) -> SimConfig:
+    """Read and validate ``config/simulation.yaml`` (or ``path``).
+
+    Returns
+    -------
+    SimConfig
+        ``settings`` (step, FE mesh, settling, ramp, margins, sponges, wheel radius, ring gap) and
+        the estimates of vehicle values the catalog lacks, with their reasons.
+    """
     p = path if path is not None else config_path('simulation.yaml')
     entries, top = catalog_root(p, 'vehicles', extra=('settings',), schema_name='simulation')
     st = Fields(top.raw('settings'), path=p, where='settings', allowed=_SETTING_KEYS)
@@ -114,6 +124,21 @@ def track_model(t: TrackSystem, conf: SimConfig) -> TrackModel:
 
 
 def sim_settings(conf: SimConfig, speed_mps: float, **over: float) -> SimSettings:
+    """The solver settings of a run at ``speed_mps``, ``over`` replacing some of ``conf``.
+
+    Parameters
+    ----------
+    conf : SimConfig
+        The simulation settings.
+    speed_mps : float
+        Constant speed [m/s].
+    **over : float
+        Settings to replace, by their names in ``simulation.yaml``.
+
+    Returns
+    -------
+    SimSettings
+    """
     st = dict(conf.settings)
     st.update(over)
     return SimSettings(speed_mps=speed_mps, dt_s=st['dt_s'], settle_m=st['settle_m'],
@@ -257,6 +282,8 @@ def run_traverse(*, track: TrackSystem, vehicle: Vehicle, speed_kmh: float, leng
 
 @dataclass(frozen=True, kw_only=True)
 class SegmentRun:
+    """One traverse of one segment at one speed and seed: its W_z and, when kept, its histories."""
+
     segment_id: str
     speed_kmh: float
     seed: int

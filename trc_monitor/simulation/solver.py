@@ -70,6 +70,12 @@ def hertz_constant(wheel_radius_m: float) -> float:
 
 @dataclass(frozen=True, kw_only=True)
 class SimSettings:
+    """Settings of one run: speed, time step, run-in, output grid, Hertz constant, track margins.
+
+    The irregularity is ramped in over ``ramp_m`` and results start after ``settle_m``
+    (``settle_m >= ramp_m >= 0``).
+    """
+
     speed_mps: float
     dt_s: float = 1.0 / 2560.0
     ramp_m: float = 20.0
@@ -140,6 +146,13 @@ class Newmark:
     def update(self, u_new: NDArray[np.float64], u: NDArray[np.float64],
                v: NDArray[np.float64], a: NDArray[np.float64]
                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Velocities and accelerations after a step to ``u_new`` from ``(u, v, a)``.
+
+        Returns
+        -------
+        tuple of ndarray
+            ``(v_new, a_new)``.
+        """
         a_new = self.a0 * (u_new - u) - self.a2 * v - self.a3 * a
         v_new = v + self.dt * ((1.0 - GAMMA) * a + GAMMA * a_new)
         return v_new, a_new

@@ -54,6 +54,7 @@ class TrackModel:
 
     @property
     def element_m(self) -> float:
+        """One finite element: the fastening spacing / ``elements_per_spacing`` [m]."""
         return self.pad_spacing_m / self.elements_per_spacing
 
 
@@ -76,6 +77,8 @@ def shape_functions(xi: float, length_m: float) -> NDArray[np.float64]:
 
 @dataclass(frozen=True)
 class Assembled:
+    """Sparse global mass, damping and stiffness of a straight track of ``n_nodes`` nodes."""
+
     n_nodes: int
     element_m: float
     m: sp.csr_matrix

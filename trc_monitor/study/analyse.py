@@ -36,6 +36,7 @@ from trc_monitor.study.table import Cell, cells_csv
 
 
 def findings_markdown(rows: list[Finding]) -> str:
+    """The findings as a Markdown table (finding, paper, ours, agree, rule)."""
     lines = ['| finding | paper | ours | agree | rule |', '| --- | --- | --- | --- | --- |']
     for f in rows:
         mark = 'n/a' if f.agree is None else ('agree' if f.agree else '**disagree**')

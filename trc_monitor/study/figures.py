@@ -34,6 +34,7 @@ def _plt() -> Any:
 
 
 def speed_figures(cells: list[Cell], out: Path) -> list[Path]:
+    """Write ``speed_<severity>.png`` (Figures 11-14) into ``out``; return their paths."""
     plt = _plt()
     track = [c for c in cells if c.dr_primary is None and c.dr_secondary is None]
     paths = []
@@ -74,6 +75,7 @@ def speed_figures(cells: list[Cell], out: Path) -> list[Path]:
 
 
 def damping_figures(cells: list[Cell], out: Path) -> list[Path]:
+    """Write ``damping.png`` (Figures 15-17) into ``out``; return the paths written."""
     plt = _plt()
     paths: list[Path] = []
     dp = [c for c in cells if c.dr_primary is not None]
@@ -139,6 +141,7 @@ def variation(cs: list[Cell], attr: str, ref: float) -> tuple[np.ndarray, np.nda
 
 
 def refit_figure(cells: list[Cell], refit: Refit, out: Path) -> Path:
+    """Write ``refit.png``, observed against predicted W_z for each refit form; return its path."""
     plt = _plt()
     d = track_data(cells)
     fig, axes = plt.subplots(1, len(refit.fits), figsize=(5 * len(refit.fits), 4.2), dpi=100)

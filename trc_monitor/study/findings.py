@@ -38,6 +38,8 @@ from trc_monitor.study.table import Cell
 
 @dataclass(frozen=True, kw_only=True)
 class Finding:
+    """A qualitative finding of the paper, the study's value, and whether they agree."""
+
     name: str
     paper: str
     ours: str
@@ -58,6 +60,18 @@ def _band(x: float, target: float) -> bool:
 
 
 def check_findings(cells: list[Cell]) -> list[Finding]:
+    """Check the paper's qualitative findings (§4.1-4.2) on a study's cells.
+
+    Parameters
+    ----------
+    cells : list of Cell
+        The study's cells (track cells and damping cells).
+
+    Returns
+    -------
+    list of Finding
+        One per finding; ``agree`` is None where the study has no cells for it.
+    """
     tc = _track(cells)
     out = []
     # subgrade

@@ -70,6 +70,16 @@ def track_data(cells: list[Cell]) -> Data:
 
 
 def fit_form(form: str, d: Data) -> NDArray[np.float64]:
+    """Fit one form to the cells ``d``.
+
+    ``'paper'`` is fitted by nonlinear least squares started from the published values,
+    ``'loglinear'`` by linear least squares on ln W.
+
+    Returns
+    -------
+    ndarray
+        The coefficients, in the order of PAPER_NAMES or LOGLIN_NAMES.
+    """
     if form == 'paper':
         p0 = np.array([published_paper_params()[k] for k in PAPER_NAMES])
         sol = least_squares(lambda p: paper_form(p, d) - d.wz, p0, x_scale='jac',
@@ -95,6 +105,8 @@ def cv_rmse(form: str, d: Data, *, folds: int = 5, seed: int = 0) -> float:
 
 @dataclass(frozen=True, kw_only=True)
 class FormFit:
+    """One fitted form: coefficients by name, in-sample R^2 and RMSE, CV RMSE, cells."""
+
     form: str
     params: dict[str, float]
     r2: float
@@ -105,6 +117,8 @@ class FormFit:
 
 @dataclass(frozen=True, kw_only=True)
 class Refit:
+    """Both fitted forms, the chosen one (lowest CV RMSE) and the ranges of the data."""
+
     fits: dict[str, FormFit]
     chosen: str
     ranges: dict[str, tuple[float, float]] = field(default_factory=dict)

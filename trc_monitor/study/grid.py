@@ -26,7 +26,7 @@ from typing import Any
 
 from trc_monitor.base.severity import SEVERITIES
 from trc_monitor.base.units import kmh_to_mps
-from trc_monitor.catalog._fields import Fields
+from trc_monitor.catalog.fields import Fields
 from trc_monitor.catalog.tracks import get_track, load_tracks
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.comfort.sperling import MIN_WINDOW_S
@@ -43,6 +43,8 @@ _KINDS = {'rail_pad': 'rail_pad_n_per_m', 'resilient_layer': 'resilient_layer_n_
 
 @dataclass(frozen=True, kw_only=True)
 class TrackCell:
+    """One track of a study grid: three stiffnesses and the Table 3 levels they came from."""
+
     label: str
     rail_pad_n_per_m: float
     resilient_layer_n_per_m2: float
@@ -74,6 +76,8 @@ class StudyCase:
 
 @dataclass(frozen=True, kw_only=True)
 class StudyGrid:
+    """A study grid file: the fixed vehicle and structure, and the axes that vary."""
+
     name: str
     description: str
     sources: tuple[str, ...]

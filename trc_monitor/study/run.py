@@ -32,6 +32,8 @@ from trc_monitor.study.grid import StudyCase, StudyGrid
 
 @dataclass(frozen=True, kw_only=True)
 class CaseResult:
+    """One finished case: its key, W_z, contact-loss steps, wall time and the case itself."""
+
     key: str
     wz: float
     contact_loss_steps: int
@@ -99,15 +101,18 @@ class ResultStore:
             raise InputError(f'--out {str(out)!r}: cannot create: {err}') from err
 
     def has(self, key: str) -> bool:
+        """True when the case ``key`` is finished and stored."""
         return (self.dir / f'{key}.json').is_file()
 
     def put(self, r: CaseResult) -> None:
+        """Store one result atomically (a temporary file renamed into place)."""
         final = self.dir / f'{r.key}.json'
         tmp = final.with_suffix(f'.tmp{os.getpid()}')
         tmp.write_text(json.dumps(asdict(r), sort_keys=True) + '\n', encoding='utf-8')
         os.replace(tmp, final)
 
     def get(self, key: str) -> CaseResult:
+        """The stored result of the case ``key``."""
         data = json.loads((self.dir / f'{key}.json').read_text(encoding='utf-8'))
         return CaseResult(**data)
 

@@ -15,6 +15,8 @@ CELL_FIELDS = ('track', 'rail_pad_n_per_m', 'resilient_layer_n_per_m2', 'subgrad
 
 @dataclass(frozen=True, kw_only=True)
 class Cell:
+    """One cell of a study: a track, severity, damping and speed, with the W_z of each seed."""
+
     track: str
     rail_pad_n_per_m: float
     resilient_layer_n_per_m2: float
@@ -28,10 +30,12 @@ class Cell:
 
     @property
     def wz_mean(self) -> float:
+        """The mean W_z over the seeds."""
         return sum(self.wz) / len(self.wz)
 
     @property
     def wz_std(self) -> float:
+        """The sample standard deviation of W_z over the seeds (0 for one seed)."""
         n = len(self.wz)
         if n < 2:
             return 0.0
@@ -59,6 +63,7 @@ def cells(results: list[CaseResult]) -> list[Cell]:
 
 
 def cells_csv(cs: list[Cell]) -> str:
+    """The cells as CSV text, with the columns of ``CELL_FIELDS``."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator='\n')
     w.writerow(CELL_FIELDS)

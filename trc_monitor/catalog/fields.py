@@ -23,17 +23,35 @@ class Fields:
             raise self.error(unknown[0], 'unknown key; known: ' + ', '.join(sorted(allowed)))
 
     def error(self, key: str, reason: str) -> CatalogError:
+        """The :class:`CatalogError` for ``key`` of this mapping: file, key path and ``reason``."""
         return CatalogError(f'{self.path}: {self.where}.{key}: {reason}')
 
     def has(self, key: str) -> bool:
+        """True when ``key`` is present and not null."""
         return self.data.get(key) is not None
 
     def raw(self, key: str) -> Any:
+        """The value of ``key`` as it is in the file; missing keys are an error."""
         if key not in self.data:
             raise self.error(key, 'missing')
         return self.data[key]
 
     def number(self, key: str, *, minimum: float = 0.0, strict: bool = True) -> float:
+        """A finite number at ``key``, > ``minimum`` (``strict``) or >= it.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        minimum : float
+            The lower bound.
+        strict : bool
+            Whether the bound itself is refused.
+
+        Returns
+        -------
+        float
+        """
         v = self.raw(key)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise self.error(key, f'{v!r} is not a finite number')
@@ -43,9 +61,11 @@ class Fields:
 
     def optional_number(self, key: str, *, minimum: float = 0.0,
                         strict: bool = True) -> float | None:
+        """As :meth:`number`, or None when ``key`` is absent or null."""
         return self.number(key, minimum=minimum, strict=strict) if self.has(key) else None
 
     def text(self, key: str, default: str | None = None) -> str:
+        """A non-empty string at ``key`` (``default``, if given, when the key is absent)."""
         if key not in self.data and default is not None:
             return default
         v = self.raw(key)
@@ -54,6 +74,7 @@ class Fields:
         return v
 
     def texts(self, key: str) -> tuple[str, ...]:
+        """A list of strings at ``key`` (one string counts as a list of one; absent: empty)."""
         v = self.data.get(key, [])
         if isinstance(v, str):
             v = [v]
@@ -62,12 +83,14 @@ class Fields:
         return tuple(v)
 
     def mapping(self, key: str) -> Mapping[str, Any]:
+        """A non-empty mapping at ``key``."""
         v = self.raw(key)
         if not isinstance(v, Mapping) or not v:
             raise self.error(key, f'expected a non-empty mapping, got {type(v).__name__}')
         return v
 
     def sequence(self, key: str) -> list[Any]:
+        """A non-empty list at ``key``."""
         v = self.raw(key)
         if not isinstance(v, list) or not v:
             raise self.error(key, f'expected a non-empty list, got {type(v).__name__}')
