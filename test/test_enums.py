@@ -9,9 +9,18 @@ from trc_monitor.base.enums import (
 )
 from trc_monitor.prediction.table import SOURCES
 
-pytest.importorskip('rclpy')
-msgs = pytest.importorskip('trc_monitor_msgs.msg')
-diag = pytest.importorskip('diagnostic_msgs.msg')
+
+@pytest.fixture(scope='module')
+def msgs():
+    """The project's messages (built into the venv by the bootstrap); skipped without rclpy."""
+    pytest.importorskip('rclpy')
+    return pytest.importorskip('trc_monitor_msgs.msg')
+
+
+@pytest.fixture(scope='module')
+def diag():
+    pytest.importorskip('rclpy')
+    return pytest.importorskip('diagnostic_msgs.msg')
 
 
 def _code(value):
@@ -31,28 +40,28 @@ def _members(enum_cls, skip=()):
     return {m.name: int(m) for m in enum_cls if m.name not in skip}
 
 
-def test_prediction_sources_match_comfort_index():
+def test_prediction_sources_match_comfort_index(msgs):
     assert _constants(msgs.ComfortIndex, 'SOURCE_') == _members(PredictionSource)
 
 
-def test_prediction_sources_match_segment_prediction():
+def test_prediction_sources_match_segment_prediction(msgs):
     # a SegmentPrediction always carries a prediction, so it has no SOURCE_NONE
     assert _constants(msgs.SegmentPrediction, 'SOURCE_') == _members(PredictionSource, ('NONE',))
 
 
-def test_refit_has_a_code_of_its_own():
+def test_refit_has_a_code_of_its_own(msgs):
     assert msgs.ComfortIndex.SOURCE_REFIT == PredictionSource.REFIT == 4
     assert len({int(m) for m in PredictionSource}) == len(PredictionSource)
 
 
-def test_alert_levels_and_reasons_match_comfort_alert():
+def test_alert_levels_and_reasons_match_comfort_alert(msgs):
     levels = {n: v for n, v in _constants(msgs.ComfortAlert).items()
               if not n.startswith('REASON_')}
     assert levels == _members(AlertLevel)
     assert _constants(msgs.ComfortAlert, 'REASON_') == _members(AlertReason)
 
 
-def test_diagnostic_levels_match_diagnostic_status():
+def test_diagnostic_levels_match_diagnostic_status(diag):
     assert _constants(diag.DiagnosticStatus) == _members(DiagnosticLevel)
 
 
@@ -63,3 +72,12 @@ def test_labels_are_what_files_spell():
     assert SOURCES == ('paper_model', 'table', 'simulation')
     with pytest.raises(ValueError, match="label='paper'"):
         PredictionSource.from_label('paper')
+
+
+def test_literal_types_spell_the_same_options():
+    from typing import get_args
+
+    from trc_monitor.base.enums import PredictionSourceName
+    from trc_monitor.base.severity import SEVERITIES, SeverityName
+    assert get_args(PredictionSourceName) == tuple(m.label for m in PredictionSource)
+    assert get_args(SeverityName) == SEVERITIES == ('low', 'medium', 'high')

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from trc_monitor.base.damping import DR_PRIMARY_REF, DR_SECONDARY_REF
+from trc_monitor.base.damping import DR_PRIMARY_REF, DR_SECONDARY_REF, phi_pct
 from trc_monitor.prediction.model import FP_COEFFS, FS_COEFFS
 from trc_monitor.prediction.refit import LOGLIN_NAMES, PAPER_NAMES, predict_form
 from trc_monitor.study.fit import Refit, track_data
@@ -135,7 +135,7 @@ def variation(cs: list[Cell], attr: str, ref: float) -> tuple[np.ndarray, np.nda
     for c in cs:
         b = base.get((c.track, c.speed_kmh))
         if b:
-            phi.append((getattr(c, attr) / ref - 1) * 100)
+            phi.append(phi_pct(getattr(c, attr), ref))
             f.append((c.wz_mean / b - 1) * 100)
     return np.array(phi), np.array(f)
 
