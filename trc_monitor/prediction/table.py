@@ -20,10 +20,14 @@ from typing import Any
 
 import numpy as np
 
+from trc_monitor.base.enums import PredictionSource
+from trc_monitor.base.units import kmh_to_mps
 from trc_monitor.errors import CatalogError
 
 FORMAT = 'trc_monitor/prediction-table/1'
-SOURCES = ('paper_model', 'table', 'simulation')
+#: What a table may name as its source: the labels of PAPER_MODEL, TABLE and SIMULATION.
+SOURCES = tuple(s.label for s in PredictionSource if s not in (PredictionSource.NONE,
+                                                             PredictionSource.REFIT))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -58,6 +62,8 @@ class SpeedCurve:
 
 @dataclass(frozen=True, kw_only=True)
 class PredictionTable:
+    """A validated prediction table: where it came from and one speed curve per segment id."""
+
     source: str
     model_version: str
     line: str
@@ -92,8 +98,8 @@ def table_from_rows(data: Any, *, where: str = 'prediction table') -> Prediction
     for i, r in enumerate(segments):
         try:
             seg = str(r['segment_id'])
-            row = (float(r['speed_kmh']) / 3.6, float(r['wz_mean']), float(r.get('wz_std', 0.0)),
-                   int(r.get('seeds', 1)))
+            row = (kmh_to_mps(float(r['speed_kmh'])), float(r['wz_mean']),
+                   float(r.get('wz_std', 0.0)), int(r.get('seeds', 1)))
         except (KeyError, TypeError, ValueError) as err:
             raise CatalogError(f'{p}: segments[{i}]: {err!r}; each row needs segment_id, '
                                'speed_kmh and wz_mean') from err

@@ -30,8 +30,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trc_monitor._validate import choice, finite_array, positive
+from trc_monitor.base.severity import FRA_CLASS, LIMIT_MM, SEVERITIES
 from trc_monitor.errors import InputError
-from trc_monitor.prediction.severity import FRA_CLASS, LIMIT_MM, SEVERITIES
 
 OMEGA1_PER_M = 0.0233
 OMEGA2_PER_M = 0.131
@@ -62,6 +62,18 @@ class Profile:
     source: str = ''
 
     def at(self, x_m: ArrayLike) -> NDArray[np.float64]:
+        """The irregularity at ``x_m`` (linear interpolation; the end values beyond the ends).
+
+        Parameters
+        ----------
+        x_m : array_like
+            Chainages of the profile [m].
+
+        Returns
+        -------
+        ndarray
+            r [m], the shape of ``x_m``.
+        """
         return np.interp(np.asarray(x_m, dtype=np.float64), self.x_m, self.r_m)
 
 

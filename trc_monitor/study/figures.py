@@ -19,8 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from trc_monitor.prediction.model import DR_PRIMARY_REF, DR_SECONDARY_REF, FP_COEFFS, FS_COEFFS
-from trc_monitor.study.fit import LOGLIN_NAMES, PAPER_NAMES, Refit, predict_form, track_data
+from trc_monitor.base.damping import DR_PRIMARY_REF, DR_SECONDARY_REF, phi_pct
+from trc_monitor.prediction.model import FP_COEFFS, FS_COEFFS
+from trc_monitor.prediction.refit import LOGLIN_NAMES, PAPER_NAMES, predict_form
+from trc_monitor.study.fit import Refit, track_data
 from trc_monitor.study.table import Cell
 
 
@@ -32,6 +34,7 @@ def _plt() -> Any:
 
 
 def speed_figures(cells: list[Cell], out: Path) -> list[Path]:
+    """Write ``speed_<severity>.png`` (Figures 11-14) into ``out``; return their paths."""
     plt = _plt()
     track = [c for c in cells if c.dr_primary is None and c.dr_secondary is None]
     paths = []
@@ -72,6 +75,7 @@ def speed_figures(cells: list[Cell], out: Path) -> list[Path]:
 
 
 def damping_figures(cells: list[Cell], out: Path) -> list[Path]:
+    """Write ``damping.png`` (Figures 15-17) into ``out``; return the paths written."""
     plt = _plt()
     paths: list[Path] = []
     dp = [c for c in cells if c.dr_primary is not None]
@@ -131,12 +135,13 @@ def variation(cs: list[Cell], attr: str, ref: float) -> tuple[np.ndarray, np.nda
     for c in cs:
         b = base.get((c.track, c.speed_kmh))
         if b:
-            phi.append((getattr(c, attr) / ref - 1) * 100)
+            phi.append(phi_pct(getattr(c, attr), ref))
             f.append((c.wz_mean / b - 1) * 100)
     return np.array(phi), np.array(f)
 
 
 def refit_figure(cells: list[Cell], refit: Refit, out: Path) -> Path:
+    """Write ``refit.png``, observed against predicted W_z for each refit form; return its path."""
     plt = _plt()
     d = track_data(cells)
     fig, axes = plt.subplots(1, len(refit.fits), figsize=(5 * len(refit.fits), 4.2), dpi=100)

@@ -24,12 +24,13 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.catalog._fields import Fields
+from trc_monitor.base.severity import SEVERITIES
+from trc_monitor.base.units import kmh_to_mps
+from trc_monitor.catalog.fields import Fields
 from trc_monitor.catalog.tracks import get_track, load_tracks
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.comfort.sperling import MIN_WINDOW_S
 from trc_monitor.errors import CatalogError
-from trc_monitor.prediction.severity import SEVERITIES
 from trc_monitor.resources import load_yaml
 
 SCHEMA = 'trc_monitor/study/1'
@@ -42,6 +43,8 @@ _KINDS = {'rail_pad': 'rail_pad_n_per_m', 'resilient_layer': 'resilient_layer_n_
 
 @dataclass(frozen=True, kw_only=True)
 class TrackCell:
+    """One track of a study grid: three stiffnesses and the Table 3 levels they came from."""
+
     label: str
     rail_pad_n_per_m: float
     resilient_layer_n_per_m2: float
@@ -73,6 +76,8 @@ class StudyCase:
 
 @dataclass(frozen=True, kw_only=True)
 class StudyGrid:
+    """A study grid file: the fixed vehicle and structure, and the axes that vary."""
+
     name: str
     description: str
     sources: tuple[str, ...]
@@ -169,8 +174,8 @@ def load_grid(path: str | Path) -> StudyGrid:
             raise g.error('primary_dr', 'damping ratios must be >= 0')
     length = f.number('length_m')
     fastest = max(speeds)
-    if length / (fastest / 3.6) < MIN_WINDOW_S:
-        raise f.error('length_m', f'{length!r} m lasts {length / (fastest / 3.6):.2f} s at '
+    if length / kmh_to_mps(fastest) < MIN_WINDOW_S:
+        raise f.error('length_m', f'{length!r} m lasts {length / kmh_to_mps(fastest):.2f} s at '
                       f'{fastest:g} km/h; W_z needs >= {MIN_WINDOW_S:g} s')
     if not tracks:
         raise CatalogError(f'{p}: the grid has no tracks')

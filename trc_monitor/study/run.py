@@ -8,7 +8,6 @@ what is missing. The driver writes the files; workers only compute.
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from collections.abc import Callable
@@ -17,26 +16,24 @@ from pathlib import Path
 from typing import Any
 
 from trc_monitor._dask import dask_results
+from trc_monitor.base.damping import damping_from_ratio
 from trc_monitor.catalog.tracks import get_track
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
-from trc_monitor.comfort.sperling import sperling_wz
 from trc_monitor.errors import InputError, TrcError
-from trc_monitor.simulation.irregularity import random_profile
 from trc_monitor.simulation.model import (
     MODEL_VERSION,
     SimConfig,
-    _seed,
     load_sim_config,
-    profile_length_m,
-    run_setup,
-    track_model,
+    random_rail,
+    run_traverse,
 )
-from trc_monitor.simulation.ring import simulate_ring
 from trc_monitor.study.grid import StudyCase, StudyGrid
 
 
 @dataclass(frozen=True, kw_only=True)
 class CaseResult:
+    """One finished case: its key, W_z, contact-loss steps, wall time and the case itself."""
+
     key: str
     wz: float
     contact_loss_steps: int
@@ -49,10 +46,14 @@ def with_damping(v: Vehicle, *, dr_primary: float | None, dr_secondary: float | 
     """The vehicle with damping set from damping ratios, C = DR sqrt(K m) (paper eq. 12-13)."""
     out = v
     if dr_primary is not None:
-        c = dr_primary * math.sqrt(v.primary.stiffness_n_per_m * v.bogie_mass_kg)
+        c = damping_from_ratio(damping_ratio=dr_primary,
+                               stiffness_n_per_m=v.primary.stiffness_n_per_m,
+                               mass_kg=v.bogie_mass_kg)
         out = replace(out, primary=replace(out.primary, damping_n_s_per_m=c))
     if dr_secondary is not None:
-        c = dr_secondary * math.sqrt(v.secondary.stiffness_n_per_m * v.carbody_mass_kg)
+        c = damping_from_ratio(damping_ratio=dr_secondary,
+                               stiffness_n_per_m=v.secondary.stiffness_n_per_m,
+                               mass_kg=v.carbody_mass_kg)
         out = replace(out, secondary=replace(out.secondary, damping_n_s_per_m=c))
     return out
 
@@ -73,22 +74,19 @@ def run_case(case: StudyCase, conf: SimConfig | None = None) -> CaseResult:
                         s.subgrade, stiffness_n_per_m2=tr.subgrade_n_per_m2)))
     vehicle = with_damping(get_vehicle(case.vehicle), dr_primary=case.dr_primary,
                            dr_secondary=case.dr_secondary)
-    st, sv = run_setup(vehicle, case.speed_kmh, conf)
     # the same rail for every track, speed and damping of one (severity, seed): differences
     # between cells are then the track's and the vehicle's, not the profile's
-    prof = random_profile(length_m=profile_length_m(case.length_m, st, sv),
-                          severity=case.severity,
-                          seed=_seed(f'study/{case.study}', case.severity, case.seed))
+    rail = random_rail(key=f'study/{case.study}', severity=case.severity, seed=case.seed,
+                       length_m=case.length_m)
     try:
-        res = simulate_ring(track=track_model(track, conf), vehicle=sv, profile=prof,
-                            length_m=case.length_m, settings=st,
-                            ring_gap_m=conf.settings['ring_gap_m'])
-        wz = float(sperling_wz(res.carbody_acc_mps2, st.output_rate_hz))
+        run = run_traverse(track=track, vehicle=vehicle, speed_kmh=case.speed_kmh,
+                           length_m=case.length_m, conf=conf, profile=rail)
     except TrcError as err:
         raise InputError(f'case {case.track.label} {case.severity} {case.speed_kmh:g} km/h '
                          f'seed {case.seed}: {err}') from err
-    return CaseResult(key=case.key(MODEL_VERSION, conf.settings), wz=wz,
-                      contact_loss_steps=res.contact_losses,
+    assert run.wz is not None
+    return CaseResult(key=case.key(MODEL_VERSION, conf.settings), wz=run.wz,
+                      contact_loss_steps=run.result.contact_losses,
                       wall_s=time.perf_counter() - t0, case=asdict(case))
 
 
@@ -103,15 +101,18 @@ class ResultStore:
             raise InputError(f'--out {str(out)!r}: cannot create: {err}') from err
 
     def has(self, key: str) -> bool:
+        """True when the case ``key`` is finished and stored."""
         return (self.dir / f'{key}.json').is_file()
 
     def put(self, r: CaseResult) -> None:
+        """Store one result atomically (a temporary file renamed into place)."""
         final = self.dir / f'{r.key}.json'
         tmp = final.with_suffix(f'.tmp{os.getpid()}')
         tmp.write_text(json.dumps(asdict(r), sort_keys=True) + '\n', encoding='utf-8')
         os.replace(tmp, final)
 
     def get(self, key: str) -> CaseResult:
+        """The stored result of the case ``key``."""
         data = json.loads((self.dir / f'{key}.json').read_text(encoding='utf-8'))
         return CaseResult(**data)
 
