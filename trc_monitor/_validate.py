@@ -71,3 +71,14 @@ def band(name: str, value: tuple[float, float], fs: float) -> tuple[float, float
         raise InputError(f'{name}={value!r}: the high edge exceeds the Nyquist frequency '
                          f'fs/2={fs / 2:g} Hz')
     return lo, hi
+
+
+def within(name: str, value: float, lo: float, hi: float, unit: str = '') -> float:
+    """Return ``value`` as a float if it is finite and in ``[lo, hi]``; the message names both."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as err:
+        raise InputError(f'{name}={value!r} must be a number') from err
+    if not (math.isfinite(v) and lo <= v <= hi):
+        raise InputError(f'{name}={value!r} must be in [{lo:g}, {hi:g}]{unit}')
+    return v

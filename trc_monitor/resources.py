@@ -7,13 +7,14 @@ package, then ``share/trc_monitor/config`` under the Python prefix and under eve
 from __future__ import annotations
 
 import os
+import stat
 import sys
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from trc_monitor.errors import CatalogError
+from trc_monitor.errors import CatalogError, TrcError
 
 PACKAGE = 'trc_monitor'
 
@@ -40,15 +41,89 @@ def config_path(name: str) -> Path:
                        + ', '.join(str(d) for d in config_dirs()))
 
 
-def load_yaml(path: Path) -> Any:
-    """Read one YAML file with the safe loader; errors name the file."""
+#: bounds of every YAML file the project reads (docs/reliability.md, "The YAML loader")
+YAML_MAX_BYTES = 8 << 20          # 8 MiB: the largest shipped catalog is a few kB
+YAML_MAX_ALIASES = 1000           # alias (``*name``) events in one file
+YAML_MAX_NODES = 1_000_000        # nodes of the document with every alias expanded
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader (standard tags only) that counts alias events as it composes."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self.aliases = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            self.aliases += 1
+            if self.aliases > YAML_MAX_ALIASES:
+                raise yaml.YAMLError(f'more than {YAML_MAX_ALIASES} aliases')
+        return super().compose_node(parent, index)
+
+
+def _expanded_nodes(root: yaml.Node) -> int:
+    """Nodes of the document with aliases expanded (a shared node counts at every use)."""
+    sizes: dict[int, int] = {}
+    busy: set[int] = set()
+
+    def size(node: yaml.Node) -> int:
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in busy:
+            raise yaml.YAMLError('a recursive alias (a node that contains itself)')
+        busy.add(key)
+        n = 1
+        if isinstance(node, yaml.SequenceNode):
+            n += sum(size(c) for c in node.value)
+        elif isinstance(node, yaml.MappingNode):
+            n += sum(size(k) + size(v) for k, v in node.value)
+        busy.discard(key)
+        if n > YAML_MAX_NODES:
+            raise yaml.YAMLError(f'more than {YAML_MAX_NODES} nodes once aliases are expanded')
+        sizes[key] = n
+        return n
+
+    return size(root)
+
+
+def load_yaml(path: Path, *, error: type[TrcError] = CatalogError) -> Any:
+    """Read one YAML file with the one bounded safe loader of the project; errors name the file.
+
+    Safe tags only (no Python objects), a regular file of at most :data:`YAML_MAX_BYTES`
+    (checked before it is read), at most :data:`YAML_MAX_ALIASES` aliases and
+    :data:`YAML_MAX_NODES` nodes with the aliases expanded ("billion laughs"). Every failure is
+    one ``error`` (a :class:`~trc_monitor.errors.TrcError`) naming the file.
+    """
+    path = Path(path)
     try:
-        with path.open(encoding='utf-8') as fh:
-            return yaml.safe_load(fh)
+        st = path.stat()
+        if not stat.S_ISREG(st.st_mode):
+            raise error(f'{path}: not a regular file')
+        if st.st_size > YAML_MAX_BYTES:
+            raise error(f'{path}: {st.st_size} bytes is more than the YAML limit of '
+                        f'{YAML_MAX_BYTES} bytes')
+        with path.open('rb') as fh:
+            raw = fh.read(YAML_MAX_BYTES + 1)
+        if len(raw) > YAML_MAX_BYTES:
+            raise error(f'{path}: more than the YAML limit of {YAML_MAX_BYTES} bytes')
+        text = raw.decode('utf-8')
     except OSError as err:
-        raise CatalogError(f'{path}: cannot read: {err}') from err
-    except yaml.YAMLError as err:
-        raise CatalogError(f'{path}: not valid YAML: {err}') from err
+        raise error(f'{path}: cannot read: {err.strerror or err}') from err
+    except UnicodeDecodeError as err:
+        raise error(f'{path}: not UTF-8 text: {err}') from err
+    loader = _BoundedLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _expanded_nodes(node)
+        return loader.construct_document(node)
+    except (yaml.YAMLError, RecursionError) as err:
+        raise error(f'{path}: not valid YAML: {err}') from err
+    finally:
+        loader.dispose()
 
 
 COMFORT_KEYS = ('window_s', 'hop_s', 'max_gap_s', 'restart_gap_s', 'reorder_s')

@@ -88,6 +88,8 @@ def _walk(buf: NDArray[np.uint8], wanted: NDArray[np.int64], chan: NDArray[np.in
 
 def _string(b: bytes, p: int) -> tuple[str, int]:
     (n,) = struct.unpack_from('<I', b, p)
+    if p + 4 + n > len(b):
+        raise struct.error(f'a string of {n} bytes runs past its record')
     return b[p + 4:p + 4 + n].decode('utf-8', 'replace'), p + 4 + n
 
 
@@ -101,11 +103,22 @@ class McapScanner:
     channels: dict[int, tuple[str, int, str]] = field(default_factory=dict)  # id -> topic ...
 
     def _note_record(self, op: int, content: bytes) -> None:
+        """Keep a Schema or Channel record; one shorter than its fields is skipped and noted."""
+        try:
+            self._parse_record(op, content)
+        except struct.error as err:
+            kind = 'Schema' if op == OP_SCHEMA else 'Channel'
+            self.report.problem(f'{self.path.name}: a {kind} record of {len(content)} bytes is '
+                                f'shorter than its fields ({err}); skipped')
+
+    def _parse_record(self, op: int, content: bytes) -> None:
         if op == OP_SCHEMA:
             (sid,) = struct.unpack_from('<H', content, 0)
             name, p = _string(content, 2)
             _enc, p = _string(content, p)
             (n,) = struct.unpack_from('<I', content, p)
+            if p + 4 + n > len(content):
+                raise struct.error(f'schema data of {n} bytes runs past its record')
             self.schemas[sid] = (name, content[p + 4:p + 4 + n].decode('utf-8', 'replace'))
         elif op == OP_CHANNEL:
             cid, sid = struct.unpack_from('<HH', content, 0)
@@ -156,7 +169,9 @@ class McapScanner:
                 return None
             if op == 0x0B and n >= 46:                     # Statistics
                 (mlen,) = struct.unpack_from('<I', content, 42)
-                for q in range(46, 46 + mlen, 10):
+                if 46 + mlen > n:                          # a damaged summary: walk instead
+                    return None
+                for q in range(46, 46 + mlen - 9, 10):
                     cid, c = struct.unpack_from('<HQ', content, q)
                     counts[cid] = c
             else:

@@ -14,14 +14,15 @@ records; the sqlite3 ``topics`` table) and the report says so. Two decoders give
 """
 from __future__ import annotations
 
+import os
 import sqlite3
+import stat
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from trc_monitor._validate import choice
 from trc_monitor.bags.cdr import STATUS_TEXT, decode_imu_bulk, decode_odometry_bulk
@@ -35,9 +36,11 @@ from trc_monitor.bags.records import (
     TopicInfo,
 )
 from trc_monitor.errors import BagError, InputError
+from trc_monitor.resources import load_yaml
 
 DECODERS = ('fast', 'rosbags')
 SQLITE_ROWS = 65536
+_ID_MAX = (1 << 63) - 1       # sqlite3's largest integer
 IMU, ODOM = 0, 1
 
 
@@ -69,14 +72,12 @@ def _storage_of(p: Path) -> str:
 
 
 def _metadata(path: Path) -> dict[str, Any]:
-    try:
-        data = yaml.safe_load((path / 'metadata.yaml').read_text(encoding='utf-8'))
-        info = data['rosbag2_bagfile_information']
-        if not isinstance(info, dict):
-            raise TypeError('rosbag2_bagfile_information is not a mapping')
-        return info
-    except (OSError, yaml.YAMLError, KeyError, TypeError) as err:
-        raise BagError(f'{path / "metadata.yaml"}: not a rosbag2 metadata file: {err}') from err
+    data = load_yaml(path / 'metadata.yaml', error=BagError)
+    info = data.get('rosbag2_bagfile_information') if isinstance(data, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f'{path / "metadata.yaml"}: not a rosbag2 metadata file: no '
+                       'rosbag2_bagfile_information mapping')
+    return info
 
 
 def _sqlite_topics(f: Path) -> list[TopicInfo]:
@@ -93,46 +94,116 @@ def _sqlite_topics(f: Path) -> list[TopicInfo]:
     return [TopicInfo(name=n, msgtype=t, encoding=e, count=c) for n, t, e, c in rows]
 
 
+def storage_file(folder: Path, name: object) -> Path:
+    """The path policy for bags: a storage file named by metadata.yaml, or found in the folder.
+
+    It must be a relative name that resolves (symlinks followed) to a regular file inside the
+    bag folder; anything else (``/etc/passwd``, ``../other/x.mcap``, a FIFO, a device, a
+    symlink loop) is a :class:`BagError`. Checked with ``stat``: a FIFO is never opened.
+    """
+    if not isinstance(name, str) or not name or Path(name).is_absolute():
+        raise BagError(f'{folder}: storage file {name!r} must be a relative file name inside '
+                       'the bag folder')
+    try:
+        root = folder.resolve(strict=True)
+        real = (folder / name).resolve(strict=True)
+        mode = os.stat(real).st_mode
+    except (OSError, RuntimeError) as err:       # missing, a symlink loop, unreadable
+        raise BagError(f'{folder}: storage file {name!r} cannot be used: '
+                       f'{getattr(err, "strerror", None) or err}') from err
+    if not real.is_relative_to(root):
+        raise BagError(f'{folder}: storage file {name!r} lies outside the bag folder')
+    if not stat.S_ISREG(mode):
+        raise BagError(f'{folder}: storage file {name!r} is not a regular file')
+    return folder / name
+
+
+def _regular_file(p: Path) -> bool:
+    try:
+        return stat.S_ISREG(os.stat(p).st_mode)
+    except (OSError, RuntimeError):
+        return False
+
+
+def _meta_topics(p: Path, meta: dict[str, Any]) -> tuple[TopicInfo, ...]:
+    """``topics_with_message_count`` checked field by field: a wrong type is one BagError."""
+    where = f'{p / "metadata.yaml"}: topics_with_message_count'
+    items = meta.get('topics_with_message_count', [])
+    if items is None:
+        items = []
+    if not isinstance(items, list):
+        raise BagError(f'{where} is {type(items).__name__}, not a list')
+    out = []
+    for k, t in enumerate(items):
+        tm = t.get('topic_metadata') if isinstance(t, dict) else None
+        if not isinstance(tm, dict) or not isinstance(tm.get('name'), str) \
+                or not isinstance(tm.get('type'), str):
+            raise BagError(f'{where}[{k}]: no topic_metadata with a name and a type')
+        count = t.get('message_count', 0)
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise BagError(f'{where}[{k}]: message_count={count!r} is not a count')
+        enc = tm.get('serialization_format', 'cdr')
+        out.append(TopicInfo(name=tm['name'], msgtype=tm['type'],
+                             encoding=enc if isinstance(enc, str) else str(enc), count=count))
+    return tuple(out)
+
+
+def _meta_custom(p: Path, meta: dict[str, Any]) -> dict[str, str]:
+    custom = meta.get('custom_data') or {}
+    if not isinstance(custom, dict):
+        raise BagError(f'{p / "metadata.yaml"}: custom_data is {type(custom).__name__}, '
+                       'not a mapping')
+    out = {}
+    for k, v in custom.items():
+        if not isinstance(v, (str, int, float, bool)):
+            raise BagError(f'{p / "metadata.yaml"}: custom_data {k!r} is '
+                           f'{type(v).__name__}, not a text or a number')
+        out[str(k)] = str(v)
+    return out
+
+
 def open_bag(path: str | Path) -> BagInfo:
     """What a bag holds: storage, files, topics (with counts when known), custom metadata."""
     p = Path(path)
     if not p.exists():
         raise BagError(f'{p}: no such bag (a folder with metadata.yaml, or a .mcap/.db3 file)')
     files: tuple[Path, ...]
-    if p.is_file():
+    if not p.is_dir():
+        if not _regular_file(p):
+            raise BagError(f'{p}: not a regular file (a bag is a folder, or a .mcap/.db3 file)')
         files = (p,)
         storage = _storage_of(p)
         meta = None
         notes: tuple[str, ...] = ()
-    elif (p / 'metadata.yaml').is_file():
+    elif (p / 'metadata.yaml').exists():
         meta = _metadata(p)
         storage = str(meta.get('storage_identifier', ''))
-        files = tuple(p / f for f in meta.get('relative_file_paths', []))
-        missing = [f for f in files if not f.is_file()]
-        if missing or not files:
-            raise BagError(f'{p}: metadata.yaml lists {len(files)} files, '
-                           + (f'missing {missing[0].name}' if missing else 'none'))
+        names = meta.get('relative_file_paths', [])
+        if not isinstance(names, list) or not names:
+            raise BagError(f'{p}: metadata.yaml relative_file_paths={names!r} is not a list '
+                           'of files')
+        files = tuple(storage_file(p, f) for f in names)
         notes = ()
     else:
-        files = tuple(sorted(p.glob('*.mcap')) + sorted(p.glob('*.db3')))
+        found = sorted(p.glob('*.mcap')) + sorted(p.glob('*.db3'))
+        files = tuple(f for f in found if _regular_file(f) and storage_file(p, f.name))
+        skipped = [f.name for f in found if f not in files]
         if not files:
-            raise BagError(f'{p}: no metadata.yaml and no .mcap or .db3 file in the folder')
+            raise BagError(f'{p}: no metadata.yaml and no .mcap or .db3 file in the folder'
+                           + (f' (not regular files: {", ".join(skipped)})' if skipped else ''))
         storage = _storage_of(files[0])
         files = tuple(f for f in files if _storage_of(f) == storage)
         meta = None
         notes = (f'{p.name}: no metadata.yaml; topics read from the {storage} files',)
+        if skipped:
+            notes += (f'{p.name}: not regular files, not read: {", ".join(skipped)}',)
     if storage not in ('mcap', 'sqlite3'):
         raise BagError(f'{p}: storage {storage!r} is not supported (sqlite3, mcap)')
     custom: dict[str, str] = {}
     mode = ''
     if meta is not None:
-        topics = tuple(
-            TopicInfo(name=str(t['topic_metadata']['name']),
-                      msgtype=str(t['topic_metadata']['type']),
-                      encoding=str(t['topic_metadata'].get('serialization_format', 'cdr')),
-                      count=int(t.get('message_count', 0)))
-            for t in meta.get('topics_with_message_count', []))
-        custom = {str(k): str(v) for k, v in (meta.get('custom_data') or {}).items()}
+        topics = _meta_topics(p, meta)
+        custom = _meta_custom(p, meta)
         mode = str(meta.get('compression_mode', '') or '')
     elif storage == 'sqlite3':
         topics = tuple(_sqlite_topics(files[0]))
@@ -178,17 +249,34 @@ def _stored_in_time_order(con: sqlite3.Connection) -> bool:
     return bool(falls == 0)
 
 
+#: a row the fast reader can use: bytes for data, an integer timestamp
+_GOOD_ROW = "typeof(data) = 'blob' AND typeof(timestamp) = 'integer'"
+
+
 def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Iterator[RawBlock]:
+    if not _regular_file(f):
+        raise BagError(f'{f}: not a regular file')
     try:
         con = sqlite3.connect(f'file:{f}?mode=ro', uri=True)
     except sqlite3.Error as err:
         raise BagError(f'{f}: cannot open: {err}') from err
     try:
-        ids = dict(con.execute('SELECT name, id FROM topics').fetchall())
+        ids = {n: i for n, i in con.execute('SELECT name, id FROM topics').fetchall()}
         want = {ids[name]: s for name, s in topics.items() if name in ids}
-        if not want:
+        if not want or any(not isinstance(i, int) or i < 0 for i in want):
             return
-        if _stored_in_time_order(con):
+        marks = ','.join('?' * len(want))
+        try:
+            (bad,) = con.execute(f'SELECT COUNT(*) FROM messages WHERE topic_id IN ({marks}) '
+                                 f'AND NOT ({_GOOD_ROW})', list(want)).fetchone()
+            ordered = _stored_in_time_order(con)
+        except sqlite3.DatabaseError as err:        # a damaged or cut file: read in id order
+            report.problem(f'{f.name}: damaged ({err}); read in id order as far as it goes')
+            bad, ordered = 0, True
+        if bad:
+            report.problem(f'{f.name}: {bad} rows skipped (NULL or non-blob data, or a '
+                           'timestamp that is not an integer)')
+        if ordered:
             yield from _sqlite_by_id(con, f, want, report)
         else:
             yield from _sqlite_sorted(con, f, want, report)
@@ -212,15 +300,24 @@ def _block(stream: list[int] | Any, log: Any, lens: Any, data: bytes,
 def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
                   report: ReadReport) -> Iterator[RawBlock]:
     """Rows in id order, a block at a time: the bytes joined inside SQLite, one blob a block."""
-    lo, hi = con.execute('SELECT MIN(id), MAX(id) FROM messages').fetchone()
+    try:
+        lo, hi = con.execute('SELECT MIN(id), MAX(id) FROM messages').fetchone()
+    except sqlite3.DatabaseError as err:
+        report.problem(f'{f.name}: unreadable ({err}); nothing read', stopped_at=0)
+        return
+    if lo is None:
+        return
     marks = ','.join('?' * len(want))
-    where = f'id >= ? AND id < ? AND topic_id IN ({marks})'
-    for a in range(lo, hi + 1, SQLITE_ROWS):
-        args = [a, a + SQLITE_ROWS, *want]
+    where = f'id >= ? AND id < ? AND topic_id IN ({marks}) AND {_GOOD_ROW}'
+    a = lo
+    while a is not None and a <= hi:
+        args = [a, min(a + SQLITE_ROWS, _ID_MAX), *want]
         try:
             rows = con.execute(f'SELECT topic_id, timestamp, length(data) FROM messages '
                                f'WHERE {where} ORDER BY id', args).fetchall()
-            if not rows:
+            if not rows:        # sparse ids: go on from the next row there is
+                (a,) = con.execute('SELECT MIN(id) FROM messages WHERE id >= ?',
+                                   (min(a + SQLITE_ROWS, _ID_MAX),)).fetchone()
                 continue
             (data,) = con.execute(f"SELECT CAST(group_concat(data, '') AS BLOB) FROM "
                                   f'(SELECT data FROM messages WHERE {where} ORDER BY id)',
@@ -234,6 +331,7 @@ def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
             report.problem(f'{f.name}: rows from id {a} do not add up; read up to there',
                            stopped_at=a)
             return
+        a = a + SQLITE_ROWS if a < _ID_MAX - SQLITE_ROWS else None
         yield _block(meta[:, 0], meta[:, 1], meta[:, 2], data, want)
 
 
@@ -242,7 +340,7 @@ def _sqlite_sorted(con: sqlite3.Connection, f: Path, want: dict[int, int],
     """Rows in rosbag2's play order, ``ORDER BY timestamp, id``, fetched in blocks."""
     marks = ','.join('?' * len(want))
     cur = con.execute(f'SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN '
-                      f'({marks}) ORDER BY timestamp, id', list(want))
+                      f'({marks}) AND {_GOOD_ROW} ORDER BY timestamp, id', list(want))
     read = 0
     while True:
         try:

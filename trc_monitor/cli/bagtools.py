@@ -11,6 +11,7 @@ import argparse
 from trc_monitor._validate import positive
 from trc_monitor.bags.playback import parse_topics
 from trc_monitor.errors import InputError
+from trc_monitor.io.outputs import writable_dir
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -47,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
                                delay_s=args.delay_s, wait=args.wait_for_subscribers)
     if args.duration is not None:
         positive('--duration', args.duration)
+    writable_dir('out', args.out)
     from trc_monitor.ros import bag_recorder
     return bag_recorder.main(['trc'] + args.ros_args, out=args.out, topics=topics,
                              duration_s=args.duration)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from trc_monitor.cli.progress import Progress
 from trc_monitor.errors import InputError
+from trc_monitor.io.outputs import writable_dir, writable_file
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -74,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
         if not 0 < args.alpha < 1 or args.min_rise < 0:
             raise InputError(f'--alpha {args.alpha!r} must be in (0, 1) and --min-rise '
                              f'{args.min_rise!r} >= 0')
+        writable_file('--out', args.out)
         res = fleet_report(Path(args.dataset), Path(args.out), line=args.line,
                            alpha=args.alpha, min_rise=args.min_rise)
         if args.json:
@@ -90,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.command == 'fleet-synth':
         from trc_monitor.fleet.synth import FleetSpec, make_fleet
+        writable_dir('out', args.out)
         spec = FleetSpec(trains=args.trains, days=args.days, vehicle_spread=args.vehicle_spread,
                          degrade=_degrade(args.degrade), seed=args.seed)
         base = args.base or str(Path(__file__).resolve().parents[2] / 'bags'
@@ -103,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise InputError(f'--{name.replace("_", "-")} {v!r} must be >= 1')
+    writable_dir('--out', args.out)
     bags = expand_inputs(args.inputs)
     if not bags:
         raise InputError('no bags in ' + ' '.join(args.inputs))

@@ -18,6 +18,7 @@ from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE
 from trc_monitor.bags.replay import replay
 from trc_monitor.bags.report import replay_json, segments_csv, text_report
 from trc_monitor.errors import InputError
+from trc_monitor.io.outputs import writable_file
 from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
 from trc_monitor.resources import load_yaml
 
@@ -60,6 +61,9 @@ def params_file(path: str) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    for opt in ('csv', 'plot'):
+        if getattr(args, opt):
+            writable_file(f'--{opt}', getattr(args, opt))
     info = open_bag(args.bag)
     values = bag_values(info)
     if args.params:

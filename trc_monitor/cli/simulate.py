@@ -22,6 +22,7 @@ from trc_monitor.catalog.lines import Line, get_line
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.cli.progress import Progress
 from trc_monitor.errors import InputError
+from trc_monitor.io.outputs import writable_dir, writable_file
 from trc_monitor.prediction.table import FORMAT
 from trc_monitor.simulation.model import (
     MODEL_VERSION,
@@ -124,6 +125,11 @@ def write_bags(out: Path, *, line: Line, vehicle: Vehicle, speeds: list[float],
 def run(args: argparse.Namespace) -> int:
     speeds = _numbers('--speeds-kmh', args.speeds_kmh, lo=0.0, hi=1000.0,
                       what='> 0 km/h (and below 1000)')
+    if args.out:
+        writable_file('--out', args.out)
+    for opt in ('bag', 'histories'):
+        if getattr(args, opt):
+            writable_dir(f'--{opt}', getattr(args, opt))
     line, vehicle = get_line(args.line), get_vehicle(args.vehicle)
     whole = line
     if args.segments:
@@ -162,7 +168,10 @@ def run(args: argparse.Namespace) -> int:
                              'model_version': MODEL_VERSION, 'line': line.name,
                              'vehicle': vehicle.name, 'segments': rows}
     if args.out:
-        Path(args.out).write_text(json.dumps(table, indent=1) + '\n', encoding='utf-8')
+        try:
+            Path(args.out).write_text(json.dumps(table, indent=1) + '\n', encoding='utf-8')
+        except OSError as err:
+            raise InputError(f'--out {args.out!r}: cannot write: {err}') from err
     if args.json:
         print(json.dumps(dict(table, bags=[str(b) for b in bags]), indent=2))
     else:

@@ -17,6 +17,7 @@ from typing import Any
 
 from trc_monitor.cli.progress import Progress
 from trc_monitor.errors import InputError
+from trc_monitor.io.outputs import writable_dir
 from trc_monitor.study.analyse import analyse
 from trc_monitor.study.grid import load_grid
 from trc_monitor.study.run import run_study
@@ -49,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise InputError(f'--{name.replace("_", "-")} {v!r} must be >= 1')
-    out = Path(args.out or f'study_{grid.name}')
+    out = writable_dir('--out', args.out or f'study_{grid.name}')
     bar = Progress('study')
     t0 = time.monotonic()
     try:

@@ -8,11 +8,13 @@ import sys
 
 import numpy as np
 
+from trc_monitor._validate import within
 from trc_monitor.comfort.resample import resample_uniform
 from trc_monitor.comfort.rolling import WindowSettings, rolling_comfort_grid
 from trc_monitor.comfort.sperling import MIN_FS_HZ, check_rate_and_length, sperling_wz
 from trc_monitor.errors import InputError
 from trc_monitor.io.csv_accel import read_accel_csv
+from trc_monitor.limits import WZ_FS_HZ, WZ_MAX_GRID_SAMPLES, WZ_WINDOW_S
 from trc_monitor.resources import comfort_defaults
 
 NS = 1e9
@@ -41,7 +43,20 @@ def _round_fs(fs: float) -> float:
     return whole if whole > 0 and abs(fs - whole) <= 1e-3 * whole else fs
 
 
+def check_args(args: argparse.Namespace) -> None:
+    """The bounds of ``--fs``, ``--window-s`` and ``--hop-s``, before the file is read."""
+    if args.fs is not None:
+        within('--fs', args.fs, *WZ_FS_HZ, ' Hz')
+    if args.window_s is not None:
+        within('--window-s', args.window_s, *WZ_WINDOW_S, ' s')
+    if args.hop_s is not None:
+        fs = args.fs if args.fs is not None else WZ_FS_HZ[1]
+        within('--hop-s', args.hop_s, 1.0 / fs, WZ_WINDOW_S[1], ' s (one grid step to the '
+               'longest window)')
+
+
 def run(args: argparse.Namespace) -> int:
+    check_args(args)
     rec = read_accel_csv(args.file, time_column=args.time_col, accel_column=args.accel_col)
     if rec.t_ns.size < 2:
         raise InputError(f'{rec.path}: {rec.t_ns.size} samples; need a record of at least 2 s')
@@ -49,10 +64,19 @@ def run(args: argparse.Namespace) -> int:
     if not math.isfinite(fs) or fs < MIN_FS_HZ:
         raise InputError(f'{rec.path}: fs={fs:g} Hz must be >= {MIN_FS_HZ:g} Hz '
                          '(the Sperling band reaches 30 Hz)')
+    within('fs', fs, *WZ_FS_HZ, ' Hz')
+    duration_s = (int(rec.t_ns[-1]) - int(rec.t_ns[0])) / NS
+    if duration_s * fs > WZ_MAX_GRID_SAMPLES:
+        raise InputError(f'{rec.path}: {duration_s:g} s at fs={fs:g} Hz is '
+                         f'{duration_s * fs:.3g} grid samples; the limit is '
+                         f'{WZ_MAX_GRID_SAMPLES:.3g}')
     conf = comfort_defaults()
     for key in ('window_s', 'hop_s'):
         if getattr(args, key) is not None:
             conf[key] = getattr(args, key)
+    if conf['hop_s'] * fs < 1.0:
+        raise InputError(f'--hop-s {conf["hop_s"]!r} s is shorter than one grid step '
+                         f'(1/fs = {1 / fs:g} s)')
     settings = WindowSettings(fs_hz=fs, direction=args.axis, window_s=conf['window_s'],
                               hop_s=conf['hop_s'], max_gap_s=conf['max_gap_s'],
                               restart_gap_s=conf['restart_gap_s'], reorder_s=conf['reorder_s'])
