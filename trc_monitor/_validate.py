@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable
 
 import numpy as np
@@ -82,3 +83,15 @@ def within(name: str, value: float, lo: float, hi: float, unit: str = '') -> flo
     if not (math.isfinite(v) and lo <= v <= hi):
         raise InputError(f'{name}={value!r} must be in [{lo:g}, {hi:g}]{unit}')
     return v
+
+
+_NAME = re.compile(r'[A-Za-z0-9][A-Za-z0-9_.+-]{0,127}')
+
+
+def safe_name(name: str, value: object) -> str:
+    """Return ``value`` if it can become one path component: letters, digits, ``_.+-``, not
+    starting with a dot, at most 128 characters (so no ``/``, ``..`` or an absolute path)."""
+    if not isinstance(value, str) or not _NAME.fullmatch(value):
+        raise InputError(f'{name}={value!r} must be a plain name (letters, digits, _ . + -, '
+                         'not starting with . or -, at most 128 characters)')
+    return value

@@ -20,5 +20,7 @@ CSV_MAX_ROWS = 20_000_000
 CSV_MAX_ABS_TIME_S = 4.0e9
 #: ``trc simulate``: one simulated run may last at most this long (segment length / speed)
 SIM_MAX_RUN_S = 3600.0
+#: ``trc simulate --seeds``: profiles per segment and speed
+SIM_MAX_SEEDS = 1000
 #: ``trc study``: cases of one grid; cases are expanded lazily, the count is checked first
 STUDY_MAX_CASES = 100_000

@@ -9,16 +9,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from trc_monitor._figures import pyplot
 from trc_monitor.bags.replay import ReplayResult
 from trc_monitor.errors import InputError
 
 
 def plot_replay(res: ReplayResult, out: str | Path, *, deviation_warn: float,
                 wz_warn: float) -> Path:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     path = Path(out)
     if path.suffix.lower() != '.png':
         raise InputError(f'--plot {str(path)!r} must end in .png')

@@ -119,12 +119,14 @@ def run(args: argparse.Namespace) -> int:
         bar.close()
     doc = {'bags': s.bags, 'done_before': s.done_before, 'done_now': s.done_now,
            'skipped': [{'bag': b, 'reason': r} for b, r in s.skipped],
-           'messages': s.messages, 'wall_s': round(s.wall_s, 2)}
+           'messages': s.messages, 'replaced': s.replaced, 'wall_s': round(s.wall_s, 2)}
     if args.json:
         print(json.dumps(doc, indent=1))
     else:
         print(f'{s.bags} bags: {s.done_now} processed now, {s.done_before} already in '
-              f'{args.out}, {len(s.skipped)} skipped ({s.wall_s:.1f} s)')
+              f'{args.out}, {len(s.skipped)} skipped ({s.wall_s:.1f} s)'
+              + (f'; {s.replaced} earlier versions of rewritten bags replaced'
+                 if s.replaced else ''))
         for b, r in s.skipped:
             print(f'  skipped {b}: {r}')
     return 0

@@ -23,6 +23,8 @@ from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
 from trc_monitor.resources import load_yaml
 
 NODE = 'comfort_monitor'
+#: parameters every ROS 2 node takes, accepted in --params and not used by a replay
+ROS_PARAMETERS = ('use_sim_time', 'qos_overrides', 'start_type_description_service')
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -57,6 +59,10 @@ def params_file(path: str) -> dict[str, Any]:
             raise TypeError
     except (KeyError, TypeError) as err:
         raise InputError(f'--params {path!r}: no {NODE}: ros__parameters: mapping') from err
+    unknown = sorted(str(k) for k in values if k not in PARAMETERS and k not in ROS_PARAMETERS)
+    if unknown:
+        raise InputError(f'--params {path!r}: unknown parameter {unknown[0]!r} of {NODE} '
+                         '(its parameters: trc_monitor/monitor/config.py, docs/monitor.md)')
     return dict(values)
 
 

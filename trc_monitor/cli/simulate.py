@@ -23,6 +23,7 @@ from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.cli.progress import Progress
 from trc_monitor.errors import InputError
 from trc_monitor.io.outputs import writable_dir, writable_file
+from trc_monitor.limits import SIM_MAX_RUN_S, SIM_MAX_SEEDS
 from trc_monitor.prediction.table import FORMAT
 from trc_monitor.simulation.model import (
     MODEL_VERSION,
@@ -139,6 +140,16 @@ def run(args: argparse.Namespace) -> int:
         if unknown:
             raise InputError(f'--segments: {unknown[0]!r} is not a segment of {line.name}')
         line = replace(line, segments=tuple(s for s in line.segments if s.segment_id in wanted))
+    longest = max(seg.end_m - seg.start_m for seg in line.segments)
+    if args.bag:
+        longest = max(longest, whole.end_m - whole.start_m)
+    slowest = min(speeds)
+    if longest / (slowest / 3.6) > SIM_MAX_RUN_S:
+        raise InputError(f'--speeds-kmh {slowest:g}: {longest:g} m at {slowest:g} km/h is a '
+                         f'run of {longest / (slowest / 3.6):.3g} s of simulated time; the '
+                         f'limit is {SIM_MAX_RUN_S:g} s')
+    if args.seeds < 1 or args.seeds > SIM_MAX_SEEDS:
+        raise InputError(f'--seeds {args.seeds!r} must be in [1, {SIM_MAX_SEEDS}]')
     conf = load_sim_config()
     bags: list[Path] = []
     if args.bag:

@@ -12,7 +12,6 @@ import argparse
 import json
 import time
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 from trc_monitor.cli.progress import Progress
@@ -46,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
         if args.seeds < 1:
             raise InputError(f'--seeds {args.seeds!r} must be >= 1')
         grid = replace(grid, seeds=args.seeds)
+        grid.check_size()
     for name in ('workers', 'max_cases'):
         v = getattr(args, name)
         if v is not None and v < 1:
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         bar.close()
     wall = time.monotonic() - t0
     cs = cells(results)
-    total = len(grid.cases())
+    total = grid.n_cases
     summary: dict[str, Any] = {'study': grid.name, 'out': str(out), 'cases': total,
                                'done': len(results), 'ran_now': ran, 'wall_s': round(wall, 1),
                                'cells': len(cs), 'complete': len(results) == total}

@@ -36,6 +36,7 @@ from trc_monitor.bags.reader import bag_values, choose_topic, open_bag
 from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE
 from trc_monitor.bags.replay import replay
 from trc_monitor.errors import InputError, TrcError
+from trc_monitor.fleet.lock import dataset_lock
 from trc_monitor.fleet.sources import BagIdentity, content_hash, identify
 from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
 from trc_monitor.monitor.predictions import SOURCE_NAMES
@@ -193,6 +194,7 @@ def write_output(dataset: Path, out: BagOutput) -> None:
     state['rows'] = {'windows': len(out.windows.get('bag', [])),
                      'traverses': len(out.traverses.get('bag', []))}
     state['version'] = _plain_version()
+    state['source'] = os.path.realpath(out.path)
     _atomic_bytes(dataset / '_state' / f'{out.key}.json',
                   (json.dumps(state, indent=1, sort_keys=True) + '\n').encode())
 
@@ -204,7 +206,34 @@ class FleetSummary:
     done_now: int = 0
     skipped: list[tuple[str, str]] = field(default_factory=list)
     messages: int = 0
+    replaced: int = 0          # earlier versions of rewritten bags removed
     wall_s: float = 0.0
+
+
+def _source(st: dict[str, Any]) -> str:
+    """The real path of the bag a state file is about (older state files: from its path)."""
+    return str(st.get('source') or os.path.realpath(str(st.get('path', ''))))
+
+
+def replace_older(dataset: Path, state: dict[str, dict[str, Any]], out: BagOutput) -> list[str]:
+    """The re-processing rule: the latest content of a bag replaces the earlier ones.
+
+    A bag (by its real path) rewritten with new content has a new key; once the new version is
+    written (status done), the rows and state of every other key of the same bag are removed:
+    Parquet files first, the state file last, so a crash leaves at worst a state whose rows are
+    gone, which the next run removes. Returns the keys removed.
+    """
+    src = os.path.realpath(out.path)
+    gone = []
+    for key, st in list(state.items()):
+        if key == out.key or _source(st) != src:
+            continue
+        for f in dataset.glob(f'*/*/*/{key}.parquet'):
+            f.unlink(missing_ok=True)
+        (dataset / '_state' / f'{key}.json').unlink(missing_ok=True)
+        del state[key]
+        gone.append(key)
+    return gone
 
 
 def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
@@ -212,12 +241,26 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
               scheduler: str | None = None, workers: int | None = None,
               max_bags: int | None = None,
               progress: Callable[[int, int, str], None] | None = None) -> FleetSummary:
-    """Process the bags not yet in ``dataset`` (by content hash and pipeline version)."""
-    t0 = time.perf_counter()
+    """Process the bags not yet in ``dataset`` (by content hash and pipeline version).
+
+    One driver at a time (:func:`~trc_monitor.fleet.lock.dataset_lock`); a bag rewritten with
+    new content replaces its earlier rows (:func:`replace_older`).
+    """
     try:
         (dataset / '_state').mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise InputError(f'--out {str(dataset)!r}: cannot create: {err}') from err
+    with dataset_lock(dataset):
+        return _run_locked(bags, dataset, mapping=mapping, default_line=default_line,
+                           params=params, scheduler=scheduler, workers=workers,
+                           max_bags=max_bags, progress=progress)
+
+
+def _run_locked(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
+                default_line: str | None, params: dict[str, Any] | None,
+                scheduler: str | None, workers: int | None, max_bags: int | None,
+                progress: Callable[[int, int, str], None] | None) -> FleetSummary:
+    t0 = time.perf_counter()
     for stale in dataset.rglob('.*.tmp*'):     # left by a crash mid-write (one driver only)
         stale.unlink(missing_ok=True)
     state: dict[str, dict[str, Any]] = {}
@@ -248,6 +291,9 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
         for out in dask_results(process_bag, todo, scheduler=scheduler, workers=workers):
             write_output(dataset, out)
             if out.status == 'done':
+                state[out.key] = {'path': out.path, 'source': os.path.realpath(out.path),
+                                  'status': 'done'}
+                summary.replaced += len(replace_older(dataset, state, out))
                 summary.done_now += 1
                 summary.messages += sum(out.messages.values())
             else:

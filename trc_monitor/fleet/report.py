@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from trc_monitor.errors import InputError
+from trc_monitor._figures import pyplot
+from trc_monitor._validate import safe_name
 from trc_monitor.fleet.trends import (
     DAY_NS,
     Effects,
@@ -23,14 +24,12 @@ from trc_monitor.fleet.trends import (
     fit_effects,
     load_traverses,
     segment_trends,
+    traverse_table,
 )
 
 
 def _plt() -> Any:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    return plt
+    return pyplot()
 
 
 def _day(t_ns: np.ndarray) -> np.ndarray:
@@ -108,12 +107,10 @@ def _table(head: list[str], rows: list[list[Any]]) -> str:
 def fleet_report(dataset: Path, out_html: Path, *, line: str | None = None,
                  alpha: float = 0.05, min_rise: float = 0.02) -> dict[str, Any]:
     """Write the report and its figures beside ``out_html``; returns the per-line results."""
-    import pyarrow.dataset as ds
-    if not (dataset / 'traverses').is_dir():
-        raise InputError(f'{dataset}: no traverses/ folder: is it a trc fleet dataset?')
-    lines = [line] if line else sorted(set(ds.dataset(
-        dataset / 'traverses', format='parquet', partitioning='hive').to_table(
-        columns=['line'])['line'].to_pylist()))
+    lines = [line] if line else sorted(set(
+        traverse_table(dataset, ['line'])['line'].to_pylist()))
+    for ln in lines:            # a line name becomes part of the figure file names
+        safe_name('line', ln)
     out_html.parent.mkdir(parents=True, exist_ok=True)
     parts = ['<!doctype html><meta charset="utf-8"><title>trc fleet report</title>',
              '<style>body{font-family:sans-serif;max-width:1100px;margin:auto}'

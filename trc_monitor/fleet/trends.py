@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy import stats
@@ -45,14 +46,32 @@ class Traverses:
     ratio: np.ndarray
 
 
-def load_traverses(dataset: Path, *, line: str | None = None) -> Traverses:
-    """Complete, valid traverses with a prediction, from the dataset's Parquet files."""
-    import pyarrow.compute as pc
+def traverse_table(dataset: Path, columns: list[str] | None = None) -> Any:
+    """The dataset's traverse table (pyarrow); an empty, damaged or foreign dataset is one
+    :class:`InputError` naming it, never a pyarrow traceback."""
+    import pyarrow as pa
     import pyarrow.dataset as ds
     path = dataset / 'traverses'
     if not path.is_dir():
         raise InputError(f'{dataset}: no traverses/ folder: is it a trc fleet dataset?')
-    t = ds.dataset(path, format='parquet', partitioning='hive').to_table()
+    need = ['line', 'segment_id', 'vehicle_id', 't_start_ns', 'chainage_start_m',
+            'chainage_end_m', 'wz_measured', 'wz_predicted', 'complete', 'valid']
+    try:
+        d = ds.dataset(path, format='parquet', partitioning='hive')
+        if not d.files:
+            raise InputError(f'{dataset}: the dataset is empty (no traverse files)')
+        missing = [c for c in (columns or need) if c not in d.schema.names]
+        if missing:
+            raise InputError(f'{dataset}: the traverse files have no column {missing[0]!r}')
+        return d.to_table(columns=columns)
+    except (pa.ArrowException, OSError) as err:
+        raise InputError(f'{dataset}: a damaged or unreadable Parquet file: {err}') from err
+
+
+def load_traverses(dataset: Path, *, line: str | None = None) -> Traverses:
+    """Complete, valid traverses with a prediction, from the dataset's Parquet files."""
+    import pyarrow.compute as pc
+    t = traverse_table(dataset)
     keep = pc.and_(pc.and_(t['complete'], t['valid']),
                    pc.and_(pc.is_valid(t['wz_measured']), pc.is_valid(t['wz_predicted'])))
     if line is not None:

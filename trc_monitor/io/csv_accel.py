@@ -4,9 +4,9 @@ from __future__ import annotations
 import csv
 import math
 from collections.abc import Iterator
-from typing import IO
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 from numpy.typing import NDArray

@@ -19,16 +19,14 @@ from typing import Any
 
 import numpy as np
 
+from trc_monitor._figures import pyplot
 from trc_monitor.prediction.model import DR_PRIMARY_REF, DR_SECONDARY_REF, FP_COEFFS, FS_COEFFS
 from trc_monitor.study.fit import LOGLIN_NAMES, PAPER_NAMES, Refit, predict_form, track_data
 from trc_monitor.study.table import Cell
 
 
 def _plt() -> Any:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    return plt
+    return pyplot()
 
 
 def speed_figures(cells: list[Cell], out: Path) -> list[Path]:

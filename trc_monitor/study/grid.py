@@ -20,15 +20,19 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from trc_monitor._validate import safe_name
 from trc_monitor.catalog._fields import Fields
 from trc_monitor.catalog.tracks import get_track, load_tracks
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.comfort.sperling import MIN_WINDOW_S
-from trc_monitor.errors import CatalogError
+from trc_monitor.errors import CatalogError, InputError
+from trc_monitor.limits import STUDY_MAX_CASES
 from trc_monitor.prediction.severity import SEVERITIES
 from trc_monitor.resources import load_yaml
 
@@ -86,20 +90,36 @@ class StudyGrid:
     dr_primary: tuple[float, ...]
     dr_secondary: tuple[float, ...]
 
-    def cases(self) -> list[StudyCase]:
-        """Every case, in a stable order: track, severity, damping, speed, seed."""
+    @property
+    def n_cases(self) -> int:
+        """How many cases the grid expands to, counted without expanding it."""
+        damping = len(self.dr_primary) + len(self.dr_secondary) or 1
+        return (len(self.tracks) * len(self.severities) * damping * len(self.speeds_kmh)
+                * self.seeds)
+
+    def check_size(self) -> None:
+        """Refuse a grid of more than :data:`~trc_monitor.limits.STUDY_MAX_CASES` cases."""
+        if self.n_cases > STUDY_MAX_CASES:
+            raise InputError(f'study {self.name!r}: {self.n_cases} cases is more than the limit '
+                             f'of {STUDY_MAX_CASES}')
+
+    def iter_cases(self) -> Iterator[StudyCase]:
+        """Every case, lazily, in a stable order: track, severity, damping, speed, seed."""
         damping: list[tuple[float | None, float | None]] = [(None, None)]
         if self.dr_primary or self.dr_secondary:
             damping = ([(p, None) for p in self.dr_primary]
                        + [(None, s) for s in self.dr_secondary])
-        out = []
         for tr, sev, (dp, ds), v, k in itertools.product(
                 self.tracks, self.severities, damping, self.speeds_kmh, range(self.seeds)):
-            out.append(StudyCase(study=self.name, vehicle=self.vehicle,
-                                 structure_track=self.structure_track, track=tr, severity=sev,
-                                 speed_kmh=v, seed=k, length_m=self.length_m, dr_primary=dp,
-                                 dr_secondary=ds))
-        return out
+            yield StudyCase(study=self.name, vehicle=self.vehicle,
+                            structure_track=self.structure_track, track=tr, severity=sev,
+                            speed_kmh=v, seed=k, length_m=self.length_m, dr_primary=dp,
+                            dr_secondary=ds)
+
+    def cases(self) -> list[StudyCase]:
+        """Every case as a list (the size is checked first)."""
+        self.check_size()
+        return list(self.iter_cases())
 
 
 def _level(f: Fields, key: str, kind: str, levels: Any) -> tuple[float, str]:
@@ -134,7 +154,7 @@ def load_grid(path: str | Path) -> StudyGrid:
                                     subgrade_n_per_m2=vals[2][0],
                                     levels=(vals[0][1], vals[1][1], vals[2][1])))
     else:
-        axes = []
+        axes: list[list[tuple[float, str]]] = []
         for key, kind in (('rail_pads', 'rail_pad'), ('resilient_layers', 'resilient_layer'),
                           ('subgrades', 'subgrade')):
             items = f.raw(key)
@@ -142,6 +162,9 @@ def load_grid(path: str | Path) -> StudyGrid:
                 raise f.error(key, 'must be a non-empty list of levels or numbers')
             axes.append([_level(Fields({'v': x}, path=p, where=key, allowed=('v',)), 'v', kind,
                                 levels) for x in items])
+        if math.prod(len(a) for a in axes) > STUDY_MAX_CASES:
+            raise f.error('rail_pads', f'{math.prod(len(a) for a in axes)} track cells is more '
+                          f'than the limit of {STUDY_MAX_CASES} cases')
         for (pad, pl), (lay, ll), (sub, sl) in itertools.product(*axes):
             label = '/'.join(name or f'{value:g}' for name, value in ((pl, pad), (ll, lay),
                                                                          (sl, sub)))
@@ -178,8 +201,11 @@ def load_grid(path: str | Path) -> StudyGrid:
     if base.structure is None:
         raise f.error('structure_track', f'{base.name!r} has no structure in tracks.yaml')
     get_vehicle(f.text('vehicle'))
-    return StudyGrid(name=f.text('name'), description=f.text('description'),
+    grid = StudyGrid(name=safe_name(f'{p}: name', f.text('name')),
+                     description=f.text('description'),
                      sources=tuple(f.texts('sources')), vehicle=f.text('vehicle'),
                      structure_track=f.text('structure_track'), length_m=length, seeds=seeds,
                      speeds_kmh=speeds, severities=sev, tracks=tuple(tracks), dr_primary=dp,
                      dr_secondary=ds)
+    grid.check_size()
+    return grid
