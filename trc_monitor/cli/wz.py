@@ -65,15 +65,17 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f'{rec.path}: fs={fs:g} Hz must be >= {MIN_FS_HZ:g} Hz '
                          '(the Sperling band reaches 30 Hz)')
     within('fs', fs, *WZ_FS_HZ, ' Hz')
-    duration_s = (int(rec.t_ns[-1]) - int(rec.t_ns[0])) / NS
-    if duration_s * fs > WZ_MAX_GRID_SAMPLES:
-        raise InputError(f'{rec.path}: {duration_s:g} s at fs={fs:g} Hz is '
-                         f'{duration_s * fs:.3g} grid samples; the limit is '
-                         f'{WZ_MAX_GRID_SAMPLES:.3g}')
     conf = comfort_defaults()
     for key in ('window_s', 'hop_s'):
         if getattr(args, key) is not None:
             conf[key] = getattr(args, key)
+    # the grid spans the record except holes longer than restart_gap_s (they restart it)
+    steps_s = np.diff(rec.t_ns) / NS
+    covered_s = float(steps_s[steps_s <= conf['restart_gap_s']].sum())
+    if covered_s * fs > WZ_MAX_GRID_SAMPLES:
+        raise InputError(f'{rec.path}: {covered_s:g} s at fs={fs:g} Hz is '
+                         f'{covered_s * fs:.3g} grid samples; the limit is '
+                         f'{WZ_MAX_GRID_SAMPLES:.3g}')
     if conf['hop_s'] * fs < 1.0:
         raise InputError(f'--hop-s {conf["hop_s"]!r} s is shorter than one grid step '
                          f'(1/fs = {1 / fs:g} s)')

@@ -43,6 +43,9 @@ def writable_file(option: str, path: str | Path) -> Path:
             raise InputError(f'{option} {str(p)!r}: the file is not writable')
     parent = p.parent if str(p.parent) else Path('.')
     if not parent.exists():
+        base = _nearest_existing(parent.absolute())
+        if not base.is_dir():
+            raise InputError(f'{option} {str(p)!r}: {base} is not a folder')
         raise InputError(f'{option} {str(p)!r}: the folder {parent} does not exist')
     _usable_dir(option, p, parent, 'cannot write the file there')
     return p
