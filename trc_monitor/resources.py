@@ -88,6 +88,14 @@ def _expanded_nodes(root: yaml.Node) -> int:
     return size(root)
 
 
+def _one_line(err: BaseException) -> str:
+    """A YAML error in one line: the problem and where (PyYAML's text spans several)."""
+    if isinstance(err, yaml.MarkedYAMLError) and err.problem_mark is not None:
+        m = err.problem_mark
+        return f'{err.problem} (line {m.line + 1}, column {m.column + 1})'
+    return ' '.join(str(err).split())
+
+
 def load_yaml(path: Path, *, error: type[TrcError] = CatalogError) -> Any:
     """Read one YAML file with the one bounded safe loader of the project; errors name the file.
 
@@ -121,7 +129,7 @@ def load_yaml(path: Path, *, error: type[TrcError] = CatalogError) -> Any:
         _expanded_nodes(node)
         return loader.construct_document(node)
     except (yaml.YAMLError, RecursionError) as err:
-        raise error(f'{path}: not valid YAML: {err}') from err
+        raise error(f'{path}: not valid YAML: {_one_line(err)}') from err
     finally:
         loader.dispose()
 

@@ -65,7 +65,7 @@ def _walk(buf: NDArray[np.uint8], wanted: NDArray[np.int64], chan: NDArray[np.in
         for i in range(8):
             length |= np.int64(buf[p + 1 + i]) << (8 * i)
         c = p + 9
-        if length < 0 or c + length > n:
+        if length < 0 or length > n - c:      # never c + length: it can overflow int64
             break
         if op == 5 and length >= 22:
             ch = np.int64(buf[c]) | (np.int64(buf[c + 1]) << 8)

@@ -37,7 +37,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(COMMANDS[args.command].run(args))
     except TrcError as err:
-        print(f'error: {err}', file=sys.stderr)
+        text = ' '.join(str(err).split())        # one line, whatever the message holds
+        print(f'error: {text}', file=sys.stderr)
         return 2
     except BrokenPipeError:
         return 0
