@@ -16,8 +16,9 @@ the Parquet files of a bag without its state file. A re-run then writes the same
 under the same names.
 
 Workers compute; only the driver writes. A cluster's workers therefore need to read the bags,
-not the dataset. One driver at a time per dataset: at its start it removes the temporary files
-a crashed run left behind.
+not the dataset. One driver at a time per dataset, held by a lock file
+(:mod:`trc_monitor.fleet.lock`): at its start it removes the temporary files a crashed run left
+behind. A bag rewritten with new content replaces its earlier rows (:func:`replace_older`).
 """
 from __future__ import annotations
 
