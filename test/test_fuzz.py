@@ -27,7 +27,6 @@ import struct
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import pytest
 from bag_data import sine_recording
@@ -153,7 +152,8 @@ def mutate(data, rng, headers):
 
 YAML_BITS = ['message_count: many', 'custom_data: [1, 2]', 'topics_with_message_count: null',
              'relative_file_paths: [/etc/passwd]', "relative_file_paths: ['../x.mcap']",
-             'x: &a [1, 2]', 'y: *a', '!!python/object/apply:os.system [id]', 'storage_identifier: 7',
+             'x: &a [1, 2]', 'y: *a', '!!python/object/apply:os.system [id]',
+             'storage_identifier: 7',
              'compression_mode: FILE', 'custom_data: {trc_monitor.start_chainage_m: nan}',
              'custom_data: {trc_monitor.vertical_axis: "+q"}', 'name: {a: b}', '- - -', '&x *x',
              'type: 12', "custom_data: {'trc_monitor.line': '$\\\\foo$'}"]
@@ -252,7 +252,7 @@ def test_mutants_in_process(seeds, tmp_path, fmt):
     assert not failures, '\n'.join(failures[:10]) + f'\n({len(failures)} of {COUNT})'
 
 
-WORKER = textwrap.dedent('''
+WORKER = textwrap.dedent("""
     import contextlib, io, json, sys
     from trc_monitor.cli import main
     for path in sys.argv[1:]:
@@ -262,7 +262,7 @@ WORKER = textwrap.dedent('''
             code = main(['replay', path, '--json'])
         print(json.dumps({'path': path, 'code': code, 'out': out.getvalue(),
                           'err': err.getvalue()}), flush=True)
-''')
+""")
 
 
 def _ceiling():
