@@ -100,6 +100,15 @@ def test_alias_count_file_size_and_unsafe_tags(tmp_path):
         load_yaml(evil, error=InputError)
 
 
+def test_a_huge_prediction_table_is_refused_before_it_is_read(bags, tmp_path, capsys):
+    from trc_monitor.resources import JSON_MAX_BYTES
+    big = tmp_path / 'table.json'
+    with big.open('wb') as fh:
+        fh.truncate(JSON_MAX_BYTES + 1)
+    one_error(capsys, ['replay', str(bags['mcap']), '--prediction-table', str(big)],
+              'more than the limit')
+
+
 # -- 3. malformed records --------------------------------------------------------------------
 @pytest.mark.parametrize('edit, words', [
     (lambda m: m['topics_with_message_count'][0].update(message_count='many'),

@@ -88,6 +88,30 @@ def _expanded_nodes(root: yaml.Node) -> int:
     return size(root)
 
 
+#: a JSON input (prediction table, refit model): the largest a simulation writes is ~100 kB
+JSON_MAX_BYTES = 64 << 20
+
+
+def read_bounded_text(path: Path, limit: int, *, error: type[TrcError] = CatalogError) -> str:
+    """The UTF-8 text of a regular file of at most ``limit`` bytes, checked before reading."""
+    path = Path(path)
+    try:
+        st = path.stat()
+        if not stat.S_ISREG(st.st_mode):
+            raise error(f'{path}: not a regular file')
+        if st.st_size > limit:
+            raise error(f'{path}: {st.st_size} bytes is more than the limit of {limit} bytes')
+        with path.open('rb') as fh:
+            raw = fh.read(limit + 1)
+        if len(raw) > limit:
+            raise error(f'{path}: more than the limit of {limit} bytes')
+        return raw.decode('utf-8')
+    except OSError as err:
+        raise error(f'{path}: cannot read: {err.strerror or err}') from err
+    except UnicodeDecodeError as err:
+        raise error(f'{path}: not UTF-8 text: {err}') from err
+
+
 def _one_line(err: BaseException) -> str:
     """A YAML error in one line: the problem and where (PyYAML's text spans several)."""
     if isinstance(err, yaml.MarkedYAMLError) and err.problem_mark is not None:
@@ -104,23 +128,7 @@ def load_yaml(path: Path, *, error: type[TrcError] = CatalogError) -> Any:
     :data:`YAML_MAX_NODES` nodes with the aliases expanded ("billion laughs"). Every failure is
     one ``error`` (a :class:`~trc_monitor.errors.TrcError`) naming the file.
     """
-    path = Path(path)
-    try:
-        st = path.stat()
-        if not stat.S_ISREG(st.st_mode):
-            raise error(f'{path}: not a regular file')
-        if st.st_size > YAML_MAX_BYTES:
-            raise error(f'{path}: {st.st_size} bytes is more than the YAML limit of '
-                        f'{YAML_MAX_BYTES} bytes')
-        with path.open('rb') as fh:
-            raw = fh.read(YAML_MAX_BYTES + 1)
-        if len(raw) > YAML_MAX_BYTES:
-            raise error(f'{path}: more than the YAML limit of {YAML_MAX_BYTES} bytes')
-        text = raw.decode('utf-8')
-    except OSError as err:
-        raise error(f'{path}: cannot read: {err.strerror or err}') from err
-    except UnicodeDecodeError as err:
-        raise error(f'{path}: not UTF-8 text: {err}') from err
+    text = read_bounded_text(path, YAML_MAX_BYTES, error=error)
     loader = _BoundedLoader(text)
     try:
         node = loader.get_single_node()

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from trc_monitor.errors import CatalogError
+from trc_monitor.resources import JSON_MAX_BYTES, read_bounded_text
 
 FORMAT = 'trc_monitor/prediction-table/1'
 SOURCES = ('paper_model', 'table', 'simulation')
@@ -69,7 +70,7 @@ def read_prediction_table(path: str | Path) -> PredictionTable:
     """Read and validate a prediction table file; errors name the file and the row."""
     p = Path(path)
     try:
-        data = json.loads(p.read_text(encoding='utf-8'))
+        data = json.loads(read_bounded_text(p, JSON_MAX_BYTES))
     except OSError as err:
         raise CatalogError(f'{p}: cannot read the prediction table: {err}') from err
     except json.JSONDecodeError as err:

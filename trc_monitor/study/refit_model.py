@@ -24,6 +24,7 @@ from trc_monitor.prediction.model import (
     vehicle_coefficient,
 )
 from trc_monitor.prediction.severity import SEVERITIES
+from trc_monitor.resources import JSON_MAX_BYTES, read_bounded_text
 from trc_monitor.study.fit import FORMS, LOGLIN_NAMES, PAPER_NAMES, Data, predict_form
 
 REFIT_FORMAT = 'trc_monitor/refit-model/1'
@@ -64,7 +65,7 @@ def load_refit(path: str | Path) -> RefitModel:
     """Read ``refit.json``; errors name the file."""
     p = Path(path)
     try:
-        doc: Any = json.loads(p.read_text(encoding='utf-8'))
+        doc: Any = json.loads(read_bounded_text(p, JSON_MAX_BYTES))
     except (OSError, ValueError) as err:
         raise CatalogError(f'{p}: not a readable refit model: {err}') from err
     if not isinstance(doc, dict) or doc.get('format') != REFIT_FORMAT:
