@@ -92,8 +92,12 @@ def test_alias_count_file_size_and_unsafe_tags(tmp_path):
     big = tmp_path / 'big.yaml'
     with big.open('wb') as fh:          # sparse: the size is refused before a byte is read
         fh.truncate(YAML_MAX_BYTES + 1)
-    with pytest.raises(InputError, match='more than the YAML limit'):
+    with pytest.raises(InputError, match='more than the limit of 8388608 bytes'):
         load_yaml(big, error=InputError)
+    ctl = tmp_path / 'ctl.yaml'
+    ctl.write_bytes(b'a: \x14\n')          # a control character: the reader refuses it
+    with pytest.raises(InputError, match='not valid YAML: unacceptable character'):
+        load_yaml(ctl, error=InputError)
     evil = tmp_path / 'evil.yaml'
     evil.write_text('!!python/object/apply:os.system ["echo pwned"]\n')
     with pytest.raises(InputError, match='not valid YAML'):

@@ -129,7 +129,10 @@ def load_yaml(path: Path, *, error: type[TrcError] = CatalogError) -> Any:
     one ``error`` (a :class:`~trc_monitor.errors.TrcError`) naming the file.
     """
     text = read_bounded_text(path, YAML_MAX_BYTES, error=error)
-    loader = _BoundedLoader(text)
+    try:
+        loader = _BoundedLoader(text)       # the reader checks the characters here
+    except yaml.YAMLError as err:
+        raise error(f'{path}: not valid YAML: {_one_line(err)}') from err
     try:
         node = loader.get_single_node()
         if node is None:
