@@ -12,11 +12,11 @@ import argparse
 import json
 import time
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 from trc_monitor.cli.progress import Progress
 from trc_monitor.errors import InputError
+from trc_monitor.io.outputs import writable_dir
 from trc_monitor.study.analyse import analyse
 from trc_monitor.study.grid import load_grid
 from trc_monitor.study.run import run_study
@@ -45,11 +45,12 @@ def run(args: argparse.Namespace) -> int:
         if args.seeds < 1:
             raise InputError(f'--seeds {args.seeds!r} must be >= 1')
         grid = replace(grid, seeds=args.seeds)
+        grid.check_size()
     for name in ('workers', 'max_cases'):
         v = getattr(args, name)
         if v is not None and v < 1:
             raise InputError(f'--{name.replace("_", "-")} {v!r} must be >= 1')
-    out = Path(args.out or f'study_{grid.name}')
+    out = writable_dir('--out', args.out or f'study_{grid.name}')
     bar = Progress('study')
     t0 = time.monotonic()
     try:
@@ -59,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         bar.close()
     wall = time.monotonic() - t0
     cs = cells(results)
-    total = len(grid.cases())
+    total = grid.n_cases
     summary: dict[str, Any] = {'study': grid.name, 'out': str(out), 'cases': total,
                                'done': len(results), 'ran_now': ran, 'wall_s': round(wall, 1),
                                'cells': len(cs), 'complete': len(results) == total}

@@ -34,6 +34,7 @@ from trc_monitor.prediction.model import (
     extrapolation_reasons,
     vehicle_coefficient,
 )
+from trc_monitor.resources import JSON_MAX_BYTES, read_bounded_text
 
 REFIT_FORMAT = 'trc_monitor/refit-model/1'
 FORMS = ('paper', 'loglinear')
@@ -200,7 +201,7 @@ def load_refit(path: str | Path) -> RefitModel:
     """
     p = Path(path)
     try:
-        doc: Any = json.loads(p.read_text(encoding='utf-8'))
+        doc: Any = json.loads(read_bounded_text(p, JSON_MAX_BYTES))
     except (OSError, ValueError) as err:
         raise CatalogError(f'{p}: not a readable refit model: {err}') from err
     if not isinstance(doc, dict) or doc.get('format') != REFIT_FORMAT:

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from trc_monitor._figures import pyplot
 from trc_monitor.base.damping import DR_PRIMARY_REF, DR_SECONDARY_REF, phi_pct
 from trc_monitor.prediction.model import FP_COEFFS, FS_COEFFS
 from trc_monitor.prediction.refit import LOGLIN_NAMES, PAPER_NAMES, predict_form
@@ -27,10 +28,7 @@ from trc_monitor.study.table import Cell
 
 
 def _plt() -> Any:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    return plt
+    return pyplot()
 
 
 def speed_figures(cells: list[Cell], out: Path) -> list[Path]:
