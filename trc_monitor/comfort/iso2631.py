@@ -1,0 +1,160 @@
+"""ISO 2631-1:1997 evaluation of time-filtered acceleration: a_w, running RMS, MTVV, VDV, crest.
+
+* basic method (§6.1, eq. 1): ``a_w = sqrt((1/T) int a_w(t)^2 dt)``;
+* running RMS (§6.3.1): linear, eq. 2, ``a_w(t0) = sqrt((1/tau) int_{t0-tau}^{t0} a_w^2 dt)``,
+  or exponential, eq. 3, ``sqrt((1/tau) int_{-inf}^{t0} a_w^2 exp((t - t0)/tau) dt)``; tau = 1 s
+  recommended; MTVV (eq. 4) = the maximum of the running RMS;
+* fourth-power vibration dose value (§6.3.2, eq. 5): ``VDV = (int a_w^4 dt)^(1/4)`` in m/s^1.75;
+* crest factor (§6.2): peak |a_w| / a_w;
+* the basic method may underestimate (§6.3.3) when the crest factor exceeds 9, or
+  MTVV / a_w > 1.5, or VDV / (a_w T^(1/4)) > 1.75: reported as ``basic_method_sufficient``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trc_monitor._validate import choice, finite_array, positive
+from trc_monitor.comfort.filters import weight
+from trc_monitor.errors import InputError
+
+RUNNING = ('linear', 'exponential')
+CREST_LIMIT = 9.0
+MTVV_RATIO_LIMIT = 1.5
+VDV_RATIO_LIMIT = 1.75
+
+
+@dataclass(frozen=True, kw_only=True)
+class Iso2631Result:
+    """The ISO 2631-1 values of one weighted record, and whether the basic method suffices."""
+
+    curve: str
+    duration_s: float
+    aw_mps2: float
+    peak_mps2: float
+    crest_factor: float
+    mtvv_mps2: float
+    vdv_mps175: float
+    mtvv_ratio: float
+    vdv_ratio: float
+    basic_method_sufficient: bool
+    reasons: tuple[str, ...]
+
+
+def _record(name: str, a_w: ArrayLike) -> NDArray[np.float64]:
+    a = finite_array(name, a_w)
+    if a.ndim != 1 or a.size < 2:
+        raise InputError(f'{name} must be a 1-D record of >= 2 samples, got shape {a.shape}')
+    return a
+
+
+def running_rms(a_w: ArrayLike, fs: float, *, tau_s: float = 1.0,
+                method: str = 'linear') -> NDArray[np.float64]:
+    """ISO 2631-1 §6.3.1 running RMS of a weighted record ``a_w`` (m/s^2).
+
+    Parameters
+    ----------
+    a_w : array_like
+        The *weighted* acceleration, 1-D, uniformly sampled.
+    fs : float
+        Sample rate in Hz.
+    tau_s : float
+        The integration time, 1 s recommended.
+    method : {'linear', 'exponential'}
+        ``'linear'`` (eq. 2): the mean square of the last ``round(tau fs)`` samples, one value
+        per complete window (the output starts at sample ``round(tau fs) - 1``);
+        ``'exponential'`` (eq. 3): ``y_k = exp(-1/(tau fs)) y_{k-1} + a_k^2 / (tau fs)`` from 0,
+        one value per sample (the rectangle rule of eq. 3).
+    """
+    choice('method', method, RUNNING)
+    fs = positive('fs', fs)
+    tau_s = positive('tau_s', tau_s)
+    a = _record('a_w', a_w)
+    sq = a * a
+    if method == 'linear':
+        n = int(round(tau_s * fs))
+        if n < 1 or n > a.size:
+            raise InputError(f'{tau_s=:g} s is {n} samples at fs={fs:g} Hz; the record has '
+                             f'{a.size}')
+        c = np.concatenate([[0.0], np.cumsum(sq)])
+        return np.sqrt(np.maximum(c[n:] - c[:-n], 0.0) / n)
+    from scipy.signal import lfilter
+    alpha = float(np.exp(-1.0 / (tau_s * fs)))
+    y = lfilter([1.0 / (tau_s * fs)], [1.0, -alpha], sq)
+    return np.sqrt(y)
+
+
+def vdv(a_w: ArrayLike, fs: float) -> float:
+    """ISO 2631-1 §6.3.2 eq. 5 fourth-power vibration dose value, ``(sum a^4 / fs)^(1/4)``."""
+    fs = positive('fs', fs)
+    a = _record('a_w', a_w)
+    sq = a * a
+    return float((np.dot(sq, sq) / fs) ** 0.25)
+
+
+def evaluate(x: ArrayLike, fs: float, *, curve: str = 'Wk', tau_s: float = 1.0,
+             running: str = 'linear', weighted: bool = False) -> Iso2631Result:
+    """ISO 2631-1 evaluation of one record: a_w, peak, crest factor, MTVV, VDV and the §6.3.3 rule.
+
+    Parameters
+    ----------
+    x : array_like
+        Acceleration in m/s^2 (1-D): raw (then weighted here with ``curve``) or already
+        weighted (``weighted=True``).
+    fs : float
+        Sample rate in Hz (>= 60 when weighting here).
+    curve : {'Wk', 'Wd', 'Wb', 'Wc'}
+        Wk vertical and Wd horizontal for ISO 2631-1 comfort and health; Wb per ISO 2631-4.
+    tau_s, running
+        The running RMS of MTVV (:func:`running_rms`).
+    weighted : bool
+        ``x`` is already frequency weighted.
+
+    Returns
+    -------
+    Iso2631Result
+        ``basic_method_sufficient`` is False when crest factor > 9, MTVV/a_w > 1.5 or
+        VDV/(a_w T^(1/4)) > 1.75; ``reasons`` names which. A record with ``a_w = 0`` gives
+        ratios of 0 (nothing to underestimate).
+    """
+    choice('curve', curve, ('Wk', 'Wd', 'Wb', 'Wc'))
+    fs = positive('fs', fs)
+    a = _record('x', x)
+    aw_t = a if weighted else weight(a, fs, curve=curve)
+    duration = a.size / fs
+    aw = float(np.sqrt(np.mean(aw_t * aw_t)))
+    peak = float(np.max(np.abs(aw_t)))
+    mtvv = float(np.max(running_rms(aw_t, fs, tau_s=tau_s, method=running)))
+    dose = vdv(aw_t, fs)
+    if aw > 0.0:
+        crest, r_mtvv, r_vdv = peak / aw, mtvv / aw, dose / (aw * duration ** 0.25)
+    else:
+        crest = r_mtvv = r_vdv = 0.0
+    reasons = tuple(name for name, bad in (('crest_factor', crest > CREST_LIMIT),
+                                           ('mtvv_ratio', r_mtvv > MTVV_RATIO_LIMIT),
+                                           ('vdv_ratio', r_vdv > VDV_RATIO_LIMIT)) if bad)
+    return Iso2631Result(curve=curve, duration_s=duration, aw_mps2=aw, peak_mps2=peak,
+                         crest_factor=crest, mtvv_mps2=mtvv, vdv_mps175=dose, mtvv_ratio=r_mtvv,
+                         vdv_ratio=r_vdv, basic_method_sufficient=not reasons, reasons=reasons)
+
+
+def aw_windows(x: ArrayLike, fs: float, *, axis: int = -1, curve: str = 'Wk',
+               window_s: float | None = None) -> NDArray[np.float64] | float:
+    """ISO 2631-1 basic a_w (eq. 1) of the time-weighted record, whole or per window.
+
+    ``window_s=None`` gives one value per record; otherwise one per complete, non-overlapping
+    window of ``round(window_s fs)`` samples along the last axis (the rest forms none).
+    """
+    choice('curve', curve, ('Wk', 'Wd', 'Wb', 'Wc'))
+    y = np.moveaxis(weight(x, fs, axis=axis, curve=curve), axis, -1)
+    if window_s is None:
+        out = np.sqrt(np.mean(y * y, axis=-1))
+        return float(out) if out.ndim == 0 else out
+    n = int(round(positive('window_s', window_s) * fs))
+    if n < 2:
+        raise InputError(f'{window_s=:g} s is {n} samples at fs={fs:g} Hz; need >= 2')
+    nb = y.shape[-1] // n
+    b = y[..., :nb * n].reshape(*y.shape[:-1], nb, n)
+    return np.sqrt(np.mean(b * b, axis=-1))
