@@ -12,6 +12,9 @@ from trc_monitor.comfort.en12299 import (
     seated_comfort_nva,
     standing_comfort_nvd,
 )
+from trc_monitor.comfort.iso2631 import evaluate
+from trc_monitor.comfort.record_indices import record_indices
+from trc_monitor.comfort.sperling_time import sperling_wz_time
 from trc_monitor.comfort.weighting import iso_weighting
 from trc_monitor.errors import InputError
 
@@ -104,3 +107,21 @@ def test_bad_inputs_name_the_value():
         seated_comfort_nva([0.1], [0.1], [-0.1], [0.1])
     with pytest.raises(InputError, match='one length'):
         nmv_series([0.1, 0.2], [0.1], [0.1])
+
+
+@pytest.mark.parametrize('direction,running', [('vertical', 'linear'), ('lateral', 'linear'),
+                                               ('vertical', 'exponential')])
+def test_record_indices_equal_the_separate_functions(direction, running):
+    # 250.3 s at 640 Hz: several internal pieces, a partial last block
+    fs = 640.0
+    rng = np.random.default_rng(7)
+    x = 9.81 + rng.normal(0.0, 0.1, int(250.3 * fs))
+    x[int(100 * fs):int(101 * fs)] *= 8.0                     # a shock for MTVV
+    got = record_indices(x, fs, direction=direction, running=running)
+    np.testing.assert_allclose(got.cc_mps2, comfort_cc(x, fs, direction=direction), rtol=1e-9)
+    np.testing.assert_allclose(got.wz_time, sperling_wz_time(x, fs, direction=direction,
+                                                             window_s=5.0), rtol=1e-9)
+    want = evaluate(x, fs, curve='Wk' if direction == 'vertical' else 'Wd', running=running)
+    for name in ('aw_mps2', 'peak_mps2', 'mtvv_mps2', 'vdv_mps175', 'crest_factor'):
+        assert getattr(got.iso, name) == pytest.approx(getattr(want, name), rel=1e-9), name
+    assert got.iso.reasons == want.reasons

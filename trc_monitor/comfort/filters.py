@@ -197,7 +197,7 @@ def _sos_power(sec: NDArray[np.float64], basis: NDArray[np.float64]) -> NDArray[
     return np.asarray((basis @ _power_coeffs(sec[:3])) / (basis @ _power_coeffs(sec[3:])))
 
 
-def _initial_state(sos: NDArray[np.float64], x0: NDArray[np.float64],
+def initial_state(sos: NDArray[np.float64], x0: NDArray[np.float64],
                    initial: str) -> NDArray[np.float64]:
     """``zi`` of shape (n_sections, *x0.shape, 2): at rest, or steady for a constant ``x0``."""
     zi = np.zeros((sos.shape[0], *x0.shape, 2))
@@ -231,13 +231,20 @@ def weight(x: ArrayLike, fs: float, *, axis: int = -1, curve: str = 'Wb',
         Same shape as ``x``, in m/s^2.
     """
     choice('initial', initial, INITIALS)
-    sos = np.array(weighting_sos(curve, float(at_least('fs', fs, MIN_FS_HZ, ' Hz'))))
+    fs = float(at_least('fs', fs, MIN_FS_HZ, ' Hz'))
     a = np.moveaxis(finite_array('x', x), axis, -1)
     if a.shape[-1] == 0:
         raise InputError(f'x has no samples along {axis=}')
-    zi = _initial_state(sos, a[..., 0], initial)
+    return np.moveaxis(weight_checked(a, fs, curve, initial), -1, axis)
+
+
+def weight_checked(a: NDArray[np.float64], fs: float, curve: str,
+                   initial: str = 'steady') -> NDArray[np.float64]:
+    """:func:`weight` along the last axis of an array already validated (finite, non-empty)."""
+    sos = np.array(weighting_sos(curve, fs))  # sosfilt wants it writable
+    zi = initial_state(sos, a[..., 0], initial)
     y, _ = signal.sosfilt(sos, a, axis=-1, zi=zi)
-    return np.moveaxis(y, -1, axis)
+    return np.asarray(y)
 
 
 class WeightingFilter:
@@ -277,6 +284,6 @@ class WeightingFilter:
         if a.size == 0:
             return np.zeros(0)
         if self._zi is None:
-            self._zi = _initial_state(self._sos, a[0], self.initial)
+            self._zi = initial_state(self._sos, a[0], self.initial)
         y, self._zi = signal.sosfilt(self._sos, a, zi=self._zi)
         return np.asarray(y)

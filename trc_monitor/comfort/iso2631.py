@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import choice, finite_array, positive
-from trc_monitor.comfort.filters import weight
+from trc_monitor._validate import at_least, choice, finite_array, positive
+from trc_monitor.comfort.filters import MIN_FS_HZ, weight, weight_checked
 from trc_monitor.errors import InputError
 
 RUNNING = ('linear', 'exponential')
@@ -120,24 +120,56 @@ def evaluate(x: ArrayLike, fs: float, *, curve: str = 'Wk', tau_s: float = 1.0,
         ratios of 0 (nothing to underestimate).
     """
     choice('curve', curve, ('Wk', 'Wd', 'Wb', 'Wc'))
+    choice('running', running, RUNNING)
     fs = positive('fs', fs)
+    tau_s = positive('tau_s', tau_s)
     a = _record('x', x)
-    aw_t = a if weighted else weight(a, fs, curve=curve)
-    duration = a.size / fs
-    aw = float(np.sqrt(np.mean(aw_t * aw_t)))
-    peak = float(np.max(np.abs(aw_t)))
-    mtvv = float(np.max(running_rms(aw_t, fs, tau_s=tau_s, method=running)))
-    dose = vdv(aw_t, fs)
+    if weighted:
+        return evaluate_weighted(a, fs, curve=curve, tau_s=tau_s, running=running)
+    fs = at_least('fs', fs, MIN_FS_HZ, ' Hz')
+    return evaluate_weighted(weight_checked(a, fs, curve), fs, curve=curve, tau_s=tau_s,
+                             running=running)
+
+
+def evaluate_weighted(aw_t: NDArray[np.float64], fs: float, *, curve: str, tau_s: float,
+                      running: str) -> Iso2631Result:
+    """:func:`evaluate` of a validated, weighted 1-D record (arguments checked by the caller)."""
+    sq = aw_t * aw_t
+    duration = aw_t.size / fs
+    aw = float(np.sqrt(np.mean(sq)))
+    peak = float(np.sqrt(np.max(sq)))
+    if running == 'linear':
+        n = int(round(tau_s * fs))
+        if n < 1 or n > sq.size:
+            raise InputError(f'{tau_s=:g} s is {n} samples at fs={fs:g} Hz; the record has '
+                             f'{sq.size}')
+        c = np.cumsum(sq)
+        best = max(float(c[n - 1]), float(np.max(c[n:] - c[:-n])) if sq.size > n else 0.0)
+        mtvv = float(np.sqrt(max(best, 0.0) / n))
+    else:
+        mtvv = float(np.max(running_rms(aw_t, fs, tau_s=tau_s, method=running)))
+    dose = float((np.dot(sq, sq) / fs) ** 0.25)
+    return result_from(curve=curve, duration_s=duration, aw_mps2=aw, peak_mps2=peak,
+                       mtvv_mps2=mtvv, vdv_mps175=dose)
+
+
+def result_from(*, curve: str, duration_s: float, aw_mps2: float, peak_mps2: float,
+                mtvv_mps2: float, vdv_mps175: float) -> Iso2631Result:
+    """The ratios and the §6.3.3 rule from a_w, peak, MTVV and VDV."""
+    aw = aw_mps2
     if aw > 0.0:
-        crest, r_mtvv, r_vdv = peak / aw, mtvv / aw, dose / (aw * duration ** 0.25)
+        crest = peak_mps2 / aw
+        r_mtvv = mtvv_mps2 / aw
+        r_vdv = vdv_mps175 / (aw * duration_s ** 0.25)
     else:
         crest = r_mtvv = r_vdv = 0.0
     reasons = tuple(name for name, bad in (('crest_factor', crest > CREST_LIMIT),
                                            ('mtvv_ratio', r_mtvv > MTVV_RATIO_LIMIT),
                                            ('vdv_ratio', r_vdv > VDV_RATIO_LIMIT)) if bad)
-    return Iso2631Result(curve=curve, duration_s=duration, aw_mps2=aw, peak_mps2=peak,
-                         crest_factor=crest, mtvv_mps2=mtvv, vdv_mps175=dose, mtvv_ratio=r_mtvv,
-                         vdv_ratio=r_vdv, basic_method_sufficient=not reasons, reasons=reasons)
+    return Iso2631Result(curve=curve, duration_s=duration_s, aw_mps2=aw, peak_mps2=peak_mps2,
+                         crest_factor=crest, mtvv_mps2=mtvv_mps2, vdv_mps175=vdv_mps175,
+                         mtvv_ratio=r_mtvv, vdv_ratio=r_vdv,
+                         basic_method_sufficient=not reasons, reasons=reasons)
 
 
 def aw_windows(x: ArrayLike, fs: float, *, axis: int = -1, curve: str = 'Wk',
