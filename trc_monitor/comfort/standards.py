@@ -1,8 +1,13 @@
-"""EN 12299 and ISO 2631-1 indices from the same spectra as W_z.
+"""EN 12299 and ISO 2631-1 indices from the same spectra as W_z (frequency-domain estimates).
+
+The indices as the standards define them, on time-filtered signals, are in
+:mod:`trc_monitor.comfort.en12299` and :mod:`trc_monitor.comfort.iso2631`; the N_MV formula and
+class scale here are shared with them.
 
 * EN 12299 continuous comfort ``C_c``: the RMS over 5 s of the Wb-weighted vertical (or
-  Wd-weighted lateral) acceleration. :class:`~trc_monitor.comfort.rolling.WindowResult` carries it
-  as ``cc_mps2`` for every window; with the default 5 s window it *is* C_c.
+  Wd-weighted lateral) acceleration. :class:`~trc_monitor.comfort.rolling.WindowResult` carries
+  an FFT estimate of it as ``cc_mps2`` for every window (off by up to several percent for tones
+  between bins or in sine phase: issue 16).
 * EN 12299 mean comfort, simplified method:
   ``N_MV = 6 sqrt((a_XP95^Wd)^2 + (a_YP95^Wd)^2 + (a_ZP95^Wb)^2)``, each term the 95th
   percentile of the 5 s RMS values over 5 minutes.
