@@ -2,7 +2,7 @@
 
 Vertical: Wb for EN 12299 C_cz, Wk for ISO 2631-1 and B_v for the time-filtered W_z. Lateral:
 Wd for C_cy and for ISO 2631-1 (one filter pass serves both), and B_h. The filters run over
-the record in cache-sized pieces with their state carried over (the same numbers as one call of
+the record in pieces with their state carried over (the same numbers as one call of
 :func:`~trc_monitor.comfort.filters.weight`), and every sum is taken on the piece just filtered,
 so no weighted copy of the whole record is kept.
 """
@@ -21,8 +21,8 @@ from trc_monitor.comfort.iso2631 import RUNNING, Iso2631Result, result_from
 from trc_monitor.comfort.sperling import check_rate_and_length, wz_from_rms
 from trc_monitor.errors import InputError
 
-_CHUNK_SAMPLES = 1 << 16
-"""Samples per pass: the filters and sums run on cache-sized pieces, state carried over."""
+_CHUNK_SAMPLES = 1 << 18
+"""Samples per pass: the filters and sums run on pieces of this size, state carried over."""
 _CURVES = {'vertical': ('Wb', 'Wk', 'sperling_vertical'),
            'lateral': ('Wd', 'Wd', 'sperling_lateral')}
 
@@ -93,17 +93,20 @@ def record_indices(x: ArrayLike, fs: float, *, direction: str = 'vertical',
             b = y[:full * n].reshape(full, n)
             block_sq[k, at // n:at // n + full] = np.einsum('ij,ij->i', b, b)
         sq = ys[iso_i] * ys[iso_i]
-        sum_sq += float(np.sum(sq))
         peak_sq = max(peak_sq, float(np.max(sq)))
         sum_q += float(np.dot(sq, sq))
         if running == 'linear':
-            ext = np.concatenate([tail, sq])
+            ext = np.concatenate([tail, sq]) if tail.size else sq
             c = np.cumsum(ext)
+            sum_sq += float(c[-1]) - (float(c[tail.size - 1]) if tail.size else 0.0)
             if ext.size >= n_tau:
-                w = c[n_tau - 1:] - np.concatenate([[0.0], c[:-n_tau]])
-                best = max(best, float(np.max(w)))
+                m = float(c[n_tau - 1])
+                if ext.size > n_tau:
+                    m = max(m, float(np.max(c[n_tau:] - c[:-n_tau])))
+                best = max(best, m)
             tail = ext[-(n_tau - 1):] if n_tau > 1 else np.zeros(0)
         else:
+            sum_sq += float(np.sum(sq))
             r, exp_state = signal.lfilter([1.0 / (tau_s * fs)], [1.0, -alpha], sq, zi=exp_state)
             best = max(best, float(np.max(r)))
     mtvv = float(np.sqrt(max(best, 0.0) / (n_tau if running == 'linear' else 1.0)))
