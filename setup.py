@@ -29,6 +29,7 @@ setup(
         'console_scripts': [
             'trc = trc_monitor.cli:main',
             'comfort_monitor = trc_monitor.ros.comfort_monitor:main',
+            'managed_comfort_monitor = trc_monitor.ros.managed_monitor:main',
             'trc_launch = trc_monitor.ros.launch:main',
             'interaction_sim = trc_monitor.ros.interaction_sim:main',
         ],

@@ -123,20 +123,64 @@ def test_diagnostics_go_stale_without_data(node):
 def test_bad_parameter_changes_are_rejected_with_a_reason(node):
     ok, = node.set_parameters([Parameter('wz_warn', value=2.0)])
     assert ok.successful and node.core.alerts.s.wz_warn == 2.0
-    for param, reason in ((Parameter('wz_warn', value=-1.0), 'wz_warn=-1.0 must be > 0'),
+    for param, reason in ((Parameter('wz_warn', value=-1.0),
+                           'wz_warn=-1.0 must be within [0.01, 10]'),
+                          (Parameter('wz_warn', value=10.5), 'wz_warn=10.5 must be within'),
+                          (Parameter('wz_warn', value='x'), "wz_warn='x' must be a number"),
                           (Parameter('wz_error', value=1.0), 'wz_error=1.0 must be > wz_warn'),
                           (Parameter('line', value='other'), 'read-only'),
                           (Parameter('imu_timeout_s', value=0.0), 'imu_timeout_s=0.0')):
         res, = node.set_parameters([param])
         assert not res.successful and reason in res.reason
     assert node.core.alerts.s.wz_warn == 2.0
+    ok, = node.set_parameters([Parameter('wz_warn', value=3)])     # an integer for a double
+    assert ok.successful and node.core.alerts.s.wz_warn == 3.0
+    assert node.get_parameter('wz_warn').type_ == Parameter.Type.DOUBLE
+
+
+def test_descriptors_carry_the_bounds_of_the_one_table(node):
+    from trc_monitor.monitor.config import PARAMETERS
+    for name, spec in PARAMETERS.items():
+        d = node.describe_parameter(name)
+        assert d.read_only is (not spec.dynamic), name
+        if spec.choices:
+            assert all(str(c) in d.description for c in spec.choices), name
+        if spec.kind is float and spec.low is not None and not spec.nan_ok:
+            (r,) = d.floating_point_range
+            assert (r.from_value, r.to_value) == (spec.low, spec.high), name
+        elif spec.kind is int and spec.low is not None:
+            (r,) = d.integer_range
+            assert (r.from_value, r.to_value) == (spec.low, spec.high), name
+    (r,) = node.describe_parameter('chainage_direction').integer_range
+    assert [v for v in range(-5, 6) if r.from_value <= v <= r.to_value
+            and (v - r.from_value) % r.step == 0] == [-1, 1]
+
+
+def test_every_bound_is_checked_by_build_config():
+    from trc_monitor.errors import TrcError
+    from trc_monitor.monitor.config import PARAMETERS
+    checked = 0
+    for name, spec in PARAMETERS.items():
+        if spec.low is None:
+            continue
+        step = 1 if spec.kind is int else max(abs(spec.low), abs(spec.high), 1.0) * 1e-3
+        for bad in (spec.low - step, spec.high + step):
+            with pytest.raises(TrcError, match=f'{name}={bad!r} must be within'):
+                build_config({name: bad})
+            checked += 1
+    assert checked >= 40
+    with pytest.raises(TrcError, match="executor='fast' must be one of 'events', 'single'"):
+        build_config({'executor': 'fast'})
+    with pytest.raises(TrcError, match='imu_batch=2.5 must be an integer'):
+        build_config({'imu_batch': 2.5})
+    assert build_config({'wz_warn': 2}).settings.alerts.wz_warn == 2.0
 
 
 @pytest.mark.parametrize(('values', 'match'), [
     ({'vertical_axis': 'up'}, "vertical_axis='up'"),
     ({'line': 'nope'}, "line 'nope' is not in the catalog"),
     ({'prediction_source': 'table'}, 'needs prediction_table'),
-    ({'grid_rate_hz': 30.0}, 'fs_hz=30.0 must be >= 60'),
+    ({'grid_rate_hz': 30.0}, r'grid_rate_hz=30.0 must be within \[60, 10000\]'),
     ({'chainage_direction': 2}, 'chainage_direction=2'),
     ({'imu_batch': 0}, 'imu_batch=0'),
     ({'imu_topic': ''}, "imu_topic=''"),

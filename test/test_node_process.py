@@ -165,7 +165,7 @@ def test_parameter_rejected_with_its_reason(run):
     _, _, result, _ = run
     assert result is not None
     (res,) = result.results
-    assert not res.successful and 'wz_warn=-1.0 must be > 0' in res.reason
+    assert not res.successful and 'wz_warn=-1.0 must be within [0.01, 10]' in res.reason
 
 
 def test_trc_launch_starts_the_monitor_and_stops_on_sigint():

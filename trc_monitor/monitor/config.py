@@ -27,46 +27,141 @@ from trc_monitor.prediction.table import read_prediction_table
 from trc_monitor.resources import comfort_defaults
 
 PREDICTION_SOURCES = ('paper_model', 'refit', 'table', 'none')
+AXIS_CHOICES = ('+x', '-x', '+y', '-y', '+z', '-z')
+Number = int | float
 
-#: name -> (default, description, changeable at run time)
-PARAMETERS: dict[str, tuple[Any, str, bool]] = {
-    'imu_topic': ('/imu/data', 'sensor_msgs/Imu topic of the carbody accelerometer', False),
-    'odom_topic': ('/odom', 'nav_msgs/Odometry topic: twist.linear.x is the forward speed', False),
-    'prediction_topic': ('/trc/segment_prediction', 'SegmentPrediction input', False),
-    'line': ('isfahan_line1', 'line of config/lines.yaml the train runs on', False),
-    'vehicle': ('isfahan_metro', 'vehicle of config/vehicles.yaml (paper model)', False),
-    'prediction_source': ('paper_model', 'paper_model, refit, table or none', False),
-    'prediction_table': ('', 'prediction table file (with prediction_source table)', False),
-    'prediction_model': ('', 'refit.json of trc study (with prediction_source refit)', False),
-    'vertical_axis': ('+z', 'signed sensor axis pointing up: +x -x +y -y +z -z', False),
-    'lateral_axis': ('+y', "signed sensor axis pointing left, or 'none'", False),
-    'gravity_mps2': (9.80665, 'gravity removed from the vertical axis [m/s^2]', False),
-    'grid_rate_hz': (640.0, 'resampling grid rate [Hz], >= 60', False),
-    'window_s': (None, 'rolling window [s] (default: config/comfort.yaml)', False),
-    'hop_s': (None, 'hop between windows [s] (default: config/comfort.yaml)', False),
-    'max_gap_s': (None, 'longest hole bridged in a window [s]', False),
-    'restart_gap_s': (None, 'a hole longer than this restarts the grid [s]', False),
-    'reorder_s': (0.005, 'how long samples are held for reordering [s] (latency)', False),
-    'chainage_source': ('pose_x', 'pose_x or speed (integrated twist)', False),
-    'start_chainage_m': (math.nan, 'chainage at pose x = 0 [m]; NaN: the line start', False),
-    'chainage_direction': (1, '1 when chainage grows with pose x / travel, -1 otherwise', False),
-    'imu_timeout_s': (0.5, 'IMU silence that makes /diagnostics STALE [s]', True),
-    'odom_timeout_s': (1.0, 'odometry silence that makes /diagnostics STALE [s]', True),
-    'diagnostics_period_s': (1.0, 'period of /diagnostics [s]', False),
-    'imu_batch': (32, 'most IMU messages per core call; a window flushes at once', False),
-    'raw_imu': (True, 'decode Imu from its CDR bytes (cheaper than message objects)', False),
-    'executor': ('events', 'events (EventsExecutor) or single (SingleThreadedExecutor)', False),
-    'wz_warn': (2.5, 'W_z WARN limit (paper: moderately comfortable below 2.5)', True),
-    'wz_error': (4.5, 'W_z ERROR limit (Sperling: 4.5 not acceptable)', True),
-    'wz_hysteresis': (0.2, 'W_z below limit - hysteresis clears [1]', True),
-    'raise_windows': (0, 'consecutive windows to raise; 0: window_s / hop_s + 1', False),
-    'clear_windows': (0, 'consecutive windows to clear; 0: as raise_windows', False),
-    'deviation_warn': (0.20, 'measured / predicted - 1 that warns, per segment', True),
-    'deviation_error': (0.40, 'measured / predicted - 1 that is an error, per segment', True),
-    'deviation_hysteresis': (0.05, 'deviation below the margin - this clears', True),
-    'gravity_tolerance_mps2': (2.0, 'vertical mean off zero that is a sensor fault [m/s^2]', True),
-    'flatline_std_mps2': (1e-3, 'vertical std below this is a stuck sensor [m/s^2]', True),
+
+@dataclass(frozen=True, kw_only=True)
+class Param:
+    """One parameter: default, meaning, whether it may change at run time, and its bounds.
+
+    ``low`` and ``high`` are inclusive (they become the ROS descriptor's range); ``choices``
+    lists the allowed values of a string or integer. ``kind`` is the type the value must have
+    (an integer is accepted for a float and converted). A default of None is taken from
+    config/comfort.yaml. ``nan_ok``: NaN is allowed besides the range (it means "unset").
+    """
+
+    default: Any
+    text: str
+    dynamic: bool = False
+    low: Number | None = None
+    high: Number | None = None
+    choices: tuple[Any, ...] = ()
+    kind: type = float
+    nan_ok: bool = False
+
+    def describe(self) -> str:
+        """The description with its bounds, as ``ros2 param describe`` shows it."""
+        extra = ''
+        if self.nan_ok:
+            extra = ', or NaN'
+        if self.choices:
+            extra = ' (one of: ' + ', '.join(str(c) for c in self.choices) + ')'
+        elif self.low is not None and self.high is not None:
+            extra = f' (range {self.low:g} to {self.high:g}{extra})'
+        return self.text + extra
+
+
+def _p(default: Any, text: str, dynamic: bool = False, *, low: Number | None = None,
+       high: Number | None = None, choices: tuple[Any, ...] = (), nan_ok: bool = False
+       ) -> Param:
+    kind = float if default is None else type(default)
+    return Param(default=default, text=text, dynamic=dynamic, low=low, high=high,
+                 choices=choices, kind=kind, nan_ok=nan_ok)
+
+
+#: name -> Param: the one table of the node's parameters, their bounds and choices
+PARAMETERS: dict[str, Param] = {
+    'imu_topic': _p('imu/data', 'sensor_msgs/Imu topic of the carbody accelerometer'),
+    'odom_topic': _p('odom', 'nav_msgs/Odometry topic: twist.linear.x is the forward speed'),
+    'prediction_topic': _p('trc/segment_prediction', 'SegmentPrediction input'),
+    'line': _p('isfahan_line1', 'line of config/lines.yaml the train runs on'),
+    'vehicle': _p('isfahan_metro', 'vehicle of config/vehicles.yaml (paper model)'),
+    'prediction_source': _p('paper_model', 'where predictions come from',
+                            choices=PREDICTION_SOURCES),
+    'prediction_table': _p('', 'prediction table file (with prediction_source table)'),
+    'prediction_model': _p('', 'refit.json of trc study (with prediction_source refit)'),
+    'vertical_axis': _p('+z', 'signed sensor axis pointing up', choices=AXIS_CHOICES),
+    'lateral_axis': _p('+y', 'signed sensor axis pointing left, or none',
+                       choices=AXIS_CHOICES + ('none',)),
+    'gravity_mps2': _p(9.80665, 'gravity removed from the vertical axis [m/s^2]; 0: the '
+                       'sensor removes it', low=0.0, high=10.0),
+    'grid_rate_hz': _p(640.0, 'resampling grid rate [Hz]', low=60.0, high=10000.0),
+    'window_s': _p(None, 'rolling window [s] (default: config/comfort.yaml)',
+                   low=2.0, high=600.0),
+    'hop_s': _p(None, 'hop between windows [s] (default: config/comfort.yaml)',
+                low=0.01, high=600.0),
+    'max_gap_s': _p(None, 'longest hole bridged in a window [s]', low=0.001, high=10.0),
+    'restart_gap_s': _p(None, 'a hole longer than this restarts the grid [s]',
+                        low=0.001, high=3600.0),
+    'reorder_s': _p(0.005, 'how long samples are held for reordering [s] (latency)',
+                    low=0.0, high=1.0),
+    'chainage_source': _p('pose_x', 'pose_x or speed (integrated twist)',
+                          choices=('pose_x', 'speed')),
+    'start_chainage_m': _p(math.nan, 'chainage at pose x = 0 [m]; NaN: the line start',
+                           low=-1e7, high=1e7, nan_ok=True),
+    'chainage_direction': _p(1, '1 when chainage grows with pose x / travel, -1 otherwise',
+                             choices=(1, -1)),
+    'imu_timeout_s': _p(0.5, 'IMU silence that makes /diagnostics STALE [s]', True,
+                        low=0.01, high=3600.0),
+    'odom_timeout_s': _p(1.0, 'odometry silence that makes /diagnostics STALE [s]', True,
+                         low=0.01, high=3600.0),
+    'diagnostics_period_s': _p(1.0, 'period of /diagnostics [s]', low=0.01, high=3600.0),
+    'imu_batch': _p(32, 'most IMU messages per core call; a window flushes at once',
+                    low=1, high=10000),
+    'raw_imu': _p(True, 'decode Imu from its CDR bytes (cheaper than message objects)'),
+    'executor': _p('events', 'events (EventsExecutor) or single (SingleThreadedExecutor)',
+                   choices=('events', 'single')),
+    'wz_warn': _p(2.5, 'W_z WARN limit (paper: moderately comfortable below 2.5)', True,
+                  low=0.01, high=10.0),
+    'wz_error': _p(4.5, 'W_z ERROR limit (Sperling: 4.5 not acceptable)', True,
+                   low=0.01, high=10.0),
+    'wz_hysteresis': _p(0.2, 'W_z below limit - hysteresis clears [1]', True,
+                        low=0.0, high=5.0),
+    'raise_windows': _p(0, 'consecutive windows to raise; 0: window_s / hop_s + 1',
+                        low=0, high=10000),
+    'clear_windows': _p(0, 'consecutive windows to clear; 0: as raise_windows',
+                        low=0, high=10000),
+    'deviation_warn': _p(0.20, 'measured / predicted - 1 that warns, per segment', True,
+                         low=0.01, high=10.0),
+    'deviation_error': _p(0.40, 'measured / predicted - 1 that is an error, per segment', True,
+                          low=0.01, high=10.0),
+    'deviation_hysteresis': _p(0.05, 'deviation below the margin - this clears', True,
+                               low=0.0, high=1.0),
+    'gravity_tolerance_mps2': _p(2.0, 'vertical mean off zero that is a sensor fault [m/s^2]',
+                                 True, low=0.01, high=20.0),
+    'flatline_std_mps2': _p(1e-3, 'vertical std below this is a stuck sensor [m/s^2]', True,
+                            low=1e-9, high=1.0),
 }
+
+_KIND_TEXT = {float: 'a number', int: 'an integer', str: 'a string', bool: 'true or false'}
+
+
+def check_param(name: str, value: Any) -> Any:
+    """``value`` checked against PARAMETERS[name] (type, range, choices), an int made float.
+
+    Raises :class:`InputError` naming the parameter and the bad value.
+    """
+    spec = PARAMETERS.get(name)
+    if spec is None:
+        raise InputError(f'unknown parameter {name!r}')
+    v: Any = value
+    if spec.kind is float and isinstance(v, int) and not isinstance(v, bool):
+        v = float(v)
+    kind: Any = spec.kind
+    if not isinstance(v, kind) or (kind is int and isinstance(v, bool)):
+        raise InputError(f'{name}={value!r} must be {_KIND_TEXT[spec.kind]}')
+    if spec.choices and v not in spec.choices:
+        raise InputError(f'{name}={value!r} must be one of '
+                         + ', '.join(repr(c) for c in spec.choices))
+    if spec.low is not None and spec.high is not None:
+        num = float(v)                     # int or float here (a str has no range)
+        if spec.nan_ok and math.isnan(num):
+            return v
+        if not spec.low <= num <= spec.high:
+            raise InputError(f'{name}={value!r} must be within [{spec.low:g}, '
+                             f'{spec.high:g}]')
+    return v
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -109,7 +204,8 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
     unknown = sorted(set(values) - set(PARAMETERS))
     if unknown:
         raise InputError(f'unknown parameter {unknown[0]!r}')
-    p = {k: values.get(k, d) for k, (d, _, _) in PARAMETERS.items()}
+    p = {k: values.get(k, spec.default) for k, spec in PARAMETERS.items()}
+    p = {k: v if v is None else check_param(k, v) for k, v in p.items()}
     conf = comfort_defaults()
     for key in ('window_s', 'hop_s', 'max_gap_s', 'restart_gap_s'):
         if p[key] is not None:

@@ -34,7 +34,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'speeds_kmh': ([30.0, 50.0], 'speeds to simulate [km/h]'),
     'seeds': (3, 'random profiles per segment x speed'),
     'table': ('', 'publish this prediction table instead of simulating'),
-    'prediction_topic': ('/trc/segment_prediction', 'SegmentPrediction output'),
+    'prediction_topic': ('trc/segment_prediction', 'SegmentPrediction output'),
 }
 
 

@@ -1,0 +1,125 @@
+"""managed_comfort_monitor: the comfort monitor as a managed (lifecycle) node.
+
+The ROS 2 managed-node convention for onboard equipment: the node starts *unconfigured* and a
+supervisor drives it through ``/<node>/change_state``.
+
+* **configure**: read the parameters, load the line and the predictions, make the (inactive)
+  publishers. A bad value fails the transition with one logged error naming it; the node stays
+  unconfigured and can be configured again once the parameter is fixed.
+* **activate**: subscribe to the inputs, start ``/diagnostics``, enable the publishers.
+* **deactivate**: unsubscribe and stop publishing; the windows, traverse and alerts in progress
+  are kept, so a later activate goes on from there.
+* **cleanup**: drop the publishers and the state (back to unconfigured).
+* **shutdown**: from active, publish what the stream still held, then drop everything.
+
+The parameters, callbacks and outputs are :class:`~trc_monitor.ros.monitor_io.MonitorIO`, the
+same as ``comfort_monitor``'s.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+import rclpy
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+
+from trc_monitor.errors import TrcError
+from trc_monitor.ros.monitor_io import MonitorIO
+from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
+
+NODE_NAME = 'comfort_monitor'
+
+
+class ManagedComfortMonitor(MonitorIO, LifecycleNode):
+    """The lifecycle node: the same monitor, started and stopped by transitions."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.declare_monitor_parameters()     # raises TrcError: main() reports it
+        self._inputs: list[Any] = []
+        self._timer: Any = None
+        self._pubs: list[Any] = []
+        self.configured = False
+        self.active = False
+
+    # -- transitions ------------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self.build_monitor()
+        except TrcError as err:
+            self.get_logger().error(f'configure failed: {err}')
+            return TransitionCallbackReturn.FAILURE
+
+        def create(msg_type: Any, topic: str, qos: Any) -> Any:
+            pub = self.create_lifecycle_publisher(msg_type, topic, qos)
+            self._pubs.append(pub)
+            return pub
+        self.make_publishers(create)
+        self.configured = True
+        self.get_logger().info(f'configured: line {self.cfg.line.name}, predictions '
+                               f'{self.cfg.prediction_source}')
+        return super().on_configure(state)
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._inputs = self.make_subscriptions()
+        self._timer = self.create_timer(self.cfg.diagnostics_period_s, self.publish_diagnostics)
+        self.active = True
+        return super().on_activate(state)      # enables the lifecycle publishers
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop_inputs()
+        self.active = False
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._drop()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if state.label == 'active':
+            self.shutdown()                    # the publishers are still enabled
+        self._drop()
+        return super().on_shutdown(state)
+
+    def _stop_inputs(self) -> None:
+        for sub in self._inputs:
+            self.destroy_subscription(sub)
+        self._inputs = []
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+
+    def _drop(self) -> None:
+        self._stop_inputs()
+        self.active = False
+        for pub in self._pubs:
+            self.destroy_lifecycle_publisher(pub)
+        self._pubs = []
+        self.configured = False
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv if argv is None else argv
+    stop = init(args)
+    try:
+        try:
+            node = ManagedComfortMonitor()
+        except TrcError as err:
+            print(f'error: managed_comfort_monitor: {err}', file=sys.stderr)
+            return 2
+        executor = make_executor(node.get_parameter('executor').value)
+        executor.add_node(node)
+        try:
+            spin_until_stopped(executor, stop)
+        finally:
+            if rclpy.ok() and node.active:
+                node.shutdown()     # publish what the stream still held
+            node.destroy_node()
+        return 0
+    finally:
+        if rclpy.ok():
+            rclpy.try_shutdown()
+
+
+if __name__ == '__main__':  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,281 @@
+"""What both comfort monitor nodes share: parameters, the core, the callbacks and the outputs.
+
+:class:`MonitorIO` is mixed into a ``Node`` (``comfort_monitor``) or a ``LifecycleNode``
+(``managed_comfort_monitor``). It declares the parameters of ``PARAMETERS`` with their ranges
+and choices, builds the configuration and the core, converts messages and calls the core. The
+node decides when: the plain node at once, the managed one on its transitions.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.parameter import Parameter
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from sensor_msgs.msg import Imu
+from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort, SegmentPrediction
+
+from trc_monitor.errors import TrcError
+from trc_monitor.io.imu_cdr import decode_imu
+from trc_monitor.monitor.config import (
+    PARAMETERS,
+    MonitorConfig,
+    Param,
+    build_config,
+    check_param,
+    make_store,
+)
+from trc_monitor.monitor.core import MonitorCore, MonitorOutput
+from trc_monitor.monitor.predictions import SOURCE_CODES, PredictionStore
+from trc_monitor.resources import comfort_defaults
+from trc_monitor.ros import convert
+
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.BEST_EFFORT,
+                        durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                          reliability=ReliabilityPolicy.RELIABLE)
+MSG_SOURCE = {SegmentPrediction.SOURCE_PAPER_MODEL: 'paper_model',
+              SegmentPrediction.SOURCE_TABLE: 'table',
+              SegmentPrediction.SOURCE_SIMULATION: 'simulation'}
+
+
+def descriptor(name: str, spec: Param) -> ParameterDescriptor:
+    """The ROS descriptor of one parameter: its description, range and read-only flag."""
+    d = ParameterDescriptor(name=name, description=spec.describe(), read_only=not spec.dynamic)
+    values = spec.choices if spec.kind is int and spec.choices else ()
+    if values:
+        lo, hi = min(values), max(values)
+        step = hi - lo if len(values) == 2 else 1
+        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=step)]
+    elif spec.low is not None and spec.high is not None and not spec.nan_ok:
+        if spec.kind is int:
+            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                            step=1)]
+        else:
+            d.floating_point_range = [FloatingPointRange(
+                from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    return d
+
+
+class MonitorIO:
+    """The shared part of the comfort monitor nodes (a mixin for ``Node``/``LifecycleNode``).
+
+    The host node provides ``declare_parameter``, ``get_parameter``, ``get_logger``,
+    ``get_clock``, ``add_on_set_parameters_callback`` and ``_parameter_overrides`` (rclpy).
+    Publishers ``pub_index``, ``pub_segment``, ``pub_alert`` and ``pub_diag`` are made by the
+    node (:meth:`make_publishers` with its factory).
+    """
+
+    cfg: MonitorConfig
+    store: PredictionStore
+    core: MonitorCore
+    pub_index: Any
+    pub_segment: Any
+    pub_alert: Any
+    pub_diag: Any
+
+    # -- parameters -------------------------------------------------------------------------
+    def declare_monitor_parameters(self) -> None:
+        """Declare every parameter with its descriptor; a bad override raises InputError.
+
+        An override of the wrong type would make rclpy raise a traceback from
+        ``declare_parameter``: each override is checked (an integer for a float is converted)
+        before it is declared, so a bad one is one error naming it.
+        """
+        node: Any = self
+        overrides = node._parameter_overrides
+        for name in PARAMETERS:
+            if name in overrides:
+                value = check_param(name, overrides[name].value)
+                overrides[name] = Parameter(name, value=value)
+        defaults = comfort_defaults()
+        for name, spec in PARAMETERS.items():
+            value = defaults[name] if spec.default is None else spec.default
+            node.declare_parameter(name, value, descriptor(name, spec))
+        node.add_pre_set_parameters_callback(self._pre_set)
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def _pre_set(self, params: list[Parameter]) -> list[Parameter]:
+        """An integer given for a float parameter becomes that float (as at start-up)."""
+        out = []
+        for p in params:
+            spec = PARAMETERS.get(p.name)
+            if (spec is not None and spec.kind is float
+                    and p.type_ == Parameter.Type.INTEGER):
+                p = Parameter(p.name, value=float(p.value))
+            out.append(p)
+        return out
+
+    def _apply_descriptor(self, parameter: Parameter, descriptor: Any = None,
+                          check_read_only: bool = True) -> SetParametersResult:
+        """rclpy's type, range and read-only check, its refusal naming the parameter.
+
+        (rclpy's "Wrong parameter type" reason does not say which parameter it was.)
+        """
+        result: SetParametersResult = super()._apply_descriptor(  # type: ignore[misc]
+            parameter, descriptor, check_read_only)
+        if result.successful or 'read-only' in result.reason:
+            return result
+        try:
+            check_param(parameter.name, parameter.value)
+        except TrcError as err:
+            result.reason = str(err)          # our wording: name, value and the bound
+        if parameter.name not in result.reason:
+            result.reason = f'{parameter.name}={parameter.value!r}: {result.reason}'
+        return result
+
+    def parameter_values(self) -> dict[str, Any]:
+        node: Any = self
+        return {name: node.get_parameter(name).value for name in PARAMETERS}
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        values = self.parameter_values()
+        try:
+            for p in params:
+                if p.name in PARAMETERS:
+                    values[p.name] = check_param(p.name, p.value)
+            cfg = build_config(values)
+        except TrcError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        if getattr(self, 'core', None) is not None:
+            self.cfg = cfg
+            self.core.settings = cfg.settings
+            self.core.alerts.s = cfg.settings.alerts
+        return SetParametersResult(successful=True)
+
+    # -- set-up -----------------------------------------------------------------------------
+    def build_monitor(self) -> None:
+        """Configuration, prediction store and core from the parameters (raises TrcError)."""
+        cfg = build_config(self.parameter_values())
+        store = make_store(cfg)
+        self.cfg, self.store = cfg, store
+        self.core = MonitorCore(cfg.settings, cfg.line, store)
+        self._frame_id = ''
+        self._batch_t: list[int] = []
+        self._batch_a: list[tuple[float, float, float]] = []
+        self._due_ns = 0          # an IMU stamp at or after this completes a window
+        self.bad_imu_messages = 0
+
+    def make_publishers(self, create: Any) -> None:
+        """The four outputs, made by ``create(type, topic, qos)`` (plain or lifecycle)."""
+        self.pub_index = create(ComfortIndex, 'trc/comfort_index', RELIABLE_QOS)
+        self.pub_segment = create(SegmentComfort, 'trc/segment_comfort', RELIABLE_QOS)
+        self.pub_alert = create(ComfortAlert, 'trc/alerts', LATCHED_QOS)
+        self.pub_diag = create(DiagnosticArray, '/diagnostics', 10)
+
+    def make_subscriptions(self) -> list[Any]:
+        """The three inputs and the diagnostics timer; returned so a node can destroy them."""
+        node: Any = self
+        cfg = self.cfg
+        if cfg.raw_imu:
+            imu = node.create_subscription(Imu, cfg.imu_topic, self.on_imu_raw, SENSOR_QOS,
+                                           raw=True)
+        else:
+            imu = node.create_subscription(Imu, cfg.imu_topic, self.on_imu, SENSOR_QOS)
+        return [imu,
+                node.create_subscription(Odometry, cfg.odom_topic, self.on_odom, SENSOR_QOS),
+                node.create_subscription(SegmentPrediction, cfg.prediction_topic,
+                                         self.on_prediction, LATCHED_QOS)]
+
+    # -- inputs -----------------------------------------------------------------------------
+    def now_ns(self) -> int:
+        node: Any = self
+        return int(node.get_clock().now().nanoseconds)
+
+    def on_imu(self, msg: Imu) -> None:
+        a = msg.linear_acceleration
+        self._add(convert.stamp_ns(msg.header.stamp), a.x, a.y, a.z, msg.header.frame_id)
+
+    def _add(self, t_ns: int, ax: float, ay: float, az: float, frame_id: str) -> None:
+        """Batch one sample; hand the batch over when it is full or completes a window."""
+        self._batch_t.append(t_ns)
+        self._batch_a.append((ax, ay, az))
+        self._frame_id = frame_id
+        if len(self._batch_t) >= self.cfg.imu_batch or t_ns >= self._due_ns:
+            self.flush_imu()
+
+    def on_imu_raw(self, buf: bytes) -> None:
+        try:
+            t_ns, ax, ay, az, frame = decode_imu(buf)
+        except TrcError as err:
+            self.bad_imu_messages += 1
+            node: Any = self
+            node.get_logger().warning(f'Imu message dropped: {err}', throttle_duration_sec=5.0)
+            return
+        self._add(t_ns, ax, ay, az, frame)
+
+    def flush_imu(self) -> None:
+        if not self._batch_t:
+            return
+        t, a = np.array(self._batch_t, dtype=np.int64), np.array(self._batch_a)
+        self._batch_t, self._batch_a = [], []
+        self.core.note_receipt('imu', self.now_ns(), int(t.size))
+        self.publish(self.core.push_imu(t, a))
+        due = self.core.next_due_ns()
+        self._due_ns = due if due is not None else 0
+
+    def on_odom(self, msg: Odometry) -> None:
+        self.flush_imu()    # keep the order in which the data arrived
+        self.core.note_receipt('odom', self.now_ns())
+        self.publish(self.core.push_odometry(convert.stamp_ns(msg.header.stamp),
+                                             speed_mps=msg.twist.twist.linear.x,
+                                             pose_x_m=msg.pose.pose.position.x))
+
+    def on_prediction(self, msg: SegmentPrediction) -> None:
+        node: Any = self
+        if msg.line and msg.line != self.cfg.line.name:
+            return
+        try:
+            curve = convert.prediction_curve(msg)
+        except TrcError as err:
+            node.get_logger().warning(f'SegmentPrediction for {msg.segment_id!r} rejected: {err}')
+            return
+        source = SOURCE_CODES.get(MSG_SOURCE.get(msg.source, 'simulation'), 3)
+        if not self.store.set_curve(msg.segment_id, curve, source=source,
+                                    version=msg.model_version, extrapolated=msg.extrapolated):
+            node.get_logger().warning(f'SegmentPrediction for unknown segment '
+                                      f'{msg.segment_id!r} of line {self.cfg.line.name!r}')
+
+    # -- outputs ----------------------------------------------------------------------------
+    def publish(self, out: MonitorOutput) -> None:
+        line = self.cfg.line.name
+        for r in out.indices:
+            self.pub_index.publish(convert.index_msg(r, frame_id=self._frame_id, line=line))
+        for s in out.segments:
+            self.pub_segment.publish(convert.segment_msg(s, line=line))
+        for a in out.alerts:
+            self.pub_alert.publish(convert.alert_msg(a, line=line))
+
+    def publish_diagnostics(self) -> None:
+        self.flush_imu()          # a stream that stops leaves no sample waiting in the batch
+        now = self.now_ns()
+        rep = self.core.diagnostics(now, period_s=self.cfg.diagnostics_period_s)
+        rep = replace(rep, values=rep.values + (('bad_imu_messages',
+                                                 str(self.bad_imu_messages)),))
+        self.pub_diag.publish(convert.diagnostics_msg(
+            rep, now_ns=now, name='trc_monitor: comfort_monitor',
+            hardware_id=self._frame_id or 'imu'))
+
+    def shutdown(self) -> None:
+        """Publish what the stream still holds (the last windows and traverse)."""
+        self.flush_imu()
+        self.publish(self.core.finish())
+
