@@ -107,3 +107,28 @@ def test_play_and_record_refuse_bad_paths_with_one_line(tmp_path):
         p = subprocess.run([trc, *args], capture_output=True, text=True, timeout=60)
         assert p.returncode == 2 and p.stderr.startswith('error: ') and match in p.stderr
         assert 'Traceback' not in p.stderr
+
+
+@pytest.mark.parametrize('name', ['isfahan_line1_50kmh', 'tehran_line1_50kmh'])
+def test_shipped_parameter_file_of_a_sample_bag_agrees_with_its_metadata(name, tmp_path,
+                                                                          capsys):
+    """config/comfort_monitor.<line>.yaml (keyed /**, relative topics) says what the bag says."""
+    import shutil
+    from pathlib import Path
+
+    import yaml
+    root = Path(__file__).resolve().parents[1]
+    bag, line = root / 'bags' / name, name.rsplit('_', 1)[0]
+    params = root / 'config' / f'comfort_monitor.{line}.yaml'
+    stripped = tmp_path / 'bag'            # the same messages without the custom metadata
+    shutil.copytree(bag, stripped)
+    meta = stripped / 'metadata.yaml'
+    data = yaml.safe_load(meta.read_text())
+    data['rosbag2_bagfile_information']['custom_data'] = {}
+    meta.write_text(yaml.safe_dump(data))
+    assert main(['replay', str(bag), '--json']) == 0
+    want = json.loads(capsys.readouterr().out)
+    assert main(['replay', str(stripped), '--params', str(params), '--json']) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got['line'] == line and got['imu_topic'] == '/imu/data'
+    assert got['segments'] == want['segments']

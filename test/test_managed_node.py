@@ -116,7 +116,7 @@ def test_output_flows_only_while_active():
         while c.node.count_subscribers('/imu/data') == 0 and time.monotonic() < end:
             time.sleep(0.05)
         time.sleep(0.3)
-        feed.send(4.0)              # windows [0, 2) ... [2, 4) of this run: 3 of them
+        feed.send(4.0)              # 4 s of 2 s windows every 1 s: two or more
         active = settle(c)
         assert active >= 2, active
         good = [m for m in c.index if m.valid_vertical]

@@ -144,8 +144,14 @@ def open_bag(path: str | Path) -> BagInfo:
 
 
 def choose_topic(info: BagInfo, wanted: str | None, msgtype: str, what: str) -> str:
-    """The topic named, checked for its type, or the one topic of ``msgtype``."""
+    """The topic named, checked for its type, or the one topic of ``msgtype``.
+
+    A relative name (``imu/data``, the node's default) is the one a node in the root namespace
+    resolves it to (``/imu/data``): a bag stores absolute names.
+    """
     if wanted:
+        if not wanted.startswith('/'):
+            wanted = '/' + wanted
         t = info.topic(wanted)
         if t is None:
             raise BagError(f'{info.path}: no {what} topic {wanted!r}; the bag has: '

@@ -47,16 +47,32 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--plot', metavar='OUT.png', help='draw W_z along the chainage')
 
 
+#: the keys of a ROS parameter file that apply to the node, in the order ROS applies them
+NODE_KEYS = ('/**', NODE, f'/{NODE}', f'/**/{NODE}')
+
+
 def params_file(path: str) -> dict[str, Any]:
-    """The ``comfort_monitor.ros__parameters`` mapping of a ROS parameter file."""
+    """The ``ros__parameters`` that a ROS parameter file gives ``comfort_monitor``.
+
+    The sections ``/**`` (every node, the shipped files), ``comfort_monitor`` and
+    ``/comfort_monitor`` are merged in that order, as rclcpp/rclpy apply them.
+    """
     data = load_yaml(Path(path))
-    try:
-        values = data[NODE]['ros__parameters']
-        if not isinstance(values, dict):
-            raise TypeError
-    except (KeyError, TypeError) as err:
-        raise InputError(f'--params {path!r}: no {NODE}: ros__parameters: mapping') from err
-    return dict(values)
+    values: dict[str, Any] = {}
+    found = False
+    for key in NODE_KEYS:
+        section = data.get(key) if isinstance(data, dict) else None
+        if section is None:
+            continue
+        params = section.get('ros__parameters') if isinstance(section, dict) else None
+        if not isinstance(params, dict):
+            raise InputError(f'--params {path!r}: {key}: has no ros__parameters: mapping')
+        values.update(params)
+        found = True
+    if not found:
+        raise InputError(f'--params {path!r}: no /**: or {NODE}: section with '
+                         'ros__parameters')
+    return values
 
 
 def run(args: argparse.Namespace) -> int:
