@@ -2,6 +2,8 @@
 
 The replacement for ``ros2 bag play``, which is not on PyPI. Each topic gets a publisher of its
 generated message class; the recorded bytes are published as they are (no deserialization).
+Each publisher offers the QoS the topic was recorded with (``offered_qos_profiles``: a
+latched topic is latched again, a best-effort one best effort; ``bag_qos.py``).
 ``/clock`` (``rosgraph_msgs/Clock``) carries the bag time at ``clock_hz``, so nodes started with
 ``use_sim_time:=true`` follow the recording.
 """
@@ -20,6 +22,7 @@ from rosgraph_msgs.msg import Clock
 from trc_monitor.bags.playback import PlaybackClock
 from trc_monitor.bags.reader import open_bag
 from trc_monitor.errors import BagError
+from trc_monitor.ros.bag_qos import playback_qos
 from trc_monitor.ros.convert import to_time
 
 WAIT_S = 30.0
@@ -39,8 +42,8 @@ def message_class(msgtype: str) -> Any:
 
 class BagPlayer(Node):
     def __init__(self, bag: Path, *, topics: tuple[str, ...], rate: float, loop: bool,
-                 clock_hz: float) -> None:
-        super().__init__('trc_bag_player')
+                 clock_hz: float, **kwargs: Any) -> None:
+        super().__init__('trc_bag_player', **kwargs)
         from rosbags.highlevel import AnyReader, AnyReaderError
         self.bag, self.rate, self.loop, self.clock_hz = bag, rate, loop, clock_hz
         open_bag(bag)            # the same checks and messages as trc replay
@@ -63,7 +66,9 @@ class BagPlayer(Node):
             if cls is None:
                 self.skipped.append(f'{c.topic} ({c.msgtype}: no generated class installed)')
                 continue
-            self.pubs[c.id] = self.create_publisher(cls, c.topic, PLAY_QOS)
+            recorded = getattr(c.ext, 'offered_qos_profiles', None) or []
+            qos = playback_qos(recorded) if recorded else PLAY_QOS
+            self.pubs[c.id] = self.create_publisher(cls, c.topic, qos)
         self.clock_pub = self.create_publisher(Clock, '/clock', 10)
         self.published = 0
 
