@@ -223,3 +223,20 @@ def test_launcher_rejects_an_unknown_node(capsys):
     from trc_monitor.ros.launch import main
     assert main(['no_such_node']) == 2
     assert "unknown node 'no_such_node'" in capsys.readouterr().err
+
+
+def test_docs_give_every_parameter_with_its_bounds():
+    from pathlib import Path
+
+    from trc_monitor.monitor.config import PARAMETERS
+    doc = (Path(__file__).resolve().parents[1] / 'docs' / 'monitor.md').read_text()
+    rows = {ln.split('|')[1].strip().strip('`'): ln for ln in doc.splitlines()
+            if ln.startswith('| `')}
+    for name, spec in PARAMETERS.items():
+        assert name in rows, name
+        row = rows[name]
+        assert ('yes' if spec.dynamic else 'no') in row.split('|')[4], name
+        if spec.choices:
+            assert all(f'`{c}`' in row for c in spec.choices), name
+        elif spec.low is not None and not spec.nan_ok:
+            assert f'| {spec.low:g} to {spec.high:g} |' in row, name
