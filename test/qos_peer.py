@@ -2,6 +2,9 @@
 
     python test/qos_peer.py source N   # latched alert first, then N best-effort Imu messages
     python test/qos_peer.py late       # a late TRANSIENT_LOCAL alert subscriber: prints it
+    python test/qos_peer.py imu reliable|best_effort N   # N Imu messages with that reliability
+
+A publishing mode waits for a line on stdin before publishing, and for another before it exits.
 """
 import sys
 import time
@@ -34,6 +37,22 @@ def source(n):
     return 0
 
 
+def imu(reliability, n):
+    node = rclpy.create_node(f'trc_test_qos_imu_{reliability}')
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy[reliability.upper()])
+    pub = node.create_publisher(Imu, '/imu/data', qos)
+    print('ready', flush=True)
+    sys.stdin.readline()
+    msg = Imu()
+    for i in range(n):
+        msg.header.stamp.nanosec = i
+        pub.publish(msg)
+        time.sleep(0.002)
+    print('imu sent', flush=True)
+    sys.stdin.readline()
+    return 0
+
+
 def late():
     node = rclpy.create_node('trc_test_qos_late')
     got = []
@@ -48,4 +67,8 @@ def late():
 
 if __name__ == '__main__':
     rclpy.init()
-    sys.exit(source(int(sys.argv[2])) if sys.argv[1] == 'source' else late())
+    if sys.argv[1] == 'source':
+        sys.exit(source(int(sys.argv[2])))
+    if sys.argv[1] == 'imu':
+        sys.exit(imu(sys.argv[2], int(sys.argv[3])))
+    sys.exit(late())

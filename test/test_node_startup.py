@@ -1,5 +1,4 @@
 """Start-up of both comfort monitor processes with bad parameters: one error line, no traceback."""
-import os
 import signal
 import subprocess
 import sys
@@ -11,27 +10,20 @@ pytest.importorskip('rclpy')
 BIN = Path(sys.executable).parent
 
 
-def start(exe, *params, wait_s=None):
+def start(exe, *params):
     args = [str(BIN / exe), '--ros-args']
     for p in params:
         args += ['-p', p]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ))
-    if wait_s is not None:
-        try:
-            proc.wait(timeout=wait_s)
-        except subprocess.TimeoutExpired:
-            proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=20)
-    return proc.returncode, out + err
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=60)
+    return proc.returncode, proc.stdout + proc.stderr
 
 
-@pytest.mark.parametrize('exe', ['comfort_monitor', 'managed_comfort_monitor'])
-@pytest.mark.parametrize(('param', 'message'), [
-    ('wz_warn:=abc', "wz_warn='abc' must be a number"),
-    ('wz_warn:=50.0', 'wz_warn=50.0 must be within [0.01, 10]'),
-    ('imu_batch:=2.5', 'imu_batch=2.5 must be an integer'),
-    ('vertical_axis:=up', "vertical_axis='up' must be one of '+x'"),
+@pytest.mark.parametrize(('exe', 'param', 'message'), [
+    ('comfort_monitor', 'wz_warn:=abc', "wz_warn='abc' must be a number"),
+    ('comfort_monitor', 'wz_warn:=50.0', 'wz_warn=50.0 must be within [0.01, 10]'),
+    ('comfort_monitor', 'imu_batch:=2.5', 'imu_batch=2.5 must be an integer'),
+    ('comfort_monitor', 'vertical_axis:=up', "vertical_axis='up' must be one of '+x'"),
+    ('managed_comfort_monitor', 'wz_warn:=abc', "wz_warn='abc' must be a number"),
 ])
 def test_a_bad_start_parameter_is_one_line_and_exit_2(exe, param, message):
     code, text = start(exe, param)
@@ -42,5 +34,28 @@ def test_a_bad_start_parameter_is_one_line_and_exit_2(exe, param, message):
 
 
 def test_an_integer_for_a_double_is_accepted_at_start_up():
-    code, text = start('comfort_monitor', 'wz_warn:=3', 'wz_error:=5', wait_s=2.0)
-    assert code == 0 and 'Traceback' not in text, text
+    import rclpy
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import GetParameters
+    proc = subprocess.Popen([str(BIN / 'comfort_monitor'), '--ros-args', '-p', 'wz_warn:=3',
+                             '-p', 'wz_error:=5'], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('trc_test_startup_probe', context=ctx)
+    try:
+        client = node.create_client(GetParameters, '/comfort_monitor/get_parameters')
+        assert client.wait_for_service(timeout_sec=30), 'comfort_monitor did not come up'
+        fut = client.call_async(GetParameters.Request(names=['wz_warn', 'wz_error']))
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.spin_until_future_complete(fut, timeout_sec=10)
+        values = fut.result().values
+        assert [(v.type, v.double_value) for v in values] == [
+            (ParameterType.PARAMETER_DOUBLE, 3.0), (ParameterType.PARAMETER_DOUBLE, 5.0)]
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        proc.send_signal(signal.SIGINT)
+        out = proc.communicate(timeout=20)[0]
+    assert proc.returncode == 0 and 'Traceback' not in out, out

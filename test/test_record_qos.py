@@ -104,3 +104,41 @@ def test_record_adapts_stores_and_play_offers_the_qos_again(tmp_path, ctx):
         spin.close()
         player.close()
         player.destroy_node()
+
+
+def test_a_later_best_effort_publisher_makes_the_recorder_subscribe_again(tmp_path, ctx):
+    peers = {r: subprocess.Popen([sys.executable, str(PEER), 'imu', r, str(N_IMU)], text=True,
+                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+             for r in ('reliable',)}
+    out = tmp_path / 'rec'
+    try:
+        assert peers['reliable'].stdout.readline().strip() == 'ready'
+        rec = BagRecorder(out, topics=('/imu/data',), context=ctx)
+        spin = Spinner(ctx, rec)
+        try:
+            assert wait_for(lambda: '/imu/data' in rec.qos)
+            assert rec.qos['/imu/data'].reliability == ReliabilityPolicy.RELIABLE
+            peers['best_effort'] = subprocess.Popen(
+                [sys.executable, str(PEER), 'imu', 'best_effort', str(N_IMU)], text=True,
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+            assert peers['best_effort'].stdout.readline().strip() == 'ready'
+            assert wait_for(lambda: rec.qos['/imu/data'].reliability
+                            == ReliabilityPolicy.BEST_EFFORT), rec.qos
+            time.sleep(0.5)                  # let the new subscription match both publishers
+            for p in peers.values():
+                p.stdin.write('go\n')
+                p.stdin.flush()
+                assert p.stdout.readline().strip() == 'imu sent'
+            assert wait_for(lambda: rec.counts['/imu/data'] == 2 * N_IMU, timeout=5), rec.counts
+        finally:
+            spin.close()
+            rec.close()
+            rec.destroy_node()
+    finally:
+        for p in peers.values():
+            p.communicate('done\n', timeout=10)
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    (topic,) = meta['topics_with_message_count']
+    assert topic['message_count'] == 2 * N_IMU
+    assert sorted(q['reliability'] for q in topic['topic_metadata']['offered_qos_profiles']) == [
+        'best_effort', 'reliable']
