@@ -240,3 +240,29 @@ def test_docs_give_every_parameter_with_its_bounds():
             assert all(f'`{c}`' in row for c in spec.choices), name
         elif spec.low is not None and not spec.nan_ok:
             assert f'| {spec.low:g} to {spec.high:g} |' in row, name
+
+
+def test_managed_node_shutdown_from_active_publishes_what_the_stream_held(ros):
+    from rclpy.lifecycle import TransitionCallbackReturn
+
+    from trc_monitor.ros.managed_monitor import ManagedComfortMonitor
+    ok = TransitionCallbackReturn.SUCCESS
+    n = ManagedComfortMonitor(parameter_overrides=[
+        Parameter('line', value='tehran_line1'), Parameter('vehicle', value='tehran_metro'),
+        Parameter('start_chainage_m', value=0.0)])
+    try:
+        assert n.trigger_configure() == ok and n.configured
+        assert n.trigger_activate() == ok and n.active
+        n.pub_index, n.pub_segment = Spy(), Spy()
+        t, acc = imu_samples(6.0)
+        ot, ov, ox = odom_samples(6.0)
+        for k in range(ot.size):
+            n.on_odom(odom_msg(ot[k], ov[k], ox[k]))
+        for i in range(t.size):
+            n.on_imu(imu_msg(t[i], acc[i]))
+        before = len(n.pub_segment.msgs)
+        assert n.trigger_shutdown() == ok
+        assert len(n.pub_segment.msgs) > before             # the open traverse went out
+        assert not n.active and not n.configured
+    finally:
+        n.destroy_node()
