@@ -1,4 +1,9 @@
-"""ament_python packaging of trc_monitor (works with plain pip as well as colcon)."""
+"""Python packaging of trc_monitor: the venv path (``pip install -e .``, tools/bootstrap.sh).
+
+colcon builds the package through CMakeLists.txt (ament_cmake), which installs the same Python
+package and one wrapper per ``console_scripts`` entry below into ``lib/trc_monitor/``: this list
+is the one list of executables (cmake/console_scripts.py reads it).
+"""
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -14,14 +19,15 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
         (f'share/{PACKAGE}/config/studies', sorted(glob('config/studies/*.yaml'))),
+        (f'share/{PACKAGE}/launch', sorted(glob('launch/*.launch.*'))),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'pyyaml', 'rosbags', 'mcap',
-                      'mcap-ros2-support', 'lz4',
+    install_requires=['numpy', 'scipy', 'numba', 'pyyaml', 'rosbags', 'lz4',
                       'backports.zstd; python_version < "3.14"', 'matplotlib',
                       'dask[distributed]', 'pyarrow'],
+    extras_require={'test': ['pytest', 'hypothesis', 'mcap', 'mcap-ros2-support', 'duckdb']},
     zip_safe=True,
     maintainer='trc_monitor maintainers',
-    maintainer_email='maintainers@trc-monitor.invalid',
+    maintainer_email='trc-monitor@users.noreply.github.com',
     description='Train ride comfort on slab track: measurement, prediction and ROS 2 nodes.',
     license='Apache-2.0',
     python_requires='>=3.11',

@@ -5,7 +5,7 @@
   <version>0.1.0</version>
   <description>Messages of trc_monitor: rolling and per-segment train ride comfort, alerts and
     segment predictions.</description>
-  <maintainer email="maintainers@trc-monitor.invalid">trc_monitor maintainers</maintainer>
+  <maintainer email="trc-monitor@users.noreply.github.com">trc_monitor maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>

@@ -44,8 +44,8 @@ def test_package_xml_is_format_3_with_the_runtime_dependencies():
     deps = {e.text for e in root.iter('exec_depend')}
     assert {'rclpy', 'sensor_msgs', 'nav_msgs', 'diagnostic_msgs', 'python3-numpy',
             'python3-scipy'} <= deps
-    assert root.find('export/build_type').text == 'ament_python'
-    assert (ROOT / 'resource' / 'trc_monitor').is_file()
+    assert root.find('export/build_type').text == 'ament_cmake'      # CMakeLists.txt
+    assert (ROOT / 'resource' / 'trc_monitor').is_file()             # the pip install's marker
 
 
 def test_core_imports_without_rclpy():
