@@ -1,17 +1,23 @@
-"""trc_launch: start the monitor (and the other nodes of this package) without ROS launch.
+"""trc_launch: start the nodes of one of this package's launch files without ROS launch.
 
-ROS launch is not on PyPI, so this is the replacement::
+ROS launch is not on PyPI, so this is the replacement; it reads the same XML description that
+``ros2 launch`` runs (``launch/*.launch.xml``, see :mod:`trc_monitor.ros.launch_file`)::
 
-    trc_launch [--params-file F] [--processes] [NODE ...]
+    trc_launch [--launch NAME] [--params-file F] [--processes] [NODE ...]
 
-NODE is one of :data:`NODES` (default: ``comfort_monitor``). In one process (the default) every
-node runs on one EventsExecutor; with ``--processes`` each runs as its own console script,
-child of this one, and a signal to the launcher stops them all. ``--params-file`` goes to every
-node as ``--ros-args --params-file F`` (each node reads its own section).
+``--launch`` names the launch file (default ``comfort_monitor``; ``comfort_monitor_sim`` adds
+``interaction_sim``), found in the checkout's ``launch/`` or an install's
+``share/trc_monitor/launch``. NODE restricts the start to some of its nodes. ``--params-file``
+sets the launch argument ``params_file``. In one process (the default) every node runs on one
+EventsExecutor; with ``--processes`` each runs as its own executable, child of this one, found
+where colcon installs them (``lib/trc_monitor/``) or beside the Python interpreter (a venv), and
+a signal to the launcher stops them all.
 """
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -20,8 +26,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import FrameType
 
-#: node name -> (console script, factory of the node class, imported lazily)
-NODES: dict[str, tuple[str, Callable[[], type]]] = {}
+from trc_monitor.errors import TrcError
+from trc_monitor.ros.launch_file import PACKAGE, LaunchNode, find_launch_file, read_launch_file
 
 
 def _monitor() -> type:
@@ -34,28 +40,57 @@ def _sim() -> type:
     return InteractionSim
 
 
-NODES['comfort_monitor'] = ('comfort_monitor', _monitor)
-NODES['interaction_sim'] = ('interaction_sim', _sim)
+#: executable -> factory of its node class (imported lazily), for the one-process mode
+IN_PROCESS: dict[str, Callable[[], type]] = {'comfort_monitor': _monitor,
+                                             'interaction_sim': _sim}
 
 
 def parse(argv: Sequence[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog='trc_launch', description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('nodes', nargs='*', default=['comfort_monitor'], metavar='NODE',
-                   help='nodes to start: ' + ', '.join(NODES))
-    p.add_argument('--params-file', help='ROS 2 parameter YAML passed to every node')
+    p.add_argument('nodes', nargs='*', metavar='NODE',
+                   help='nodes of the launch file to start (default: all)')
+    p.add_argument('--launch', default='comfort_monitor',
+                   help='launch file: a name in launch/ or a path (default: comfort_monitor)')
+    p.add_argument('--params-file', help='the launch argument params_file')
     p.add_argument('--processes', action='store_true', help='one child process per node')
     return p.parse_args(argv)
 
 
-def _ros_args(params_file: str | None) -> list[str]:
-    return ['--ros-args', '--params-file', params_file] if params_file else []
+def find_executable(name: str) -> Path:
+    """The executable ``name`` of this package: beside the running script, in
+    ``lib/trc_monitor/`` of every prefix (colcon), beside the interpreter (venv), on PATH."""
+    prefixes = [sys.prefix] + [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(
+        os.pathsep) if p]
+    candidates = [Path(sys.argv[0]).resolve().parent / name]
+    candidates += [Path(p) / 'lib' / PACKAGE / name for p in prefixes]
+    candidates.append(Path(sys.executable).parent / name)
+    for c in candidates:
+        if c.is_file() and os.access(c, os.X_OK):
+            return c
+    found = shutil.which(name)
+    if found:
+        return Path(found)
+    raise TrcError(f'executable {name!r} not found in: '
+                   + ', '.join(str(c.parent) for c in candidates) + ' or on PATH')
 
 
-def run_processes(names: list[str], params_file: str | None) -> int:
-    bindir = Path(sys.executable).parent
-    children = [subprocess.Popen([str(bindir / NODES[n][0]), *_ros_args(params_file)])
-                for n in names]
+def _ros_args(node: LaunchNode) -> list[str]:
+    args = ['-r', f'__node:={node.name}']
+    if node.namespace:
+        args += ['-r', f'__ns:={node.namespace}']
+    for f in node.params_files:
+        args += ['--params-file', str(f)]
+    return ['--ros-args', *args]
+
+
+def run_processes(nodes: list[LaunchNode]) -> int:
+    try:
+        commands = [[str(find_executable(n.executable)), *_ros_args(n)] for n in nodes]
+    except TrcError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    children = [subprocess.Popen(c) for c in commands]
 
     def stop(signum: int, frame: FrameType | None) -> None:
         for c in children:
@@ -76,27 +111,32 @@ def run_processes(names: list[str], params_file: str | None) -> int:
     return rc
 
 
-def run_one_process(names: list[str], params_file: str | None) -> int:
+def run_one_process(nodes: list[LaunchNode]) -> int:
+    missing = [n.executable for n in nodes if n.executable not in IN_PROCESS]
+    if missing:
+        print(f'error: {missing[0]!r} cannot run in one process; use --processes',
+              file=sys.stderr)
+        return 2
     import rclpy
 
-    from trc_monitor.errors import TrcError
     from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
 
-    stop = init(['trc_launch', *_ros_args(params_file)])
-    nodes = []
+    stop = init(['trc_launch'])
+    started = []
     try:
         try:
-            nodes = [NODES[n][1]()() for n in names]
+            for n in nodes:
+                started.append(IN_PROCESS[n.executable]()(cli_args=_ros_args(n)))
         except TrcError as err:
             print(f'error: {err}', file=sys.stderr)
             return 2
         executor = make_executor('events')
-        for node in nodes:
+        for node in started:
             executor.add_node(node)
         spin_until_stopped(executor, stop)
         return 0
     finally:
-        for node in nodes:
+        for node in started:
             if rclpy.ok() and hasattr(node, 'shutdown'):
                 node.shutdown()
             node.destroy_node()
@@ -105,13 +145,21 @@ def run_one_process(names: list[str], params_file: str | None) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse(sys.argv[1:] if argv is None else argv)
-    unknown = [n for n in args.nodes if n not in NODES]
-    if unknown:
-        print(f'error: unknown node {unknown[0]!r}; known: {", ".join(NODES)}', file=sys.stderr)
+    overrides = {'params_file': args.params_file} if args.params_file else {}
+    try:
+        nodes = read_launch_file(find_launch_file(args.launch), overrides)
+    except TrcError as err:
+        print(f'error: {err}', file=sys.stderr)
         return 2
+    known = [n.name for n in nodes]
+    unknown = [n for n in args.nodes if n not in known]
+    if unknown:
+        print(f'error: unknown node {unknown[0]!r}; known: {", ".join(known)}', file=sys.stderr)
+        return 2
+    chosen = [n for n in nodes if not args.nodes or n.name in args.nodes]
     if args.processes:
-        return run_processes(args.nodes, args.params_file)
-    return run_one_process(args.nodes, args.params_file)
+        return run_processes(chosen)
+    return run_one_process(chosen)
 
 
 if __name__ == '__main__':  # pragma: no cover
