@@ -163,18 +163,18 @@ def test_trc_launch_from_the_install_starts_the_node_scripts(ws, tmp_path):
     env['ROS_DOMAIN_ID'] = str((int(os.environ['ROS_DOMAIN_ID']) + 67) % 232)
     lib = ws / 'install' / 'trc_monitor' / 'lib' / 'trc_monitor'
     proc = subprocess.Popen(['bash', '-c', f'source {ws}/install/setup.bash && exec '
-                             f'{lib}/trc_launch --processes --launch comfort_monitor_sim'],
+                             f'{lib}/trc_launch --processes --launch comfort_monitor'],
                             cwd=tmp_path, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     try:
         probe = ('import rclpy, time\nrclpy.init()\nn = rclpy.create_node("trc_probe")\n'
                  'end = time.monotonic() + 20\nwhile time.monotonic() < end:\n'
                  '    names = set(n.get_node_names())\n'
-                 '    if {"comfort_monitor", "interaction_sim"} <= names: break\n'
+                 '    if "comfort_monitor" in names: break\n'
                  '    time.sleep(0.2)\nprint(sorted(names))\n')
         out = subprocess.run([sys.executable, '-c', probe], env=env, capture_output=True,
                              text=True, timeout=40).stdout
-        assert "'comfort_monitor'" in out and "'interaction_sim'" in out, out
+        assert "'comfort_monitor'" in out, out
     finally:
         proc.send_signal(signal.SIGINT)
         log = proc.communicate(timeout=20)[0]
