@@ -9,6 +9,7 @@ comfort_monitor started from ``lib/trc_monitor/`` on a bag played into it (equal
 and ``--symlink-install``. Select with ``-m colcon``; about a minute, most of it the interface
 build.
 """
+import importlib.util
 import json
 import os
 import re
@@ -99,11 +100,11 @@ def test_the_install_space_holds_both_packages(ws):
 
 
 def test_every_console_script_is_installed_where_ros2_run_looks(ws):
-    sys.path.insert(0, str(ROOT / 'cmake'))
-    try:
-        from console_scripts import console_scripts
-    finally:
-        sys.path.pop(0)
+    spec = importlib.util.spec_from_file_location('console_scripts',
+                                                  ROOT / 'cmake' / 'console_scripts.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    console_scripts = module.console_scripts
     lib = ws / 'install' / 'trc_monitor' / 'lib' / 'trc_monitor'
     assert sorted(p.name for p in lib.iterdir()) == sorted(console_scripts(ROOT / 'setup.py'))
     out = sourced(ws, f'cd / && {lib}/trc catalog lines')
@@ -188,13 +189,14 @@ def test_trc_launch_from_the_install_starts_the_node_scripts(ws, tmp_path):
 def test_colcon_test_runs_the_fast_subset_with_real_counts(ws):
     run(ws, 'colcon', 'test', timeout=300)
     result = run(ws, 'colcon', 'test-result', '--all')
+    # one JUnit file per pytest run, plus ctest's own Test.xml with one entry per run
     m = re.search(r'Summary: (\d+) tests, (\d+) errors, (\d+) failures, (\d+) skipped', result)
     assert m, result
     collected = subprocess.run([sys.executable, '-m', 'pytest', '--collect-only', '-q',
                                 *[f'test/{t}.py' for t in FAST_TESTS]], cwd=ROOT,
                                capture_output=True, text=True).stdout
     expected = int(re.search(r'(\d+) tests? collected', collected).group(1))
-    assert m.groups() == (str(expected), '0', '0', '0') and expected > 20
+    assert m.groups() == (str(expected + len(FAST_TESTS)), '0', '0', '0') and expected > 20
     xml = {p.stem for p in (ws / 'build' / 'trc_monitor' / 'test_results').rglob('*.xml')}
     assert xml == {f'{t}.xunit' for t in FAST_TESTS}
 

@@ -100,10 +100,13 @@ def test_the_sim_launch_adds_interaction_sim_to_the_monitor():
 
 
 def test_trc_launch_reads_the_same_description(tmp_path):
-    nodes = read_launch_file(find_launch_file('comfort_monitor_sim'))
+    path = find_launch_file('comfort_monitor_sim')      # the checkout's or an install's
+    nodes = read_launch_file(path)
     by_exec = {n.executable: n for n in nodes}
+    share = path.resolve().parent.parent
     assert by_exec['comfort_monitor'].params_files[0].resolve() == (
-        LAUNCH.parent / 'config' / 'comfort_monitor.yaml').resolve()
+        share / 'config' / 'comfort_monitor.yaml').resolve()
+    assert by_exec['comfort_monitor'].params_files[0].is_file()
     assert by_exec['interaction_sim'].params_files == ()
     (other,) = read_launch_file(find_launch_file('comfort_monitor'),
                                 {'params_file': str(tmp_path / 'p.yaml')})
