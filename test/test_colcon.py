@@ -57,9 +57,9 @@ def run(ws, *cmd, timeout=300, env=None):
     return proc.stdout
 
 
-def sourced(ws, command, timeout=60):
+def sourced(ws, command, timeout=60, install='install'):
     """``command`` in bash after ``source install/setup.bash``, as a user's shell runs it."""
-    return run(ws, 'bash', '-c', f'source install/setup.bash && {command}', timeout=timeout)
+    return run(ws, 'bash', '-c', f'source {install}/setup.bash && {command}', timeout=timeout)
 
 
 @pytest.fixture(scope='module')
@@ -202,12 +202,16 @@ def test_colcon_test_runs_the_fast_subset_with_real_counts(ws):
 
 
 def test_symlink_install_links_the_python_package_to_the_sources(ws):
-    run(ws, 'colcon', 'build', '--symlink-install', timeout=600)
-    site = ws / 'install' / 'trc_monitor' / 'lib' / f'python{sys.version_info.major}.' \
+    # a build folder of its own: an existing copy-mode build/ cannot be switched to symlinks
+    # (ament_cmake_python: "failed to create symbolic link ... Is a directory"), as for any
+    # ament_cmake_python package; a user switching modes removes build/ and install/ first
+    run(ws, 'colcon', 'build', '--symlink-install', '--build-base', 'build_sym',
+        '--install-base', 'install_sym', timeout=600)
+    site = ws / 'install_sym' / 'trc_monitor' / 'lib' / f'python{sys.version_info.major}.' \
         f'{sys.version_info.minor}' / 'site-packages'
     init = site / 'trc_monitor' / '__init__.py'
     assert init.is_symlink() or (site / 'trc_monitor').is_symlink()
     assert init.resolve() == (ws / 'src' / 'trc_monitor' / 'trc_monitor' / '__init__.py')
     out = sourced(ws, 'cd / && python3 -c "import trc_monitor_msgs.msg, trc_monitor.cli; '
-                      'print(trc_monitor.cli.__file__)"')
+                      'print(trc_monitor.cli.__file__)"', install='install_sym')
     assert out.strip().startswith(str(site))
