@@ -6,8 +6,8 @@ One throwaway workspace per module: the tracked files (``git ls-files``) are cop
 Then: discovery, the build, the install space used as ``source install/setup.bash`` leaves it,
 comfort_monitor started from ``lib/trc_monitor/`` on a bag played into it (equal to
 ``trc replay``), ``trc_launch --processes`` from the install, ``colcon test`` with its counts,
-and ``--symlink-install``. Select with ``-m colcon``; about a minute, most of it the interface
-build.
+and ``--symlink-install``. Select with ``-m colcon`` (deselect with ``-m 'not colcon'``): two
+workspace builds, each 25–30 s of CPU, most of it the interface build.
 """
 import importlib.util
 import json
