@@ -118,8 +118,8 @@ def test_every_runtime_import_is_declared_once():
 
 
 def test_every_test_import_is_declared():
-    local = {'trc_monitor', 'bag_data', 'reference', 'ros_data', 'ros_feed', 'test_simulation',
-             'conftest'}
+    # the helper modules of test/ (imported by name, pytest puts test/ on the path)
+    local = {'trc_monitor'} | {p.stem for p in (ROOT / 'test').glob('*.py')}
     imports = third_party_imports(ROOT / 'test', local)
     keys = package_keys(ROOT / 'package.xml')
     pips = pip_names(ROOT / 'requirements-ros.txt') | pip_names(
