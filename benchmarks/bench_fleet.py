@@ -20,9 +20,9 @@ from pathlib import Path
 
 from dask.distributed import LocalCluster
 
-from trc_monitor.fleet.pipeline import run_fleet
-from trc_monitor.fleet.report import fleet_report
-from trc_monitor.fleet.synth import FleetSpec, make_fleet
+from trc_monitor.app.fleet.pipeline import run_fleet
+from trc_monitor.app.fleet.report import fleet_report
+from trc_monitor.app.fleet.synth import FleetSpec, make_fleet
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from trc_monitor.bags.reader import open_bag
-from trc_monitor.bags.replay import ReplayResult, replay
-from trc_monitor.bags.writer import Recording, write_recording
+from trc_monitor.app.replay import ReplayResult, replay
 from trc_monitor.monitor.config import build_config, make_store
+from trc_monitor.storage.reader import open_bag
+from trc_monitor.storage.writer import Recording, write_recording
 
 T0 = 1_777_622_400_000_000_000
 G = 9.80665

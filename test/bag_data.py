@@ -6,7 +6,7 @@ the bag tests only need exact round trips and the same numbers on every path.
 """
 import numpy as np
 
-from trc_monitor.bags.writer import Recording
+from trc_monitor.storage.writer import Recording
 
 T0 = 1_777_622_400_000_000_000
 G = 9.80665

@@ -19,8 +19,8 @@ from bag_data import sine_recording
 pytest.importorskip('rclpy')
 pytest.importorskip('trc_monitor_msgs')
 
-from trc_monitor.bags.playback import recording_typestore  # noqa: E402
-from trc_monitor.bags.writer import write_recording  # noqa: E402
+from trc_monitor.storage.playback import recording_typestore  # noqa: E402
+from trc_monitor.storage.writer import write_recording  # noqa: E402
 
 BIN = Path(sys.executable).parent
 PARAMS = """comfort_monitor:

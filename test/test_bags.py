@@ -8,14 +8,14 @@ from bag_data import T0, sine_recording
 from hypothesis import given
 from hypothesis import strategies as st
 
-from trc_monitor.bags.cdr import decode_imu_bulk, decode_odometry_bulk
-from trc_monitor.bags.reader import choose_topic, open_bag, read_streams
-from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE, ReadReport
-from trc_monitor.bags.replay import replay, slices
-from trc_monitor.bags.writer import write_recording
-from trc_monitor.errors import BagError
+from trc_monitor.app.replay import replay, slices
+from trc_monitor.base.errors import BagError
 from trc_monitor.monitor.config import build_config, make_store
 from trc_monitor.monitor.core import MonitorCore
+from trc_monitor.storage.cdr import decode_imu_bulk, decode_odometry_bulk
+from trc_monitor.storage.reader import choose_topic, open_bag, read_streams
+from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE, ReadReport
+from trc_monitor.storage.writer import write_recording
 
 CUSTOM = {'trc_monitor.line': 'tehran_line1', 'trc_monitor.vehicle': 'tehran_metro',
           'trc_monitor.start_chainage_m': '0.0'}
@@ -411,7 +411,7 @@ def test_sqlite_rows_out_of_time_order_are_read_in_time_order(tmp_path):
 
 
 def test_playback_clock_scales_the_recorded_pace():
-    from trc_monitor.bags.playback import PlaybackClock, parse_topics
+    from trc_monitor.storage.playback import PlaybackClock, parse_topics
     c = PlaybackClock(first_log_ns=T0, start_ns=5_000, rate=2.0)
     assert c.due_ns(T0) == 5_000 and c.due_ns(T0 + 10**9) == 5_000 + 5 * 10**8
     assert c.bag_time_ns(5_000 + 5 * 10**8) == T0 + 10**9       # /clock runs at 2x

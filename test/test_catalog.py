@@ -1,11 +1,11 @@
 """The shipped catalogs against the paper's tables, and one clear error per kind of bad file."""
 import pytest
 
+from trc_monitor.base.errors import CatalogError
+from trc_monitor.base.resources import config_path
 from trc_monitor.catalog.lines import load_lines
 from trc_monitor.catalog.tracks import load_tracks
 from trc_monitor.catalog.vehicles import get_vehicle, load_vehicles
-from trc_monitor.errors import CatalogError
-from trc_monitor.resources import config_path
 
 # Paper Table 3 (MN/m) and the Table 4 layout: rows = rail pad, columns = resilient layer.
 PADS = {'soft': 15.0, 'medium': 150.0, 'hard': 500.0}

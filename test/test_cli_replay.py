@@ -6,11 +6,11 @@ import math
 import pytest
 from bag_data import sine_recording
 
-from trc_monitor.bags.writer import write_recording
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.cli import main
 from trc_monitor.prediction.cases import predict_case
+from trc_monitor.storage.writer import write_recording
 
 CUSTOM = {'trc_monitor.line': 'tehran_line1', 'trc_monitor.vehicle': 'tehran_metro',
           'trc_monitor.start_chainage_m': '0.0', 'trc_monitor.lateral_axis': 'none'}

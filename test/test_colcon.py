@@ -23,8 +23,8 @@ from pathlib import Path
 import pytest
 from bag_data import sine_recording
 
-from trc_monitor.bags.playback import recording_typestore
-from trc_monitor.bags.writer import write_recording
+from trc_monitor.storage.playback import recording_typestore
+from trc_monitor.storage.writer import write_recording
 
 pytestmark = pytest.mark.colcon
 ROOT = Path(__file__).resolve().parents[1]

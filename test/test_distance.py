@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.base.interval import Interval
 from trc_monitor.comfort.distance import (
     DistanceComfort,
@@ -9,7 +10,6 @@ from trc_monitor.comfort.distance import (
     segment_comfort,
 )
 from trc_monitor.comfort.sperling import sperling_wz
-from trc_monitor.errors import InputError
 
 FS = 640.0
 PERIOD_NS = 1_562_500

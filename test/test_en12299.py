@@ -5,6 +5,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from test_filters import steady_block_rms
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.comfort.en12299 import (
     En12299Stream,
     comfort_cc,
@@ -16,7 +17,6 @@ from trc_monitor.comfort.iso2631 import evaluate
 from trc_monitor.comfort.record_indices import record_indices
 from trc_monitor.comfort.sperling_time import sperling_wz_time
 from trc_monitor.comfort.weighting import iso_weighting
-from trc_monitor.errors import InputError
 
 
 @pytest.mark.parametrize('direction,curve,f', [('vertical', 'Wb', 0.6), ('vertical', 'Wb', 1.9),

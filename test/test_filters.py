@@ -7,8 +7,8 @@ from reference import analog_tf, b_vertical
 from scipy import signal
 from test_weighting import NOMINAL_HZ, WD_X1000, WK_X1000
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.comfort.filters import CURVES, WeightingFilter, weight, weighting_sos
-from trc_monitor.errors import InputError
 
 
 def digital_magnitude(curve, fs, f):

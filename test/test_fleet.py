@@ -5,12 +5,12 @@ from pathlib import Path
 
 import pytest
 
-from trc_monitor.bags.reader import open_bag
+from trc_monitor.app.fleet.pipeline import run_fleet
+from trc_monitor.app.fleet.sources import expand_inputs, identify, load_mapping
+from trc_monitor.app.fleet.synth import FleetSpec, make_fleet
+from trc_monitor.base.errors import InputError
 from trc_monitor.cli import main
-from trc_monitor.errors import InputError
-from trc_monitor.fleet.pipeline import run_fleet
-from trc_monitor.fleet.sources import expand_inputs, identify, load_mapping
-from trc_monitor.fleet.synth import FleetSpec, make_fleet
+from trc_monitor.storage.reader import open_bag
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / 'bags' / 'isfahan_line1_50kmh'
@@ -122,7 +122,7 @@ def test_identity_rules_sidecar_then_mapping_then_metadata(fleet, tmp_path):
 
 
 def test_the_report_finds_the_injected_degradation_and_the_vehicles(tmp_path):
-    from trc_monitor.fleet.report import fleet_report
+    from trc_monitor.app.fleet.report import fleet_report
     runs = {}
     for name, degrade in (('null', {}), ('worn', {'S07': 0.05})):
         bags = make_fleet(BASE, tmp_path / name, FleetSpec(trains=3, days=5, degrade=degrade,
@@ -175,7 +175,7 @@ def test_a_killed_fleet_process_is_completed_by_a_rerun(tmp_path):
 
 
 def test_bad_dataset_and_unreachable_scheduler_are_one_error_line(tmp_path, capsys):
-    from trc_monitor._dask import connect
+    from trc_monitor.app.cluster import connect
     assert main(['fleet-report', str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith('error: ') and 'no traverses/ folder' in err

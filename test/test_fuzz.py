@@ -31,9 +31,9 @@ import textwrap
 import pytest
 from bag_data import sine_recording
 
-from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE
-from trc_monitor.bags.writer import write_recording
 from trc_monitor.cli import main
+from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE
+from trc_monitor.storage.writer import write_recording
 
 COUNT = int(os.environ.get('TRC_FUZZ_COUNT', '100'))
 SEED = 14

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 from bag_data import sine_recording
 
-from trc_monitor.bags.writer import write_recording
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.resources import YAML_MAX_ALIASES, YAML_MAX_BYTES, load_yaml
 from trc_monitor.cli import main
-from trc_monitor.errors import InputError
-from trc_monitor.resources import YAML_MAX_ALIASES, YAML_MAX_BYTES, load_yaml
+from trc_monitor.storage.writer import write_recording
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / 'bags' / 'isfahan_line1_50kmh'
@@ -105,7 +105,7 @@ def test_alias_count_file_size_and_unsafe_tags(tmp_path):
 
 
 def test_a_huge_prediction_table_is_refused_before_it_is_read(bags, tmp_path, capsys):
-    from trc_monitor.resources import JSON_MAX_BYTES
+    from trc_monitor.base.resources import JSON_MAX_BYTES
     big = tmp_path / 'table.json'
     with big.open('wb') as fh:
         fh.truncate(JSON_MAX_BYTES + 1)
@@ -281,8 +281,8 @@ def _grid(tmp_path, **changes):
 
 
 def test_study_grid_size_and_name_are_checked_before_any_work(tmp_path, capsys):
-    from trc_monitor.limits import STUDY_MAX_CASES
-    from trc_monitor.study.grid import load_grid
+    from trc_monitor.app.study.grid import load_grid
+    from trc_monitor.base.limits import STUDY_MAX_CASES
     one_error(capsys, ['study', str(_grid(tmp_path, seeds=10_000_000))],
               f'limit of {STUDY_MAX_CASES}')
     one_error(capsys, ['study', str(_grid(tmp_path, name='../../evil'))], "'../../evil'",
@@ -320,8 +320,8 @@ def test_outputs_that_cannot_be_written_are_refused_first(tmp_path, capsys):
 
 # -- 7. labels are plain text ----------------------------------------------------------------
 def test_labels_from_data_are_drawn_as_plain_text(tmp_path):
-    from trc_monitor.fleet.report import heatmap, trend_plot, vehicle_plot
-    from trc_monitor.fleet.trends import Traverses, fit_effects, segment_trends
+    from trc_monitor.app.fleet.report import heatmap, trend_plot, vehicle_plot
+    from trc_monitor.app.fleet.trends import Traverses, fit_effects, segment_trends
     rng = np.random.default_rng(0)
     n = 40
     veh = np.array([r'$\foo$', '$x^{$'] * (n // 2))
@@ -352,8 +352,8 @@ def test_fleet_report_on_an_empty_or_damaged_dataset_is_one_error(tmp_path, caps
 
 
 def test_a_second_driver_is_refused_and_a_stale_lock_is_taken(tmp_path):
-    from trc_monitor.fleet.lock import LOCK_NAME, dataset_lock
-    from trc_monitor.fleet.pipeline import run_fleet
+    from trc_monitor.app.fleet.lock import LOCK_NAME, dataset_lock
+    from trc_monitor.app.fleet.pipeline import run_fleet
     ds = tmp_path / 'ds'
     ds.mkdir()
     with dataset_lock(ds):
@@ -373,7 +373,7 @@ def test_a_second_driver_is_refused_and_a_stale_lock_is_taken(tmp_path):
 def test_a_rewritten_bag_replaces_its_earlier_rows(tmp_path):
     import pyarrow.dataset as pds
 
-    from trc_monitor.fleet.pipeline import run_fleet
+    from trc_monitor.app.fleet.pipeline import run_fleet
     src = tmp_path / 'in'
     bag = copy(SAMPLE, src, 'run1')
     ds = tmp_path / 'ds'

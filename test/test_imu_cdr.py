@@ -1,8 +1,8 @@
 """The Imu CDR decoder against rclpy's own serializer, for every frame_id padding case."""
 import pytest
 
-from trc_monitor.bags.cdr import decode_imu
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
+from trc_monitor.storage.cdr import decode_imu
 
 rclpy_ser = pytest.importorskip('rclpy.serialization')
 from sensor_msgs.msg import Imu  # noqa: E402

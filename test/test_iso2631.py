@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from test_weighting import NOMINAL_HZ, WK_X1000
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.comfort.iso2631 import aw_windows, evaluate, running_rms, vdv
-from trc_monitor.errors import InputError
 
 FS = 640.0
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
 from trc_monitor.ros.launch import find_executable, main
 from trc_monitor.ros.launch_file import find_launch_file, read_launch_file
 

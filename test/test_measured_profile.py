@@ -4,9 +4,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
-from trc_monitor.errors import InputError
 from trc_monitor.simulation.irregularity import (
     Profile,
     extend_profile,

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 from ros_data import FS, G, imu_samples, interleave, odom_samples
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.comfort.distance import TraverseSettings, segment_comfort
 from trc_monitor.comfort.rolling import WindowSettings, rolling_comfort
-from trc_monitor.errors import InputError
 from trc_monitor.monitor.alerts import (
     ERROR,
     OK,
@@ -220,6 +220,6 @@ def test_table_overrides_the_paper_model_per_segment(tmp_path):
 def test_bad_prediction_tables(tmp_path, body, match):
     p = tmp_path / 't.json'
     p.write_text(body)
-    from trc_monitor.errors import CatalogError
+    from trc_monitor.base.errors import CatalogError
     with pytest.raises(CatalogError, match=match):
         read_prediction_table(p)

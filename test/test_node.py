@@ -157,7 +157,7 @@ def test_descriptors_carry_the_bounds_of_the_one_table(node):
 
 
 def test_every_bound_is_checked_by_build_config():
-    from trc_monitor.errors import TrcError
+    from trc_monitor.base.errors import TrcError
     from trc_monitor.monitor.config import PARAMETERS
     checked = 0
     for name, spec in PARAMETERS.items():
@@ -186,7 +186,7 @@ def test_every_bound_is_checked_by_build_config():
     ({'imu_topic': ''}, "imu_topic=''"),
 ])
 def test_bad_start_parameters_are_named(values, match):
-    from trc_monitor.errors import TrcError
+    from trc_monitor.base.errors import TrcError
     with pytest.raises(TrcError, match=match):
         build_config(values)
 

@@ -5,11 +5,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.base.severity import severity_from_amplitude, severity_from_class
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.tracks import get_track
 from trc_monitor.catalog.vehicles import get_vehicle
-from trc_monitor.errors import InputError
 from trc_monitor.prediction.cases import predict_case, predict_line
 from trc_monitor.prediction.model import (
     PredictionInputs,

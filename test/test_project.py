@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from trc_monitor.errors import CatalogError
-from trc_monitor.resources import comfort_defaults, config_dirs, config_path
+from trc_monitor.base.errors import CatalogError
+from trc_monitor.base.resources import comfort_defaults, config_dirs, config_path
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent

@@ -6,8 +6,8 @@ import pytest
 from scipy.sparse.linalg import spsolve
 from test_simulation import VEHICLE, isfahan_track
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.comfort.sperling import sperling_wz
-from trc_monitor.errors import InputError
 from trc_monitor.simulation.irregularity import Profile, random_profile
 from trc_monitor.simulation.ring import ring_matrices, simulate_ring
 from trc_monitor.simulation.solver import SimSettings, simulate

@@ -5,9 +5,9 @@ from pathlib import Path
 
 import pytest
 
-from trc_monitor.bags.reader import bag_values, open_bag
-from trc_monitor.bags.replay import replay
+from trc_monitor.app.replay import replay
 from trc_monitor.monitor.config import build_config, make_store
+from trc_monitor.storage.reader import bag_values, open_bag
 
 BAGS = Path(__file__).resolve().parents[1] / 'bags'
 ROW = re.compile(r'^\| (S\d+) \| ([\d.]+)–([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([+-][\d.]+) \| '

@@ -5,11 +5,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 from reference import b_vertical, weighted_rms_full_fft, wz_reference
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.comfort.spectral import Weighting, weighted_rms
 from trc_monitor.comfort.sperling import sperling_wz
 from trc_monitor.comfort.standards import iso2631_aw
 from trc_monitor.comfort.weighting import iso_weighting
-from trc_monitor.errors import InputError
 
 FS = 640.0
 

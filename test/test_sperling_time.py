@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 from reference import b_vertical
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.comfort.sperling import sperling_wz
 from trc_monitor.comfort.sperling_time import sperling_wz_time, wz_components, wz_interval_total
-from trc_monitor.errors import InputError
 
 
 def eq7_sine(amp, f, scale=1.0):

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.comfort.standards import mean_comfort_nmv, nmv_class
-from trc_monitor.errors import InputError
 
 
 def test_nmv_of_constant_terms():

@@ -5,9 +5,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from reference import windows_reference
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.comfort.resample import GridSettings, UniformResampler, resample_uniform
 from trc_monitor.comfort.rolling import RollingComfort, WindowSettings, rolling_comfort
-from trc_monitor.errors import InputError
 
 FS = 640.0
 PERIOD_NS = 1_562_500

@@ -6,18 +6,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from trc_monitor.app.study.fit import fit_vehicle_polynomial, published_paper_params, refit_track
+from trc_monitor.app.study.grid import load_grid
+from trc_monitor.app.study.run import ResultStore, run_study
+from trc_monitor.app.study.table import Cell, cells
 from trc_monitor.base.enums import PredictionSource
+from trc_monitor.base.errors import CatalogError
 from trc_monitor.cli import main
-from trc_monitor.errors import CatalogError
 from trc_monitor.prediction.refit import LOGLIN_NAMES, PAPER_NAMES, Data, paper_form
 from trc_monitor.simulation.model import MODEL_VERSION, load_sim_config
-from trc_monitor.study.fit import fit_vehicle_polynomial, published_paper_params, refit_track
-from trc_monitor.study.grid import load_grid
-from trc_monitor.study.run import ResultStore, run_study
-from trc_monitor.study.table import Cell, cells
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = """schema: trc_monitor/study/1
+TINY = """schema: trc_monitor/app/study/1
 name: tiny
 description: a tiny grid
 sources: [test]
@@ -170,7 +170,7 @@ def cells_41(sub_effect=0.005, flex=0.5, sev_step=0.8):
 
 
 def test_findings_flag_an_injected_disagreement():
-    from trc_monitor.study.findings import check_findings
+    from trc_monitor.app.study.findings import check_findings
     ok = {f.name: f for f in check_findings(cells_41())}
     assert ok['subgrade stiffness changes TRC by < 2 %'].agree is True
     assert ok['track flexibility changes TRC by up to 70 %'].agree is True
@@ -184,8 +184,8 @@ def test_findings_flag_an_injected_disagreement():
 
 
 def test_analysis_writes_every_figure_the_refit_and_the_report(tmp_path):
+    from trc_monitor.app.study.analyse import analyse
     from trc_monitor.prediction.refit import load_refit
-    from trc_monitor.study.analyse import analyse
     grid_file = tmp_path / 'g.yaml'
     grid_file.write_text(TINY)
     grid = load_grid(grid_file)
@@ -217,9 +217,9 @@ def test_analysis_writes_every_figure_the_refit_and_the_report(tmp_path):
 
 def test_published_normalisation_is_the_paper_model_and_a_refit_predicts_like_it(
         tmp_path, capsys):
+    from trc_monitor.app.study.analyse import analyse
     from trc_monitor.prediction.model import track_coefficient
     from trc_monitor.prediction.severity import ALPHA
-    from trc_monitor.study.analyse import analyse
     pub = published_paper_params()
     p = np.array([pub[k] for k in PAPER_NAMES])
     for v, pad, lay, sev in [(30, 15.6, 14.5, 'low'), (100, 500, 5000, 'high'),

@@ -5,16 +5,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from trc_monitor.bags.reader import open_bag
-from trc_monitor.bags.replay import replay
-from trc_monitor.bags.synthetic import SensorModel, recording_from_run
-from trc_monitor.bags.writer import write_recording
+from trc_monitor.app.replay import replay
+from trc_monitor.app.synthetic import SensorModel, recording_from_run
+from trc_monitor.base.errors import InputError
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.cli import main
-from trc_monitor.errors import InputError
 from trc_monitor.monitor.config import build_config, make_store
 from trc_monitor.simulation.model import load_sim_config, simulate_run, simulate_segment
+from trc_monitor.storage.reader import open_bag
+from trc_monitor.storage.writer import write_recording
 
 
 @pytest.fixture(scope='module')

@@ -4,9 +4,9 @@ import pytest
 from reference import b_vertical
 from scipy import signal
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.comfort.sperling import classical_wz_sine, wz_from_rms
 from trc_monitor.comfort.weighting import iso_weighting, sperling_b
-from trc_monitor.errors import InputError
 
 # ISO 2631-1:1997 Table 3, weighting factors x 1000 at the nominal one-third-octave frequencies.
 # (Wd at 10 Hz is 202; a public transcription that reads 212 breaks the 1/f slope of the row.)

@@ -1,6 +1,6 @@
 # The paper's first parametric study (§4.1): track stiffness, severity and speed.
 # trc study config/studies/sec41_track.yaml --out study_sec41 [--seeds 1]
-schema: trc_monitor/study/1
+schema: trc_monitor/app/study/1
 name: sec41_track
 description: >-
   Sadeghi et al. §4.1: 3 rail pads x 4 resilient layers x 3 subgrades (Table 3, the Table 4

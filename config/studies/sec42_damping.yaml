@@ -1,6 +1,6 @@
 # The paper's second parametric study (§4.2): suspension damping on the Table 5 tracks.
 # trc study config/studies/sec42_damping.yaml --out study_sec42
-schema: trc_monitor/study/1
+schema: trc_monitor/app/study/1
 name: sec42_damping
 description: >-
   Sadeghi et al. §4.2: primary and secondary damping ratios of CHR3 each from 0 to twice the

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import math
 
-from trc_monitor._validate import positive
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import positive
 
 #: The CHR3 reference damping ratios of eq. 19-20 (paper §4.2, after Lei and Wang 2014).
 DR_PRIMARY_REF = 1.23

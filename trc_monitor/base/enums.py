@@ -79,7 +79,7 @@ class DiagnosticLevel(_Labelled):
 
 
 class DecodeStatus(_Labelled):
-    """Outcome of decoding one CDR message (:mod:`trc_monitor.bags.cdr`)."""
+    """Outcome of decoding one CDR message (:mod:`trc_monitor.storage.cdr`)."""
 
     OK = 0
     SHORT = 1               # shorter than its fixed layout

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from trc_monitor._validate import finite_array
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import finite_array
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -15,8 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from trc_monitor._validate import choice
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import choice
 
 #: The name of a severity class.
 SeverityName = Literal['low', 'medium', 'high']
@@ -55,7 +55,7 @@ def severity_from_class(name: str) -> Severity:
     Parameters
     ----------
     name : str
-        The class name; anything else raises :class:`~trc_monitor.errors.InputError`.
+        The class name; anything else raises :class:`~trc_monitor.base.errors.InputError`.
 
     Returns
     -------

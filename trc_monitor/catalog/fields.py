@@ -6,8 +6,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.errors import CatalogError
-from trc_monitor.resources import load_yaml
+from trc_monitor.base.errors import CatalogError
+from trc_monitor.base.resources import load_yaml
 
 
 class Fields:

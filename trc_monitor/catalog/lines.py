@@ -15,7 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from trc_monitor.base.errors import CatalogError
 from trc_monitor.base.interval import Interval
+from trc_monitor.base.resources import config_path
 from trc_monitor.base.severity import (
     SEVERITIES,
     Severity,
@@ -24,8 +26,6 @@ from trc_monitor.base.severity import (
 )
 from trc_monitor.catalog.fields import Fields, catalog_root
 from trc_monitor.catalog.tracks import TrackSystem, load_tracks
-from trc_monitor.errors import CatalogError
-from trc_monitor.resources import config_path
 
 TOL_M = 1e-6
 

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from trc_monitor.base.errors import CatalogError
+from trc_monitor.base.resources import config_path
 from trc_monitor.catalog.fields import Fields, catalog_root
-from trc_monitor.errors import CatalogError
-from trc_monitor.resources import config_path
 
 LEVEL_KINDS = ('rail_pad_n_per_m', 'resilient_layer_n_per_m2', 'subgrade_n_per_m2')
 

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from trc_monitor.base.damping import damping_ratio
+from trc_monitor.base.errors import CatalogError
+from trc_monitor.base.resources import config_path
 from trc_monitor.catalog.fields import Fields, catalog_root
-from trc_monitor.errors import CatalogError
-from trc_monitor.resources import config_path
 
 
 @dataclass(frozen=True, kw_only=True)

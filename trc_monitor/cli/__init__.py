@@ -6,8 +6,8 @@ import sys
 from collections.abc import Sequence
 
 from trc_monitor import __version__
+from trc_monitor.base.errors import TrcError
 from trc_monitor.cli import bagtools, catalog, fleet, predict, replay, simulate, study, wz
-from trc_monitor.errors import TrcError
 
 COMMANDS = {'wz': wz, 'catalog': catalog, 'predict': predict, 'simulate': simulate,
             'replay': replay, 'play': bagtools, 'record': bagtools,

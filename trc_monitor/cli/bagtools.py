@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import argparse
 
-from trc_monitor._validate import positive
-from trc_monitor.bags.playback import parse_topics
-from trc_monitor.errors import InputError
-from trc_monitor.io.outputs import writable_dir
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.outputs import writable_dir
+from trc_monitor.base.validate import positive
+from trc_monitor.storage.playback import parse_topics
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

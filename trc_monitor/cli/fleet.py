@@ -4,7 +4,7 @@
 hash and pipeline version) on Dask and writes per-window and per-traverse tables, partitioned
 by line and date. ``trc fleet-synth OUT --trains N --days M`` makes a synthetic fleet from a
 sample bag, optionally with degrading segments. The rules for a bag's vehicle, run and line
-are in :mod:`trc_monitor.fleet.sources`; the dataset's layout and schema in docs/fleet.md.
+are in :mod:`trc_monitor.app.fleet.sources`; the dataset's layout and schema in docs/fleet.md.
 """
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import argparse
 import json
 from pathlib import Path
 
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.outputs import writable_dir, writable_file
 from trc_monitor.cli.progress import Progress
-from trc_monitor.errors import InputError
-from trc_monitor.io.outputs import writable_dir, writable_file
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -71,7 +71,7 @@ def _degrade(text: str) -> dict[str, float]:
 
 def run(args: argparse.Namespace) -> int:
     if args.command == 'fleet-report':
-        from trc_monitor.fleet.report import fleet_report
+        from trc_monitor.app.fleet.report import fleet_report
         if not 0 < args.alpha < 1 or args.min_rise < 0:
             raise InputError(f'--alpha {args.alpha!r} must be in (0, 1) and --min-rise '
                              f'{args.min_rise!r} >= 0')
@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
             print(f'report: {args.out}')
         return 0
     if args.command == 'fleet-synth':
-        from trc_monitor.fleet.synth import FleetSpec, make_fleet
+        from trc_monitor.app.fleet.synth import FleetSpec, make_fleet
         writable_dir('out', args.out)
         spec = FleetSpec(trains=args.trains, days=args.days, vehicle_spread=args.vehicle_spread,
                          degrade=_degrade(args.degrade), seed=args.seed)
@@ -100,8 +100,8 @@ def run(args: argparse.Namespace) -> int:
         paths = make_fleet(base, args.out, spec)
         print(f'wrote {len(paths)} bags into {args.out}')
         return 0
-    from trc_monitor.fleet.pipeline import run_fleet
-    from trc_monitor.fleet.sources import expand_inputs, load_mapping
+    from trc_monitor.app.fleet.pipeline import run_fleet
+    from trc_monitor.app.fleet.sources import expand_inputs, load_mapping
     for name in ('workers', 'max_bags'):
         v = getattr(args, name)
         if v is not None and v < 1:

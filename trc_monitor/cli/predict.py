@@ -12,6 +12,7 @@ import json
 import math
 from typing import Any
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.base.severity import (
     SEVERITIES,
     severity_from_amplitude,
@@ -20,7 +21,6 @@ from trc_monitor.base.severity import (
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.tracks import get_track
 from trc_monitor.catalog.vehicles import get_vehicle
-from trc_monitor.errors import InputError
 from trc_monitor.prediction.cases import Model, predict_case, predict_line
 from trc_monitor.prediction.model import MODEL_VERSION, predict
 from trc_monitor.prediction.report import prediction_record, segment_record

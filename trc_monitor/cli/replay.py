@@ -13,14 +13,14 @@ import json
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.bags.reader import DECODERS, bag_values, choose_topic, open_bag
-from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE
-from trc_monitor.bags.replay import replay
-from trc_monitor.bags.report import replay_json, segments_csv, text_report
-from trc_monitor.errors import InputError
-from trc_monitor.io.outputs import writable_file
+from trc_monitor.app.replay import replay
+from trc_monitor.app.report import replay_json, segments_csv, text_report
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.outputs import writable_file
+from trc_monitor.base.resources import load_yaml
 from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
-from trc_monitor.resources import load_yaml
+from trc_monitor.storage.reader import DECODERS, bag_values, choose_topic, open_bag
+from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE
 
 NODE = 'comfort_monitor'
 #: parameters every ROS 2 node takes, accepted in --params and not used by a replay
@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     res = replay(info, cfg, make_store(cfg), imu_topic=imu, odom_topic=odom,
                  decoder=args.decoder)
     if args.plot:
-        from trc_monitor.bags.plot import plot_replay
+        from trc_monitor.app.plot import plot_replay
         alerts = cfg.settings.alerts
         plot_replay(res, args.plot, deviation_warn=alerts.deviation_warn, wz_warn=alerts.wz_warn)
     if args.csv:

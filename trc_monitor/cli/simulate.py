@@ -16,14 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from trc_monitor.bags.synthetic import recording_from_run
-from trc_monitor.bags.writer import STORAGES, write_recording
+from trc_monitor.app.synthetic import recording_from_run
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.limits import SIM_MAX_RUN_S, SIM_MAX_SEEDS
+from trc_monitor.base.outputs import writable_dir, writable_file
 from trc_monitor.catalog.lines import Line, get_line
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.cli.progress import Progress
-from trc_monitor.errors import InputError
-from trc_monitor.io.outputs import writable_dir, writable_file
-from trc_monitor.limits import SIM_MAX_RUN_S, SIM_MAX_SEEDS
 from trc_monitor.prediction.table import FORMAT
 from trc_monitor.simulation.model import (
     MODEL_VERSION,
@@ -33,6 +32,7 @@ from trc_monitor.simulation.model import (
     simulate_line,
     simulate_run,
 )
+from trc_monitor.storage.writer import STORAGES, write_recording
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -14,13 +14,13 @@ import time
 from dataclasses import replace
 from typing import Any
 
+from trc_monitor.app.study.analyse import analyse
+from trc_monitor.app.study.grid import load_grid
+from trc_monitor.app.study.run import run_study
+from trc_monitor.app.study.table import cells, cells_csv
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.outputs import writable_dir
 from trc_monitor.cli.progress import Progress
-from trc_monitor.errors import InputError
-from trc_monitor.io.outputs import writable_dir
-from trc_monitor.study.analyse import analyse
-from trc_monitor.study.grid import load_grid
-from trc_monitor.study.run import run_study
-from trc_monitor.study.table import cells, cells_csv
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

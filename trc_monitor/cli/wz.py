@@ -8,14 +8,14 @@ import sys
 
 import numpy as np
 
-from trc_monitor._validate import within
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.limits import WZ_FS_HZ, WZ_MAX_GRID_SAMPLES, WZ_WINDOW_S
+from trc_monitor.base.resources import comfort_defaults
+from trc_monitor.base.validate import within
 from trc_monitor.comfort.resample import resample_uniform
 from trc_monitor.comfort.rolling import WindowSettings, rolling_comfort_grid
 from trc_monitor.comfort.sperling import MIN_FS_HZ, check_rate_and_length, sperling_wz
-from trc_monitor.errors import InputError
-from trc_monitor.io.csv_accel import read_accel_csv
-from trc_monitor.limits import WZ_FS_HZ, WZ_MAX_GRID_SAMPLES, WZ_WINDOW_S
-from trc_monitor.resources import comfort_defaults
+from trc_monitor.storage.csv_accel import read_accel_csv
 
 NS = 1e9
 

@@ -19,8 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import choice, finite_array, positive
+from trc_monitor.base.errors import InputError
 from trc_monitor.base.interval import Interval
+from trc_monitor.base.validate import choice, finite_array, positive
 from trc_monitor.comfort.resample import (
     GridChunk,
     GridSettings,
@@ -31,7 +32,6 @@ from trc_monitor.comfort.resample import (
 from trc_monitor.comfort.spectral import DETRENDS, sperling_weighting, weighted_mean_squares
 from trc_monitor.comfort.sperling import MIN_WINDOW_S, wz_from_rms
 from trc_monitor.comfort.weighting import DIRECTIONS
-from trc_monitor.errors import InputError
 
 UNKNOWN = -2   # no position for this sample
 OUTSIDE = -1   # a known position outside every interval

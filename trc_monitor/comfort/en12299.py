@@ -22,10 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import choice, finite_array, positive
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import choice, finite_array, positive
 from trc_monitor.comfort.filters import WeightingFilter, weight
 from trc_monitor.comfort.standards import mean_comfort_nmv, nmv_class
-from trc_monitor.errors import InputError
 
 BLOCK_S = 5.0
 """The EN 12299 averaging block for C_c and for the 5 s values of N_MV."""

@@ -28,9 +28,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
-from trc_monitor._validate import at_least, choice, finite_array
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import at_least, choice, finite_array
 from trc_monitor.comfort.weighting import ISO_CURVES, IsoCurve
-from trc_monitor.errors import InputError
 
 MIN_FS_HZ = 60.0
 """The lowest rate accepted (the Sperling band reaches 30 Hz; the same bound as the FFT W_z)."""

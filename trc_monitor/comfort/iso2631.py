@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import at_least, choice, finite_array, positive
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import at_least, choice, finite_array, positive
 from trc_monitor.comfort.filters import MIN_FS_HZ, weight, weight_checked
-from trc_monitor.errors import InputError
 
 RUNNING = ('linear', 'exponential')
 CREST_LIMIT = 9.0

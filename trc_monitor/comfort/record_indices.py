@@ -14,12 +14,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
-from trc_monitor._validate import choice, finite_array, positive
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import choice, finite_array, positive
 from trc_monitor.comfort.en12299 import BLOCK_S, block_samples
 from trc_monitor.comfort.filters import initial_state, weighting_sos
 from trc_monitor.comfort.iso2631 import RUNNING, Iso2631Result, result_from
 from trc_monitor.comfort.sperling import check_rate_and_length, wz_from_rms
-from trc_monitor.errors import InputError
 
 _CHUNK_SAMPLES = 1 << 18
 """Samples per pass: the filters and sums run on pieces of this size, state carried over."""

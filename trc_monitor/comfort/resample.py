@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import finite_array, non_negative, positive
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import finite_array, non_negative, positive
 
 NS_PER_S = 1_000_000_000
 _BLOCK = 1 << 14

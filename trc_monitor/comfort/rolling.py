@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import choice, positive
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import choice, positive
 from trc_monitor.comfort.resample import (
     GridChunk,
     GridSettings,
@@ -38,7 +39,6 @@ from trc_monitor.comfort.sperling import (
     wz_from_rms,
 )
 from trc_monitor.comfort.weighting import DIRECTIONS
-from trc_monitor.errors import InputError
 
 _BLOCK = 256  # windows per FFT call in batch: bounds the memory of one call
 

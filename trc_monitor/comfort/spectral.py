@@ -18,10 +18,10 @@ import numpy as np
 import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import band as check_band
-from trc_monitor._validate import choice, finite_array, positive
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import band as check_band
+from trc_monitor.base.validate import choice, finite_array, positive
 from trc_monitor.comfort.weighting import iso_weighting, sperling_b
-from trc_monitor.errors import InputError
 
 DETRENDS = ('linear', 'constant')
 SPERLING_BAND_HZ = (0.5, 30.0)

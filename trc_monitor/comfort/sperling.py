@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import at_least, choice, finite_array, positive
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import at_least, choice, finite_array, positive
 from trc_monitor.comfort.spectral import (
     DETRENDS,
     SPERLING_BAND_HZ,
@@ -17,7 +18,6 @@ from trc_monitor.comfort.spectral import (
     weighted_mean_squares,
 )
 from trc_monitor.comfort.weighting import DIRECTIONS
-from trc_monitor.errors import InputError
 
 WZ_COEFFICIENT = 4.42
 WZ_EXPONENT = 0.3

@@ -18,7 +18,8 @@ import numpy as np
 import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import choice, finite_array
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import choice, finite_array
 from trc_monitor.comfort.filters import weight
 from trc_monitor.comfort.spectral import DETRENDS, sperling_weighting
 from trc_monitor.comfort.sperling import (
@@ -29,7 +30,6 @@ from trc_monitor.comfort.sperling import (
     wz_from_rms,
 )
 from trc_monitor.comfort.weighting import DIRECTIONS
-from trc_monitor.errors import InputError
 
 COMBINATION_EXPONENT = 10.0
 

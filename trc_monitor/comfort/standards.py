@@ -18,9 +18,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import choice, finite_array
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import choice, finite_array
 from trc_monitor.comfort.spectral import Weighting, weighted_rms
-from trc_monitor.errors import InputError
 
 NMV_SCALE = ((1.0, 'very comfortable'), (2.0, 'comfortable'), (4.0, 'medium'),
              (5.0, 'uncomfortable'), (float('inf'), 'very uncomfortable'))

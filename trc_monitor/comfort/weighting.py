@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import choice
+from trc_monitor.base.validate import choice
 
 DIRECTIONS = ('vertical', 'lateral')
 

@@ -22,8 +22,8 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
-from trc_monitor._validate import at_least, positive
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import at_least, positive
 
 OK, WARN, ERROR = 0, 1, 2
 REASON_ABSOLUTE_LIMIT, REASON_ABOVE_PREDICTION, REASON_SENSOR_FAULT, REASON_DATA_LOSS = 1, 2, 3, 4

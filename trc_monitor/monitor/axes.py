@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from trc_monitor._validate import non_negative
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import non_negative
 
 AXES = ('x', 'y', 'z')
 STANDARD_GRAVITY_MPS2 = 9.80665   # CGPM 1901

@@ -13,19 +13,19 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from trc_monitor._validate import choice, positive
 from trc_monitor.base.enums import PredictionSource as S
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.resources import comfort_defaults
+from trc_monitor.base.validate import choice, positive
 from trc_monitor.catalog.lines import Line, get_line
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.comfort.rolling import WindowSettings
-from trc_monitor.errors import InputError
 from trc_monitor.monitor.alerts import AlertSettings
 from trc_monitor.monitor.axes import AxisMap
 from trc_monitor.monitor.core import MonitorSettings
 from trc_monitor.monitor.position import PositionSettings
 from trc_monitor.monitor.predictions import PredictionStore
 from trc_monitor.prediction.table import read_prediction_table
-from trc_monitor.resources import comfort_defaults
 
 PREDICTION_SOURCES = tuple(s.label for s in (S.PAPER_MODEL, S.REFIT, S.TABLE, S.NONE))
 AXIS_CHOICES = ('+x', '-x', '+y', '-y', '+z', '-z')

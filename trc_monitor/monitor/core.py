@@ -13,12 +13,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from trc_monitor._validate import positive
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import positive
 from trc_monitor.catalog.lines import Line
 from trc_monitor.comfort.distance import SegmentAccumulator, TraverseResult, TraverseSettings
 from trc_monitor.comfort.resample import UniformResampler, as_stamps
 from trc_monitor.comfort.rolling import RollingComfort, WindowResult, WindowSettings
-from trc_monitor.errors import InputError
 from trc_monitor.monitor.alerts import OK, Alert, AlertEngine, AlertSettings
 from trc_monitor.monitor.axes import AxisMap
 from trc_monitor.monitor.position import PositionSettings, PositionTracker

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from trc_monitor._validate import choice
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import choice
 
 CHAINAGE_SOURCES = ('pose_x', 'speed')
 

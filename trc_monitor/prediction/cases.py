@@ -4,8 +4,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from trc_monitor._validate import positive
 from trc_monitor.base.severity import Severity
+from trc_monitor.base.validate import positive
 from trc_monitor.catalog.lines import Line, Segment
 from trc_monitor.catalog.tracks import TrackSystem
 from trc_monitor.catalog.vehicles import Vehicle

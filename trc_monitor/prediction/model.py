@@ -21,10 +21,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from trc_monitor._validate import positive
 from trc_monitor.base.damping import DR_PRIMARY_REF, DR_SECONDARY_REF, phi_pct
+from trc_monitor.base.errors import InputError
 from trc_monitor.base.severity import Severity
-from trc_monitor.errors import InputError
+from trc_monitor.base.validate import positive
 from trc_monitor.prediction.severity import severity_alpha
 
 MODEL_VERSION = 'sadeghi-tc-vc/1 (eq. 16 x exp(-1); phi per Figure 18 axes)'

@@ -7,7 +7,7 @@ as extrapolation flags. The version string names the study and the form, so a pr
 never mistaken for the paper's own; the monitor publishes it with the source code
 :attr:`~trc_monitor.base.enums.PredictionSource.REFIT`.
 
-The two forms (fitted in :mod:`trc_monitor.study.fit`), with V in km/h and K in MN/m:
+The two forms (fitted in :mod:`trc_monitor.app.study.fit`), with V in km/h and K in MN/m:
 
 * ``'paper'``, eq. 16 with free coefficients: ``W = s_sev [exp(b0 + b1 ln V) + (b2 + b3
   sqrt K_RP)^2 + sqrt(b4 + b5 sqrt K_RL)]``, ``s_high = 1``;
@@ -26,15 +26,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from trc_monitor.base.errors import CatalogError
+from trc_monitor.base.resources import JSON_MAX_BYTES, read_bounded_text
 from trc_monitor.base.severity import SEVERITIES
-from trc_monitor.errors import CatalogError
 from trc_monitor.prediction.model import (
     Prediction,
     PredictionInputs,
     extrapolation_reasons,
     vehicle_coefficient,
 )
-from trc_monitor.resources import JSON_MAX_BYTES, read_bounded_text
 
 REFIT_FORMAT = 'trc_monitor/refit-model/1'
 FORMS = ('paper', 'loglinear')

@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 
 from trc_monitor.base.enums import PredictionSource
+from trc_monitor.base.errors import CatalogError
+from trc_monitor.base.resources import JSON_MAX_BYTES, read_bounded_text
 from trc_monitor.base.units import kmh_to_mps
-from trc_monitor.errors import CatalogError
-from trc_monitor.resources import JSON_MAX_BYTES, read_bounded_text
 
 FORMAT = 'trc_monitor/prediction-table/1'
 #: What a table may name as its source: the labels of PAPER_MODEL, TABLE and SIMULATION.

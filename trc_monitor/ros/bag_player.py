@@ -19,11 +19,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from trc_monitor.bags.playback import PlaybackClock
-from trc_monitor.bags.reader import open_bag
-from trc_monitor.errors import BagError
+from trc_monitor.base.errors import BagError
 from trc_monitor.ros.bag_qos import playback_qos
 from trc_monitor.ros.convert import to_time
+from trc_monitor.storage.playback import PlaybackClock
+from trc_monitor.storage.reader import open_bag
 
 WAIT_S = 30.0
 PLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,

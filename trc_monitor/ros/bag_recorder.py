@@ -18,10 +18,10 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from trc_monitor.bags.playback import recording_typestore
-from trc_monitor.errors import BagError
+from trc_monitor.base.errors import BagError
 from trc_monitor.ros.bag_player import message_class
 from trc_monitor.ros.bag_qos import request_for, to_bag_qos
+from trc_monitor.storage.playback import recording_typestore
 
 
 class BagRecorder(Node):

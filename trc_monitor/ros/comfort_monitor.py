@@ -12,7 +12,7 @@ from typing import Any
 import rclpy
 from rclpy.node import Node
 
-from trc_monitor.errors import TrcError
+from trc_monitor.base.errors import TrcError
 from trc_monitor.ros.monitor_io import (  # noqa: F401  (re-exported QoS profiles)
     LATCHED_QOS,
     RELIABLE_QOS,

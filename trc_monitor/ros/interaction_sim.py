@@ -15,9 +15,9 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from trc_monitor_msgs.msg import SegmentPrediction
 
+from trc_monitor.base.errors import InputError, TrcError
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
-from trc_monitor.errors import InputError, TrcError
 from trc_monitor.monitor.predictions import SOURCE_CODES, SOURCE_TABLE
 from trc_monitor.prediction.table import (
     FORMAT,

@@ -26,7 +26,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import FrameType
 
-from trc_monitor.errors import TrcError
+from trc_monitor.base.errors import TrcError
 from trc_monitor.ros.launch_file import PACKAGE, LaunchNode, find_launch_file, read_launch_file
 
 

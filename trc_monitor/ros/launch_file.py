@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
 
 PACKAGE = 'trc_monitor'
 _SUBST = re.compile(r'\$\(([a-z-]+)\s+([^)\s]+)\)')

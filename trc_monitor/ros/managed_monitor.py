@@ -23,7 +23,7 @@ from typing import Any
 import rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from trc_monitor.errors import TrcError
+from trc_monitor.base.errors import TrcError
 from trc_monitor.ros.monitor_io import MonitorIO
 from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
 

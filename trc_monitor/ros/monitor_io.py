@@ -29,9 +29,9 @@ from rclpy.qos import (
 from sensor_msgs.msg import Imu
 from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort, SegmentPrediction
 
-from trc_monitor.bags.cdr import decode_imu
 from trc_monitor.base.enums import PredictionSource
-from trc_monitor.errors import TrcError
+from trc_monitor.base.errors import TrcError
+from trc_monitor.base.resources import comfort_defaults
 from trc_monitor.monitor.config import (
     PARAMETERS,
     MonitorConfig,
@@ -42,8 +42,8 @@ from trc_monitor.monitor.config import (
 )
 from trc_monitor.monitor.core import MonitorCore, MonitorOutput
 from trc_monitor.monitor.predictions import SOURCE_CODES, PredictionStore
-from trc_monitor.resources import comfort_defaults
 from trc_monitor.ros import convert
+from trc_monitor.storage.cdr import decode_imu
 
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.BEST_EFFORT,

@@ -29,9 +29,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trc_monitor._validate import choice, finite_array, positive
+from trc_monitor.base.errors import InputError
 from trc_monitor.base.severity import FRA_CLASS, LIMIT_MM, SEVERITIES
-from trc_monitor.errors import InputError
+from trc_monitor.base.validate import choice, finite_array, positive
 
 OMEGA1_PER_M = 0.0233
 OMEGA2_PER_M = 0.131

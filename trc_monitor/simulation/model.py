@@ -17,15 +17,15 @@ from typing import Any
 
 import numpy as np
 
-from trc_monitor._validate import choice
+from trc_monitor.base.errors import CatalogError, InputError
+from trc_monitor.base.resources import config_path
 from trc_monitor.base.units import kmh_to_mps
+from trc_monitor.base.validate import choice
 from trc_monitor.catalog.fields import Fields, catalog_root
 from trc_monitor.catalog.lines import Line, Segment
 from trc_monitor.catalog.tracks import TrackSystem
 from trc_monitor.catalog.vehicles import Vehicle
 from trc_monitor.comfort.sperling import MIN_WINDOW_S, sperling_wz
-from trc_monitor.errors import CatalogError, InputError
-from trc_monitor.resources import config_path
 from trc_monitor.simulation.irregularity import (
     Profile,
     extend_profile,

@@ -36,8 +36,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
-from trc_monitor._validate import positive
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import positive
 from trc_monitor.simulation.irregularity import Profile
 from trc_monitor.simulation.solver import (
     GAMMA,

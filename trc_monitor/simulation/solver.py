@@ -28,8 +28,8 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
-from trc_monitor._validate import positive
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import positive
 from trc_monitor.simulation.irregularity import Profile
 from trc_monitor.simulation.track import (
     DOF_PER_NODE,

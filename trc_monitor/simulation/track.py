@@ -16,8 +16,8 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from trc_monitor._validate import positive
-from trc_monitor.errors import InputError
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.validate import positive
 
 DOF_PER_NODE = 6
 RAIL, SLAB, BASE = 0, 2, 4          # offset of each beam's w within a node

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from trc_monitor._validate import positive
+from trc_monitor.base.validate import positive
 
 G_MPS2 = 9.80665
 N_DOF = 10

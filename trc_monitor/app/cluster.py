@@ -1,0 +1,46 @@
+"""The Dask client of ``trc study`` and ``trc fleet``: an existing scheduler, or a local cluster.
+
+:func:`dask_results` maps a function over jobs and yields each result as it completes. With a
+scheduler address it connects to that cluster and leaves it running. Without one it starts a
+local cluster of ``workers`` single-threaded processes (default: the cores) and closes it at
+the end, also when the caller stops early or an error is raised.
+"""
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+from trc_monitor.base.errors import InputError
+
+
+def connect(address: str, *, timeout_s: float = 10.0) -> Any:
+    """A ``dask.distributed.Client`` of the scheduler at ``address``."""
+    from dask.distributed import Client
+    try:
+        return Client(address, timeout=f'{timeout_s:g}s')
+    except (OSError, TimeoutError, ValueError) as err:
+        raise InputError(f'--scheduler {address!r}: cannot connect within {timeout_s:g} s '
+                         f'({err})') from err
+
+
+def dask_results(func: Callable[[Any], Any], jobs: Sequence[Any], *, scheduler: str | None,
+                 workers: int | None) -> Iterator[Any]:
+    """``func(job)`` for every job, in completion order; a job's error is raised here."""
+    from dask.distributed import Client, LocalCluster, as_completed
+    cluster = None
+    if scheduler:
+        client = connect(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=':0',
+                               silence_logs=logging.CRITICAL)
+        client = Client(cluster)
+    try:
+        for fut in as_completed(client.map(func, list(jobs), pure=False)):
+            yield fut.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

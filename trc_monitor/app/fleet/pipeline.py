@@ -1,0 +1,306 @@
+"""The fleet pipeline: many bags through the fast replay, into one Parquet dataset, on Dask.
+
+**Dataset layout** (Hive partitioning, so DuckDB, pandas/pyarrow and Spark read it as is)::
+
+    DATASET/windows/line=<line>/date=<YYYY-MM-DD>/<bag>.parquet     per-window comfort
+    DATASET/traverses/line=<line>/date=<YYYY-MM-DD>/<bag>.parquet   per-segment traverses
+    DATASET/_state/<bag>.json                                       done or skipped, and why
+
+``<bag>`` is the bag's content hash (sha256 of its storage files) joined to the pipeline
+version. A bag whose state file exists is not processed again: a re-run after a crash
+completes the dataset, and an unchanged bag is never read twice.
+
+**Atomic writes.** Every file is written to a temporary name in its folder and renamed into
+place, and the state file is written last. A crash leaves complete files, and at worst
+the Parquet files of a bag without its state file. A re-run then writes the same content
+under the same names.
+
+Workers compute; only the driver writes. A cluster's workers therefore need to read the bags,
+not the dataset. One driver at a time per dataset, held by a lock file
+(:mod:`trc_monitor.app.fleet.lock`): at its start it removes the temporary files a crashed run left
+behind. A bag rewritten with new content replaces its earlier rows (:func:`replace_older`).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from trc_monitor.app.cluster import dask_results
+from trc_monitor.app.fleet.lock import dataset_lock
+from trc_monitor.app.fleet.sources import BagIdentity, content_hash, identify
+from trc_monitor.app.replay import replay
+from trc_monitor.base.errors import InputError, TrcError
+from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
+from trc_monitor.monitor.predictions import SOURCE_NAMES
+from trc_monitor.prediction.model import MODEL_VERSION as PREDICTION_VERSION
+from trc_monitor.storage.reader import bag_values, choose_topic, open_bag
+from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE
+
+PIPELINE_VERSION = 'trc-fleet/1'
+
+
+def _plain_version() -> str:
+    return f'{PIPELINE_VERSION}; prediction {PREDICTION_VERSION}'
+
+
+@dataclass(frozen=True, kw_only=True)
+class BagJob:
+    path: str
+    mapping: tuple[dict[str, str], ...] = ()
+    default_line: str | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    key: str = ''          # the driver's bag key when it has hashed the bag already
+
+
+@dataclass(frozen=True, kw_only=True)
+class BagOutput:
+    path: str
+    key: str
+    status: str                       # 'done' or 'skipped'
+    reason: str
+    identity: dict[str, Any] | None
+    date: str
+    windows: dict[str, list[Any]]
+    traverses: dict[str, list[Any]]
+    problems: tuple[str, ...]
+    messages: dict[str, int]
+    wall_s: float
+
+
+WINDOW_COLUMNS = ('bag', 'vehicle_id', 'run_id', 't_start_ns', 't_end_ns', 'wz_vertical',
+                  'valid', 'reason', 'wz_lateral', 'speed_mps', 'chainage_m', 'segment_id',
+                  'wz_predicted')
+TRAVERSE_COLUMNS = ('bag', 'vehicle_id', 'run_id', 'segment_id', 'chainage_start_m',
+                    'chainage_end_m', 't_start_ns', 't_end_ns', 'wz_measured', 'wz_predicted',
+                    'deviation', 'deviation_ratio', 'speed_mean_mps', 'complete', 'valid',
+                    'reason', 'n_samples', 'prediction_source', 'prediction_version')
+
+
+def process_bag(job: BagJob) -> BagOutput:
+    """One bag to rows (run by a worker). A bag with no usable data comes back skipped."""
+    t0 = time.perf_counter()
+    try:
+        info = open_bag(job.path)
+        key = job.key or f'{content_hash(info)}-{version_tag()}'
+    except TrcError as err:
+        name = hashlib.sha256(job.path.encode()).hexdigest()[:16]
+        return BagOutput(path=job.path, key=f'unreadable-{name}-{version_tag()}',
+                         status='skipped', reason=str(err), identity=None, date='',
+                         windows={}, traverses={}, problems=(), messages={},
+                         wall_s=time.perf_counter() - t0)
+    ident: BagIdentity | None = None
+    try:
+        ident = identify(Path(job.path), info, list(job.mapping), job.default_line)
+        values = bag_values(info)
+        values.update(job.params)
+        values['line'] = ident.line
+        imu = choose_topic(info, values.get('imu_topic'), IMU_TYPE, 'IMU')
+        odom = choose_topic(info, values.get('odom_topic'), ODOM_TYPE, 'odometry')
+        values.update(imu_topic=imu, odom_topic=odom)
+        cfg = build_config({k: v for k, v in values.items() if k in PARAMETERS})
+        res = replay(info, cfg, make_store(cfg), imu_topic=imu, odom_topic=odom)
+    except TrcError as err:
+        return BagOutput(path=job.path, key=key, status='skipped', reason=str(err),
+                         identity=None if ident is None else asdict(ident), date='',
+                         windows={}, traverses={}, problems=(), messages={},
+                         wall_s=time.perf_counter() - t0)
+    if not res.indices:
+        return BagOutput(path=job.path, key=key, status='skipped',
+                         reason='no complete comfort window in the bag', identity=asdict(ident),
+                         date='', windows={}, traverses={}, problems=tuple(res.report.problems),
+                         messages=dict(res.report.messages), wall_s=time.perf_counter() - t0)
+    first = min(w.t_start_ns for w in res.indices)
+    date = datetime.fromtimestamp(first / 1e9, tz=UTC).strftime('%Y-%m-%d')
+    common = {'bag': key, 'vehicle_id': ident.vehicle_id, 'run_id': ident.run_id}
+    win: dict[str, list[Any]] = {c: [] for c in WINDOW_COLUMNS}
+    for w in res.indices:
+        row = dict(common, t_start_ns=w.t_start_ns, t_end_ns=w.t_end_ns,
+                   wz_vertical=w.vertical.wz, valid=w.vertical.valid, reason=w.vertical.reason,
+                   wz_lateral=None if w.lateral is None else w.lateral.wz,
+                   speed_mps=w.speed_mps, chainage_m=w.chainage_m, segment_id=w.segment_id,
+                   wz_predicted=None if w.prediction is None else w.prediction.wz)
+        for c in WINDOW_COLUMNS:
+            win[c].append(row[c])
+    trv: dict[str, list[Any]] = {c: [] for c in TRAVERSE_COLUMNS}
+    for s in res.segments:
+        t, p = s.traverse, s.prediction
+        row = dict(common, segment_id=t.segment_id, chainage_start_m=s.chainage_start_m,
+                   chainage_end_m=s.chainage_end_m, t_start_ns=t.t_start_ns,
+                   t_end_ns=t.t_end_ns, wz_measured=t.wz,
+                   wz_predicted=None if p is None else p.wz, deviation=s.deviation,
+                   deviation_ratio=s.deviation_ratio,
+                   speed_mean_mps=None if s.speed is None else s.speed[0],
+                   complete=t.complete, valid=t.valid, reason=t.reason, n_samples=t.n_samples,
+                   prediction_source='' if p is None else SOURCE_NAMES.get(p.source, ''),
+                   prediction_version='' if p is None else p.version)
+        for c in TRAVERSE_COLUMNS:
+            trv[c].append(row[c])
+    return BagOutput(path=job.path, key=key, status='done', reason='', identity=asdict(ident),
+                     date=date, windows=win, traverses=trv,
+                     problems=tuple(res.report.problems), messages=dict(res.report.messages),
+                     wall_s=time.perf_counter() - t0)
+
+
+def version_tag() -> str:
+    """A short tag of the pipeline and prediction versions (part of every bag's key)."""
+    return hashlib.sha256(_plain_version().encode()).hexdigest()[:8]
+
+
+def _schemas() -> tuple[Any, Any]:
+    import pyarrow as pa
+    f64, i64, s, b = pa.float64(), pa.int64(), pa.string(), pa.bool_()
+    windows = pa.schema([('bag', s), ('vehicle_id', s), ('run_id', s), ('t_start_ns', i64),
+                         ('t_end_ns', i64), ('wz_vertical', f64), ('valid', b), ('reason', s),
+                         ('wz_lateral', f64), ('speed_mps', f64), ('chainage_m', f64),
+                         ('segment_id', s), ('wz_predicted', f64)])
+    traverses = pa.schema([('bag', s), ('vehicle_id', s), ('run_id', s), ('segment_id', s),
+                           ('chainage_start_m', f64), ('chainage_end_m', f64),
+                           ('t_start_ns', i64), ('t_end_ns', i64), ('wz_measured', f64),
+                           ('wz_predicted', f64), ('deviation', f64),
+                           ('deviation_ratio', f64), ('speed_mean_mps', f64), ('complete', b),
+                           ('valid', b), ('reason', s), ('n_samples', i64),
+                           ('prediction_source', s), ('prediction_version', s)])
+    return windows, traverses
+
+
+def _atomic_bytes(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def write_output(dataset: Path, out: BagOutput) -> None:
+    """The bag's Parquet files (if any), then its state file, each atomically."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    if out.status == 'done':
+        ident = out.identity or {}
+        part = Path(f'line={ident.get("line", "")}') / f'date={out.date}'
+        for name, cols, schema in zip(('windows', 'traverses'), (out.windows, out.traverses),
+                                      _schemas()):
+            table = pa.table({c: cols.get(c, []) for c in schema.names}, schema=schema)
+            sink = pa.BufferOutputStream()
+            pq.write_table(table, sink, compression='zstd')
+            _atomic_bytes(dataset / name / part / f'{out.key}.parquet',
+                          sink.getvalue().to_pybytes())
+    state = {k: v for k, v in asdict(out).items() if k not in ('windows', 'traverses')}
+    state['rows'] = {'windows': len(out.windows.get('bag', [])),
+                     'traverses': len(out.traverses.get('bag', []))}
+    state['version'] = _plain_version()
+    state['source'] = os.path.realpath(out.path)
+    _atomic_bytes(dataset / '_state' / f'{out.key}.json',
+                  (json.dumps(state, indent=1, sort_keys=True) + '\n').encode())
+
+
+@dataclass
+class FleetSummary:
+    bags: int = 0
+    done_before: int = 0
+    done_now: int = 0
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+    messages: int = 0
+    replaced: int = 0          # earlier versions of rewritten bags removed
+    wall_s: float = 0.0
+
+
+def _source(st: dict[str, Any]) -> str:
+    """The real path of the bag a state file is about (older state files: from its path)."""
+    return str(st.get('source') or os.path.realpath(str(st.get('path', ''))))
+
+
+def replace_older(dataset: Path, state: dict[str, dict[str, Any]], out: BagOutput) -> list[str]:
+    """The re-processing rule: the latest content of a bag replaces the earlier ones.
+
+    A bag (by its real path) rewritten with new content has a new key; once the new version is
+    written (status done), the rows and state of every other key of the same bag are removed:
+    Parquet files first, the state file last, so a crash leaves at worst a state whose rows are
+    gone, which the next run removes. Returns the keys removed.
+    """
+    src = os.path.realpath(out.path)
+    gone = []
+    for key, st in list(state.items()):
+        if key == out.key or _source(st) != src:
+            continue
+        for f in dataset.glob(f'*/*/*/{key}.parquet'):
+            f.unlink(missing_ok=True)
+        (dataset / '_state' / f'{key}.json').unlink(missing_ok=True)
+        del state[key]
+        gone.append(key)
+    return gone
+
+
+def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
+              default_line: str | None, params: dict[str, Any] | None = None,
+              scheduler: str | None = None, workers: int | None = None,
+              max_bags: int | None = None,
+              progress: Callable[[int, int, str], None] | None = None) -> FleetSummary:
+    """Process the bags not yet in ``dataset`` (by content hash and pipeline version).
+
+    One driver at a time (:func:`~trc_monitor.app.fleet.lock.dataset_lock`); a bag rewritten with
+    new content replaces its earlier rows (:func:`replace_older`).
+    """
+    try:
+        (dataset / '_state').mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise InputError(f'--out {str(dataset)!r}: cannot create: {err}') from err
+    with dataset_lock(dataset):
+        return _run_locked(bags, dataset, mapping=mapping, default_line=default_line,
+                           params=params, scheduler=scheduler, workers=workers,
+                           max_bags=max_bags, progress=progress)
+
+
+def _run_locked(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
+                default_line: str | None, params: dict[str, Any] | None,
+                scheduler: str | None, workers: int | None, max_bags: int | None,
+                progress: Callable[[int, int, str], None] | None) -> FleetSummary:
+    t0 = time.perf_counter()
+    for stale in dataset.rglob('.*.tmp*'):     # left by a crash mid-write (one driver only)
+        stale.unlink(missing_ok=True)
+    state: dict[str, dict[str, Any]] = {}
+    for p in (dataset / '_state').glob('*.json'):
+        try:
+            state[p.stem] = json.loads(p.read_text(encoding='utf-8'))
+        except (OSError, ValueError):
+            continue                      # unreadable state: the bag is processed again
+    tag = version_tag()
+    summary = FleetSummary(bags=len(bags))
+    todo = []
+    for b in bags:
+        try:
+            key = f'{content_hash(open_bag(b))}-{tag}'
+        except TrcError:
+            key = ''
+        if key and key in state:
+            if state[key].get('status') == 'done':
+                summary.done_before += 1
+            else:
+                summary.skipped.append((str(b), str(state[key].get('reason', ''))))
+        else:
+            todo.append(BagJob(path=str(b), mapping=tuple(mapping), default_line=default_line,
+                               params=dict(params or {}), key=key))
+    if max_bags is not None:
+        todo = todo[:max_bags]
+    if todo:
+        for out in dask_results(process_bag, todo, scheduler=scheduler, workers=workers):
+            write_output(dataset, out)
+            if out.status == 'done':
+                state[out.key] = {'path': out.path, 'source': os.path.realpath(out.path),
+                                  'status': 'done'}
+                summary.replaced += len(replace_older(dataset, state, out))
+                summary.done_now += 1
+                summary.messages += sum(out.messages.values())
+            else:
+                summary.skipped.append((out.path, out.reason))
+            if progress is not None:
+                progress(summary.done_before + summary.done_now + len(summary.skipped),
+                         len(bags), Path(out.path).name[-24:])
+    summary.wall_s = time.perf_counter() - t0
+    return summary

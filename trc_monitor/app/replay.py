@@ -1,0 +1,147 @@
+"""Offline replay: a bag through :class:`~trc_monitor.monitor.core.MonitorCore`, no ROS graph.
+
+The decoded streams are handed to the core in slices of ``slice_s`` of recorded (log) time: in
+each slice the odometry first, then the IMU samples. The core's answers depend only on the
+stamps (a window takes the last position fix at or before its end; a grid sample waits for the
+fix after it), so this gives the numbers the live node gives when the same bag is played into it
+in log-time order, while the core is called once per 8 s of data instead of once per message.
+A slice must stay well inside the core's 30 s position history; it is capped at 10 s.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from trc_monitor.base.errors import BagError, InputError
+from trc_monitor.monitor.alerts import Alert
+from trc_monitor.monitor.config import MonitorConfig
+from trc_monitor.monitor.core import IndexRecord, MonitorCore, MonitorOutput, SegmentRecord
+from trc_monitor.monitor.predictions import PredictionStore
+from trc_monitor.storage.reader import BagInfo, read_streams
+from trc_monitor.storage.records import ImuArrays, OdomArrays, ReadReport
+
+MAX_SLICE_S = 10.0
+
+
+@dataclass
+class ReplayResult:
+    bag: Path
+    line: str
+    imu_topic: str
+    odom_topic: str
+    decoder: str
+    report: ReadReport
+    indices: list[IndexRecord] = field(default_factory=list)
+    segments: list[SegmentRecord] = field(default_factory=list)
+    alerts: list[Alert] = field(default_factory=list)
+    counters: dict[str, int] = field(default_factory=dict)
+
+    def add(self, out: MonitorOutput, keep_indices: bool) -> None:
+        if keep_indices:
+            self.indices += out.indices
+        self.segments += out.segments
+        self.alerts += out.alerts
+
+
+def _cat_imu(parts: list[ImuArrays]) -> ImuArrays:
+    if len(parts) == 1:
+        return parts[0]
+    return ImuArrays(log_ns=np.concatenate([p.log_ns for p in parts]),
+                     stamp_ns=np.concatenate([p.stamp_ns for p in parts]),
+                     accel_mps2=np.concatenate([p.accel_mps2 for p in parts]))
+
+
+def _cat_odom(parts: list[OdomArrays]) -> OdomArrays:
+    if len(parts) == 1:
+        return parts[0]
+    return OdomArrays(log_ns=np.concatenate([p.log_ns for p in parts]),
+                      stamp_ns=np.concatenate([p.stamp_ns for p in parts]),
+                      pose_x_m=np.concatenate([p.pose_x_m for p in parts]),
+                      speed_mps=np.concatenate([p.speed_mps for p in parts]))
+
+
+def _cut_imu(a: ImuArrays, n: int) -> tuple[ImuArrays, ImuArrays]:
+    return (ImuArrays(log_ns=a.log_ns[:n], stamp_ns=a.stamp_ns[:n], accel_mps2=a.accel_mps2[:n]),
+            ImuArrays(log_ns=a.log_ns[n:], stamp_ns=a.stamp_ns[n:], accel_mps2=a.accel_mps2[n:]))
+
+
+def _cut_odom(a: OdomArrays, n: int) -> tuple[OdomArrays, OdomArrays]:
+    return (OdomArrays(log_ns=a.log_ns[:n], stamp_ns=a.stamp_ns[:n], pose_x_m=a.pose_x_m[:n],
+                       speed_mps=a.speed_mps[:n]),
+            OdomArrays(log_ns=a.log_ns[n:], stamp_ns=a.stamp_ns[n:], pose_x_m=a.pose_x_m[n:],
+                       speed_mps=a.speed_mps[n:]))
+
+
+def slices(blocks: Iterator[tuple[ImuArrays, OdomArrays]], slice_ns: int
+           ) -> Iterator[tuple[ImuArrays, OdomArrays]]:
+    """Re-cut file-order blocks into consecutive slices of log time ``[T, T + slice_ns)``."""
+    imu: list[ImuArrays] = []
+    odom: list[OdomArrays] = []
+    edge: int | None = None
+    for bi, bo in blocks:
+        imu.append(bi)
+        odom.append(bo)
+        logs = [x.log_ns[-1] for x in (bi, bo) if x.log_ns.size]
+        if not logs:
+            continue
+        if edge is None:
+            firsts = [x.log_ns[0] for p in (imu, odom) for x in p if x.log_ns.size]
+            edge = int(min(firsts)) + slice_ns
+        newest = int(max(logs))
+        if newest < edge:
+            continue
+        ai, ao = _cat_imu(imu), _cat_odom(odom)
+        while newest >= edge:
+            ni = int(np.searchsorted(ai.log_ns, edge, side='left'))
+            no = int(np.searchsorted(ao.log_ns, edge, side='left'))
+            if ni == 0 and no == 0:               # a hole in the recording: skip it at once
+                edge = int(min(x.log_ns[0] for x in (ai, ao) if x.log_ns.size)) + slice_ns
+                continue
+            si, ai = _cut_imu(ai, ni)
+            so, ao = _cut_odom(ao, no)
+            yield si, so
+            edge += slice_ns
+        imu, odom = [ai], [ao]
+    if imu:
+        yield _cat_imu(imu), _cat_odom(odom)
+
+
+def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_topic: str,
+           odom_topic: str, decoder: str = 'fast', slice_s: float = 8.0,
+           keep_indices: bool = True) -> ReplayResult:
+    """Run the monitor core over a bag; the per-window, per-segment and alert records."""
+    if not 0 < slice_s <= MAX_SLICE_S:
+        raise InputError(f'{slice_s=} must be > 0 and <= {MAX_SLICE_S:g} s')
+    report = ReadReport(problems=list(info.notes))
+    core = MonitorCore(cfg.settings, cfg.line, store)
+    res = ReplayResult(bag=info.path, line=cfg.line.name, imu_topic=imu_topic,
+                       odom_topic=odom_topic, decoder=decoder, report=report)
+    stream = read_streams(info, imu_topic, odom_topic, decoder=decoder, report=report)
+    for imu, odom in slices(stream, int(slice_s * 1e9)):
+        if odom.stamp_ns.size:
+            res.add(core.push_odometry_many(odom.stamp_ns, speed_mps=odom.speed_mps,
+                                            pose_x_m=odom.pose_x_m), keep_indices)
+        if imu.stamp_ns.size:
+            res.add(core.push_imu(imu.stamp_ns, imu.accel_mps2), keep_indices)
+    res.add(core.finish(), keep_indices)
+    for name in (imu_topic, odom_topic):
+        if not report.messages.get(name):
+            if name == imu_topic:
+                raise BagError(f'{info.path}: IMU topic {imu_topic!r} has no readable messages'
+                               + ('; ' + '; '.join(report.problems) if report.problems else ''))
+            report.problem(f'odometry topic {odom_topic!r} has no readable messages: no '
+                           'chainage, so no segment results')
+    res.counters = core.counters()
+    for key, what in (('late_samples', 'IMU samples stamped earlier than one already used '
+                       '(time going backwards): dropped'),
+                      ('duplicate_samples', 'IMU samples with a repeated stamp: the first kept'),
+                      ('rejected_odometry', 'odometry samples out of order, repeated or '
+                       'non-finite: dropped'),
+                      ('nonfinite_samples', 'IMU samples with a non-finite value: dropped')):
+        if res.counters[key]:
+            report.problem(f'{res.counters[key]} {what}')
+    return res
+

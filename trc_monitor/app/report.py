@@ -1,0 +1,120 @@
+"""A replay's results as rows: the per-segment report, alerts, JSON and CSV. No I/O here."""
+from __future__ import annotations
+
+import csv
+import io
+from typing import Any
+
+from trc_monitor.app.replay import ReplayResult
+from trc_monitor.monitor.alerts import Alert
+from trc_monitor.monitor.core import IndexRecord, SegmentRecord
+from trc_monitor.monitor.predictions import SOURCE_NAMES
+
+SEGMENT_FIELDS = ('segment_id', 'chainage_start_m', 'chainage_end_m', 'wz_measured',
+                  'wz_predicted', 'deviation', 'deviation_ratio', 'speed_kmh', 'complete',
+                  'valid', 'reason', 'entry_chainage_m', 'exit_chainage_m', 't_start_ns',
+                  't_end_ns', 'n_samples', 'prediction_source', 'prediction_version',
+                  'extrapolated')
+LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR'}
+
+
+def _r(v: float | None, nd: int = 6) -> float | None:
+    return None if v is None else round(float(v), nd)
+
+
+def segment_row(s: SegmentRecord) -> dict[str, Any]:
+    t, p = s.traverse, s.prediction
+    return {
+        'segment_id': t.segment_id, 'chainage_start_m': s.chainage_start_m,
+        'chainage_end_m': s.chainage_end_m, 'wz_measured': t.wz,
+        'wz_predicted': None if p is None else p.wz, 'deviation': s.deviation,
+        'deviation_ratio': s.deviation_ratio,
+        'speed_kmh': None if s.speed is None else s.speed[0] * 3.6,
+        'complete': t.complete, 'valid': t.valid, 'reason': t.reason,
+        'entry_chainage_m': t.entry_chainage_m, 'exit_chainage_m': t.exit_chainage_m,
+        't_start_ns': t.t_start_ns, 't_end_ns': t.t_end_ns, 'n_samples': t.n_samples,
+        'prediction_source': '' if p is None else SOURCE_NAMES.get(p.source, str(p.source)),
+        'prediction_version': '' if p is None else p.version,
+        'extrapolated': False if p is None else p.extrapolated,
+    }
+
+
+def window_row(w: IndexRecord) -> dict[str, Any]:
+    v, lat = w.vertical, w.lateral
+    return {'t_start_ns': w.t_start_ns, 't_end_ns': w.t_end_ns, 'wz_vertical': v.wz,
+            'valid': v.valid, 'reason': v.reason,
+            'wz_lateral': None if lat is None else lat.wz, 'speed_kmh': None if w.speed_mps
+            is None else w.speed_mps * 3.6, 'chainage_m': w.chainage_m,
+            'segment_id': w.segment_id,
+            'wz_predicted': None if w.prediction is None else w.prediction.wz}
+
+
+def alert_row(a: Alert) -> dict[str, Any]:
+    return {'t_ns': a.t_ns, 'level': LEVELS.get(a.level, str(a.level)), 'reason': a.reason,
+            'active': a.active, 'segment_id': a.segment_id, 'text': a.text, 'value': a.value,
+            'threshold': a.threshold, 'wz_predicted': a.wz_predicted}
+
+
+def plain(v: Any) -> Any:
+    """numpy scalars to Python numbers, recursively (JSON has no int64)."""
+    if isinstance(v, dict):
+        return {k: plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [plain(x) for x in v]
+    return v.item() if hasattr(v, 'item') and hasattr(v, 'dtype') else v
+
+
+def replay_json(res: ReplayResult) -> dict[str, Any]:
+    """The ``--json`` document: ``line``, ``segments``, ``alerts`` and what reading met."""
+    valid = [w.vertical.wz for w in res.indices if w.vertical.wz is not None]
+    return plain({
+        'bag': str(res.bag), 'line': res.line, 'imu_topic': res.imu_topic,
+        'odom_topic': res.odom_topic, 'decoder': res.decoder,
+        'segments': [segment_row(s) for s in res.segments],
+        'alerts': [alert_row(a) for a in res.alerts],
+        'windows': [window_row(w) for w in res.indices],
+        'window_summary': {'count': len(res.indices), 'valid': len(valid),
+                           'wz_max': max(valid) if valid else None},
+        'counters': res.counters, 'messages': res.report.messages,
+        'problems': res.report.problems, 'stopped_at': res.report.stopped_at,
+    })
+
+
+def segments_csv(res: ReplayResult) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=SEGMENT_FIELDS, lineterminator='\n')
+    w.writeheader()
+    for s in res.segments:
+        w.writerow({k: ('' if v is None else v) for k, v in segment_row(s).items()})
+    return buf.getvalue()
+
+
+def _fmt(v: float | None, spec: str) -> str:
+    return '-' if v is None else format(v, spec)
+
+
+def text_report(res: ReplayResult) -> list[str]:
+    """The lines ``trc replay`` prints: one per segment traverse, then alerts and problems."""
+    n_imu = res.report.messages.get(res.imu_topic, 0)
+    n_odom = res.report.messages.get(res.odom_topic, 0)
+    out = [f'{res.bag}: line {res.line}; {n_imu} IMU ({res.imu_topic}) and {n_odom} odometry '
+           f'({res.odom_topic}) messages']
+    out.append(f'  {"segment":<8} {"chainage m":>17} {"km/h":>6} {"W_z meas":>8} '
+               f'{"W_z pred":>8} {"dev %":>7}  status')
+    for s in res.segments:
+        r = segment_row(s)
+        ratio = r['deviation_ratio']
+        status = 'ok' if r['valid'] and r['complete'] else (
+            r['reason'] or ('partial' if r['valid'] else 'invalid'))
+        out.append(f'  {r["segment_id"]:<8} {r["chainage_start_m"]:>8.1f}-'
+                   f'{r["chainage_end_m"]:<8.1f} {_fmt(r["speed_kmh"], "6.1f")} '
+                   f'{_fmt(r["wz_measured"], "8.3f")} {_fmt(r["wz_predicted"], "8.3f")} '
+                   f'{_fmt(None if ratio is None else 100 * ratio, "+7.1f")}  {status}')
+    raised = [a for a in res.alerts if a.active]
+    out.append(f'alerts: {len(raised)} raised' + (':' if raised else ''))
+    for a in raised:
+        out.append(f'  {a.t_ns * 1e-9:.3f} s {LEVELS.get(a.level, a.level)} '
+                   f'{a.segment_id or "-"}: {a.text}')
+    for p in res.report.problems:
+        out.append(f'note: {p}')
+    return out

@@ -1,1 +1,0 @@
-"""rosbag2 recordings: bulk reading, replay through the monitor core, writing."""

@@ -1,0 +1,168 @@
+"""Where the shipped configuration lives, installed or in a checkout.
+
+Looked up in order: ``$TRC_MONITOR_CONFIG`` (a folder), the checkout's ``config/`` beside the
+package, then ``share/trc_monitor/config`` under the Python prefix and under every
+``AMENT_PREFIX_PATH`` entry (where ``pip install .`` and colcon put ``data_files``).
+"""
+from __future__ import annotations
+
+import os
+import stat
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from trc_monitor.base.errors import CatalogError, TrcError
+
+PACKAGE = 'trc_monitor'
+
+
+def config_dirs() -> list[Path]:
+    """Candidate configuration folders, most specific first."""
+    out = []
+    env = os.environ.get('TRC_MONITOR_CONFIG')
+    if env:
+        out.append(Path(env))
+    out.append(Path(__file__).resolve().parents[2] / 'config')
+    prefixes = [sys.prefix] + [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(
+        os.pathsep) if p]
+    out += [Path(p) / 'share' / PACKAGE / 'config' for p in prefixes]
+    return out
+
+
+def config_path(name: str) -> Path:
+    """The first existing ``name`` in :func:`config_dirs`."""
+    for d in config_dirs():
+        if (d / name).is_file():
+            return d / name
+    raise CatalogError(f'config file {name!r} not found in: '
+                       + ', '.join(str(d) for d in config_dirs()))
+
+
+#: bounds of every YAML file the project reads (docs/reliability.md, "The YAML loader")
+YAML_MAX_BYTES = 8 << 20          # 8 MiB: the largest shipped catalog is a few kB
+YAML_MAX_ALIASES = 1000           # alias (``*name``) events in one file
+YAML_MAX_NODES = 1_000_000        # nodes of the document with every alias expanded
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader (standard tags only) that counts alias events as it composes."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self.aliases = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            self.aliases += 1
+            if self.aliases > YAML_MAX_ALIASES:
+                raise yaml.YAMLError(f'more than {YAML_MAX_ALIASES} aliases')
+        return super().compose_node(parent, index)
+
+
+def _expanded_nodes(root: yaml.Node) -> int:
+    """Nodes of the document with aliases expanded (a shared node counts at every use)."""
+    sizes: dict[int, int] = {}
+    busy: set[int] = set()
+
+    def size(node: yaml.Node) -> int:
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in busy:
+            raise yaml.YAMLError('a recursive alias (a node that contains itself)')
+        busy.add(key)
+        n = 1
+        if isinstance(node, yaml.SequenceNode):
+            n += sum(size(c) for c in node.value)
+        elif isinstance(node, yaml.MappingNode):
+            n += sum(size(k) + size(v) for k, v in node.value)
+        busy.discard(key)
+        if n > YAML_MAX_NODES:
+            raise yaml.YAMLError(f'more than {YAML_MAX_NODES} nodes once aliases are expanded')
+        sizes[key] = n
+        return n
+
+    return size(root)
+
+
+#: a JSON input (prediction table, refit model): the largest a simulation writes is ~100 kB
+JSON_MAX_BYTES = 64 << 20
+
+
+def read_bounded_text(path: Path, limit: int, *, error: type[TrcError] = CatalogError) -> str:
+    """The UTF-8 text of a regular file of at most ``limit`` bytes, checked before reading."""
+    path = Path(path)
+    try:
+        st = path.stat()
+        if not stat.S_ISREG(st.st_mode):
+            raise error(f'{path}: not a regular file')
+        if st.st_size > limit:
+            raise error(f'{path}: {st.st_size} bytes is more than the limit of {limit} bytes')
+        with path.open('rb') as fh:
+            raw = fh.read(limit + 1)
+        if len(raw) > limit:
+            raise error(f'{path}: more than the limit of {limit} bytes')
+        return raw.decode('utf-8')
+    except OSError as err:
+        raise error(f'{path}: cannot read: {err.strerror or err}') from err
+    except UnicodeDecodeError as err:
+        raise error(f'{path}: not UTF-8 text: {err}') from err
+
+
+def _one_line(err: BaseException) -> str:
+    """A YAML error in one line: the problem and where (PyYAML's text spans several)."""
+    if isinstance(err, yaml.MarkedYAMLError) and err.problem_mark is not None:
+        m = err.problem_mark
+        return f'{err.problem} (line {m.line + 1}, column {m.column + 1})'
+    return ' '.join(str(err).split())
+
+
+def load_yaml(path: Path, *, error: type[TrcError] = CatalogError) -> Any:
+    """Read one YAML file with the one bounded safe loader of the project; errors name the file.
+
+    Safe tags only (no Python objects), a regular file of at most :data:`YAML_MAX_BYTES`
+    (checked before it is read), at most :data:`YAML_MAX_ALIASES` aliases and
+    :data:`YAML_MAX_NODES` nodes with the aliases expanded ("billion laughs"). Every failure is
+    one ``error`` (a :class:`~trc_monitor.base.errors.TrcError`) naming the file.
+    """
+    text = read_bounded_text(path, YAML_MAX_BYTES, error=error)
+    try:
+        loader = _BoundedLoader(text)       # the reader checks the characters here
+    except yaml.YAMLError as err:
+        raise error(f'{path}: not valid YAML: {_one_line(err)}') from err
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _expanded_nodes(node)
+        return loader.construct_document(node)
+    except (yaml.YAMLError, RecursionError) as err:
+        raise error(f'{path}: not valid YAML: {_one_line(err)}') from err
+    finally:
+        loader.dispose()
+
+
+COMFORT_KEYS = ('window_s', 'hop_s', 'max_gap_s', 'restart_gap_s', 'reorder_s')
+
+
+def comfort_defaults(path: Path | None = None) -> dict[str, float]:
+    """The comfort core defaults of ``config/comfort.yaml``, validated as numbers."""
+    p = path if path is not None else config_path('comfort.yaml')
+    data = load_yaml(p)
+    if not isinstance(data, dict):
+        raise CatalogError(f'{p}: expected a mapping of settings, got {type(data).__name__}')
+    unknown = sorted(set(data) - set(COMFORT_KEYS))
+    if unknown:
+        raise CatalogError(f'{p}: unknown key {unknown[0]!r}; known: {", ".join(COMFORT_KEYS)}')
+    out = {}
+    for k, v in data.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise CatalogError(f'{p}: key {k!r}: {v!r} is not a number')
+        out[k] = float(v)
+    missing = [k for k in COMFORT_KEYS if k not in data]
+    if missing:
+        raise CatalogError(f'{p}: missing key {missing[0]!r}')
+    return out

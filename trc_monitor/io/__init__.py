@@ -1,1 +1,0 @@
-"""Readers of recorded data (CSV now; rosbag2 in a later module)."""

@@ -1,0 +1,476 @@
+"""Open a rosbag2 recording (sqlite3 or MCAP), choose its topics, stream decoded blocks.
+
+A bag is a folder with ``metadata.yaml`` and its storage files, or one ``.mcap`` / ``.db3`` file.
+Without ``metadata.yaml`` the topics are read from the storage itself (MCAP schema and channel
+records; the sqlite3 ``topics`` table) and the report says so. Two decoders give the same arrays:
+
+``'fast'``
+    Bulk: raw records in large blocks (an MCAP chunk, 65536 sqlite3 rows) decoded by the compiled
+    fixed-layout loops of :mod:`trc_monitor.storage.cdr`. This is the default.
+``'rosbags'``
+    The general path: rosbags' :class:`~rosbags.highlevel.AnyReader` deserializes each message.
+    It also serves the layouts the fast path does not read (per-message or whole-file
+    compression), and the tests check the fast path against it.
+"""
+from __future__ import annotations
+
+import os
+import sqlite3
+import stat
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trc_monitor.base.errors import BagError, InputError
+from trc_monitor.base.resources import load_yaml
+from trc_monitor.base.validate import choice
+from trc_monitor.storage.cdr import STATUS_TEXT, decode_imu_bulk, decode_odometry_bulk
+from trc_monitor.storage.mcap_scan import McapScanner
+from trc_monitor.storage.records import (
+    CUSTOM_PARAMETERS,
+    ImuArrays,
+    OdomArrays,
+    RawBlock,
+    ReadReport,
+    TopicInfo,
+)
+
+DECODERS = ('fast', 'rosbags')
+SQLITE_ROWS = 65536
+_ID_MAX = (1 << 63) - 1       # sqlite3's largest integer
+IMU, ODOM = 0, 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class BagInfo:
+    path: Path
+    storage: str                      # 'mcap' or 'sqlite3'
+    files: tuple[Path, ...]
+    topics: tuple[TopicInfo, ...]
+    custom: dict[str, str] = field(default_factory=dict)
+    compression_mode: str = ''
+    has_metadata: bool = True
+    notes: tuple[str, ...] = ()
+
+    def topic(self, name: str) -> TopicInfo | None:
+        return next((t for t in self.topics if t.name == name), None)
+
+    def listing(self) -> str:
+        return ', '.join(f'{t.name} ({t.msgtype}' + ('' if t.count is None else f', {t.count}')
+                         + ')' for t in self.topics) or 'none'
+
+
+def _storage_of(p: Path) -> str:
+    if p.suffix == '.mcap':
+        return 'mcap'
+    if p.suffix == '.db3':
+        return 'sqlite3'
+    raise BagError(f'{p}: not a bag file (.mcap or .db3)')
+
+
+def _metadata(path: Path) -> dict[str, Any]:
+    data = load_yaml(path / 'metadata.yaml', error=BagError)
+    info = data.get('rosbag2_bagfile_information') if isinstance(data, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f'{path / "metadata.yaml"}: not a rosbag2 metadata file: no '
+                       'rosbag2_bagfile_information mapping')
+    return info
+
+
+def _sqlite_topics(f: Path) -> list[TopicInfo]:
+    try:
+        con = sqlite3.connect(f'file:{f}?mode=ro', uri=True)
+        try:
+            rows = con.execute('SELECT t.name, t.type, t.serialization_format, '
+                               '(SELECT COUNT(*) FROM messages m WHERE m.topic_id = t.id) '
+                               'FROM topics t ORDER BY t.id').fetchall()
+        finally:
+            con.close()
+    except sqlite3.Error as err:
+        raise BagError(f'{f}: not a readable rosbag2 sqlite3 file: {err}') from err
+    return [TopicInfo(name=n, msgtype=t, encoding=e, count=c) for n, t, e, c in rows]
+
+
+def storage_file(folder: Path, name: object) -> Path:
+    """The path policy for bags: a storage file named by metadata.yaml, or found in the folder.
+
+    It must be a relative name that resolves (symlinks followed) to a regular file inside the
+    bag folder; anything else (``/etc/passwd``, ``../other/x.mcap``, a FIFO, a device, a
+    symlink loop) is a :class:`BagError`. Checked with ``stat``: a FIFO is never opened.
+    """
+    if not isinstance(name, str) or not name or Path(name).is_absolute():
+        raise BagError(f'{folder}: storage file {name!r} must be a relative file name inside '
+                       'the bag folder')
+    try:
+        root = folder.resolve(strict=True)
+        real = (folder / name).resolve(strict=True)
+        mode = os.stat(real).st_mode
+    except (OSError, RuntimeError) as err:       # missing, a symlink loop, unreadable
+        raise BagError(f'{folder}: storage file {name!r} cannot be used: '
+                       f'{getattr(err, "strerror", None) or err}') from err
+    if not real.is_relative_to(root):
+        raise BagError(f'{folder}: storage file {name!r} lies outside the bag folder')
+    if not stat.S_ISREG(mode):
+        raise BagError(f'{folder}: storage file {name!r} is not a regular file')
+    return folder / name
+
+
+def _regular_file(p: Path) -> bool:
+    try:
+        return stat.S_ISREG(os.stat(p).st_mode)
+    except (OSError, RuntimeError):
+        return False
+
+
+def _meta_topics(p: Path, meta: dict[str, Any]) -> tuple[TopicInfo, ...]:
+    """``topics_with_message_count`` checked field by field: a wrong type is one BagError."""
+    where = f'{p / "metadata.yaml"}: topics_with_message_count'
+    items = meta.get('topics_with_message_count', [])
+    if items is None:
+        items = []
+    if not isinstance(items, list):
+        raise BagError(f'{where} is {type(items).__name__}, not a list')
+    out = []
+    for k, t in enumerate(items):
+        tm = t.get('topic_metadata') if isinstance(t, dict) else None
+        if not isinstance(tm, dict) or not isinstance(tm.get('name'), str) \
+                or not isinstance(tm.get('type'), str):
+            raise BagError(f'{where}[{k}]: no topic_metadata with a name and a type')
+        count = t.get('message_count', 0)
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise BagError(f'{where}[{k}]: message_count={count!r} is not a count')
+        enc = tm.get('serialization_format', 'cdr')
+        out.append(TopicInfo(name=tm['name'], msgtype=tm['type'],
+                             encoding=enc if isinstance(enc, str) else str(enc), count=count))
+    return tuple(out)
+
+
+def _meta_custom(p: Path, meta: dict[str, Any]) -> dict[str, str]:
+    custom = meta.get('custom_data') or {}
+    if not isinstance(custom, dict):
+        raise BagError(f'{p / "metadata.yaml"}: custom_data is {type(custom).__name__}, '
+                       'not a mapping')
+    out = {}
+    for k, v in custom.items():
+        if not isinstance(v, (str, int, float, bool)):
+            raise BagError(f'{p / "metadata.yaml"}: custom_data {k!r} is '
+                           f'{type(v).__name__}, not a text or a number')
+        out[str(k)] = str(v)
+    return out
+
+
+def open_bag(path: str | Path) -> BagInfo:
+    """What a bag holds: storage, files, topics (with counts when known), custom metadata."""
+    p = Path(path)
+    if not p.exists():
+        raise BagError(f'{p}: no such bag (a folder with metadata.yaml, or a .mcap/.db3 file)')
+    files: tuple[Path, ...]
+    if not p.is_dir():
+        if not _regular_file(p):
+            raise BagError(f'{p}: not a regular file (a bag is a folder, or a .mcap/.db3 file)')
+        files = (p,)
+        storage = _storage_of(p)
+        meta = None
+        notes: tuple[str, ...] = ()
+    elif (p / 'metadata.yaml').exists():
+        meta = _metadata(p)
+        storage = str(meta.get('storage_identifier', ''))
+        names = meta.get('relative_file_paths', [])
+        if not isinstance(names, list) or not names:
+            raise BagError(f'{p}: metadata.yaml relative_file_paths={names!r} is not a list '
+                           'of files')
+        files = tuple(storage_file(p, f) for f in names)
+        notes = ()
+    else:
+        found = sorted(p.glob('*.mcap')) + sorted(p.glob('*.db3'))
+        files = tuple(f for f in found if _regular_file(f) and storage_file(p, f.name))
+        skipped = [f.name for f in found if f not in files]
+        if not files:
+            raise BagError(f'{p}: no metadata.yaml and no .mcap or .db3 file in the folder'
+                           + (f' (not regular files: {", ".join(skipped)})' if skipped else ''))
+        storage = _storage_of(files[0])
+        files = tuple(f for f in files if _storage_of(f) == storage)
+        meta = None
+        notes = (f'{p.name}: no metadata.yaml; topics read from the {storage} files',)
+        if skipped:
+            notes += (f'{p.name}: not regular files, not read: {", ".join(skipped)}',)
+    if storage not in ('mcap', 'sqlite3'):
+        raise BagError(f'{p}: storage {storage!r} is not supported (sqlite3, mcap)')
+    custom: dict[str, str] = {}
+    mode = ''
+    if meta is not None:
+        topics = _meta_topics(p, meta)
+        custom = _meta_custom(p, meta)
+        mode = str(meta.get('compression_mode', '') or '')
+    elif storage == 'sqlite3':
+        topics = tuple(_sqlite_topics(files[0]))
+    else:
+        scan = McapScanner(files[0], ReadReport())
+        topics = tuple(scan.topics(scan.scan_channels()))
+    return BagInfo(path=p, storage=storage, files=files, topics=topics, custom=custom,
+                   compression_mode=mode.lower(), has_metadata=meta is not None, notes=notes)
+
+
+def choose_topic(info: BagInfo, wanted: str | None, msgtype: str, what: str) -> str:
+    """The topic named, checked for its type, or the one topic of ``msgtype``.
+
+    A relative name (``imu/data``, the node's default) is the one a node in the root namespace
+    resolves it to (``/imu/data``): a bag stores absolute names.
+    """
+    if wanted:
+        if not wanted.startswith('/'):
+            wanted = '/' + wanted
+        t = info.topic(wanted)
+        if t is None:
+            raise BagError(f'{info.path}: no {what} topic {wanted!r}; the bag has: '
+                           f'{info.listing()}')
+        if t.msgtype != msgtype:
+            raise BagError(f'{info.path}: topic {wanted!r} is {t.msgtype}, not {msgtype}')
+        return wanted
+    found = [t.name for t in info.topics if t.msgtype == msgtype]
+    if not found:
+        raise BagError(f'{info.path}: no {msgtype} topic for the {what}; the bag has: '
+                       f'{info.listing()}')
+    if len(found) > 1:
+        raise BagError(f'{info.path}: several {msgtype} topics ({", ".join(found)}); name '
+                       f'the {what} topic')
+    return found[0]
+
+
+# -- the fast decoder ------------------------------------------------------------------------
+def _stored_in_time_order(con: sqlite3.Connection) -> bool:
+    """True when row ids are contiguous and timestamps never fall from one id to the next.
+
+    Then reading in id order (a plain table scan) gives the order rosbag2 plays in,
+    ``ORDER BY timestamp, id``, at a third of its cost.
+    """
+    lo, hi, n = con.execute('SELECT MIN(id), MAX(id), COUNT(*) FROM messages').fetchone()
+    if not n or hi - lo + 1 != n:
+        return False
+    (falls,) = con.execute('SELECT COUNT(*) FROM messages a JOIN messages b ON b.id = a.id + 1 '
+                           'WHERE b.timestamp < a.timestamp').fetchone()
+    return bool(falls == 0)
+
+
+#: a row the fast reader can use: bytes for data, an integer timestamp
+_GOOD_ROW = "typeof(data) = 'blob' AND typeof(timestamp) = 'integer'"
+
+
+def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Iterator[RawBlock]:
+    if not _regular_file(f):
+        raise BagError(f'{f}: not a regular file')
+    try:
+        con = sqlite3.connect(f'file:{f}?mode=ro', uri=True)
+    except sqlite3.Error as err:
+        raise BagError(f'{f}: cannot open: {err}') from err
+    try:
+        ids = {n: i for n, i in con.execute('SELECT name, id FROM topics').fetchall()}
+        want = {ids[name]: s for name, s in topics.items() if name in ids}
+        if not want or any(not isinstance(i, int) or i < 0 for i in want):
+            return
+        marks = ','.join('?' * len(want))
+        try:
+            (bad,) = con.execute(f'SELECT COUNT(*) FROM messages WHERE topic_id IN ({marks}) '
+                                 f'AND NOT ({_GOOD_ROW})', list(want)).fetchone()
+            ordered = _stored_in_time_order(con)
+        except sqlite3.DatabaseError as err:        # a damaged or cut file: read in id order
+            report.problem(f'{f.name}: damaged ({err}); read in id order as far as it goes')
+            bad, ordered = 0, True
+        if bad:
+            report.problem(f'{f.name}: {bad} rows skipped (NULL or non-blob data, or a '
+                           'timestamp that is not an integer)')
+        if ordered:
+            yield from _sqlite_by_id(con, f, want, report)
+        else:
+            yield from _sqlite_sorted(con, f, want, report)
+    except sqlite3.DatabaseError as err:
+        raise BagError(f'{f}: not a readable rosbag2 sqlite3 file: {err}') from err
+    finally:
+        con.close()
+
+
+def _block(stream: list[int] | Any, log: Any, lens: Any, data: bytes,
+           want: dict[int, int]) -> RawBlock:
+    lens = np.asarray(lens, np.int64)
+    offs = np.zeros(lens.size, np.int64)
+    np.cumsum(lens[:-1], out=offs[1:])
+    table = np.full(max(want) + 1, -1, np.int64)
+    table[list(want)] = list(want.values())
+    return RawBlock(stream=table[np.asarray(stream, np.int64)], log_ns=np.asarray(log, np.int64),
+                    buf=np.frombuffer(data, np.uint8), offsets=offs, lengths=lens)
+
+
+def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
+                  report: ReadReport) -> Iterator[RawBlock]:
+    """Rows in id order, a block at a time: the bytes joined inside SQLite, one blob a block."""
+    try:
+        lo, hi = con.execute('SELECT MIN(id), MAX(id) FROM messages').fetchone()
+    except sqlite3.DatabaseError as err:
+        report.problem(f'{f.name}: unreadable ({err}); nothing read', stopped_at=0)
+        return
+    if lo is None:
+        return
+    marks = ','.join('?' * len(want))
+    where = f'id >= ? AND id < ? AND topic_id IN ({marks}) AND {_GOOD_ROW}'
+    a = lo
+    while a is not None and a <= hi:
+        args = [a, min(a + SQLITE_ROWS, _ID_MAX), *want]
+        try:
+            rows = con.execute(f'SELECT topic_id, timestamp, length(data) FROM messages '
+                               f'WHERE {where} ORDER BY id', args).fetchall()
+            if not rows:        # sparse ids: go on from the next row there is
+                (a,) = con.execute('SELECT MIN(id) FROM messages WHERE id >= ?',
+                                   (min(a + SQLITE_ROWS, _ID_MAX),)).fetchone()
+                continue
+            (data,) = con.execute(f"SELECT CAST(group_concat(data, '') AS BLOB) FROM "
+                                  f'(SELECT data FROM messages WHERE {where} ORDER BY id)',
+                                  args).fetchone()
+        except sqlite3.DatabaseError as err:
+            report.problem(f'{f.name}: unreadable from row id {a} ({err}); read up to there',
+                           stopped_at=a)
+            return
+        meta = np.array(rows, np.int64)
+        if int(meta[:, 2].sum()) != len(data):
+            report.problem(f'{f.name}: rows from id {a} do not add up; read up to there',
+                           stopped_at=a)
+            return
+        a = a + SQLITE_ROWS if a < _ID_MAX - SQLITE_ROWS else None
+        yield _block(meta[:, 0], meta[:, 1], meta[:, 2], data, want)
+
+
+def _sqlite_sorted(con: sqlite3.Connection, f: Path, want: dict[int, int],
+                   report: ReadReport) -> Iterator[RawBlock]:
+    """Rows in rosbag2's play order, ``ORDER BY timestamp, id``, fetched in blocks."""
+    marks = ','.join('?' * len(want))
+    cur = con.execute(f'SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN '
+                      f'({marks}) AND {_GOOD_ROW} ORDER BY timestamp, id', list(want))
+    read = 0
+    while True:
+        try:
+            rows = cur.fetchmany(SQLITE_ROWS)
+        except sqlite3.DatabaseError as err:
+            report.problem(f'{f.name}: unreadable after {read} messages ({err}); read up '
+                           'to there', stopped_at=read)
+            return
+        if not rows:
+            return
+        read += len(rows)
+        tid, log, data = zip(*rows)
+        yield _block(tid, log, [len(d) for d in data], b''.join(data), want)
+
+
+def _decode(block: RawBlock, names: tuple[str, str],
+            report: ReadReport) -> tuple[ImuArrays, OdomArrays]:
+    arrays: list[Any] = []
+    for s, decode in ((IMU, decode_imu_bulk), (ODOM, decode_odometry_bulk)):
+        sel = block.stream == s
+        out = decode(block.buf, block.offsets[sel], block.lengths[sel])
+        status, log = out[-1], block.log_ns[sel]
+        bad = status != 0
+        if bad.any():
+            codes = sorted({int(c) for c in status[bad]})
+            report.problem(f'{names[s]}: {int(bad.sum())} messages dropped ('
+                           + ', '.join(STATUS_TEXT[c] for c in codes) + ')')
+            report.count(report.bad_messages, names[s], int(bad.sum()))
+            keep = ~bad
+            arrays.append((log[keep],) + tuple(a[keep] for a in out[:-1]))
+        else:
+            arrays.append((log,) + tuple(out[:-1]))
+    (il, ist, iacc), (ol, ost, ox, ov) = arrays
+    return (ImuArrays(log_ns=il, stamp_ns=ist, accel_mps2=iacc),
+            OdomArrays(log_ns=ol, stamp_ns=ost, pose_x_m=ox, speed_mps=ov))
+
+
+def _fast(info: BagInfo, names: tuple[str, str],
+          report: ReadReport) -> Iterator[tuple[ImuArrays, OdomArrays]]:
+    topics = {names[0]: IMU, names[1]: ODOM}
+    for f in info.files:
+        if info.storage == 'mcap':
+            blocks: Iterator[RawBlock] = McapScanner(f, report).blocks(topics)
+        else:
+            blocks = _sqlite_blocks(f, topics, report)
+        for b in blocks:
+            yield _decode(b, names, report)
+
+
+# -- the general decoder (rosbags) -----------------------------------------------------------
+def _general(info: BagInfo, names: tuple[str, str],
+             report: ReadReport) -> Iterator[tuple[ImuArrays, OdomArrays]]:
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    if not info.has_metadata and info.path.is_dir():
+        raise BagError(f'{info.path}: the rosbags decoder needs metadata.yaml; use the fast one')
+    src = [info.path] if info.path.is_dir() else list(info.files)
+    try:
+        with AnyReader(src) as reader:
+            conns = [c for c in reader.connections if c.topic in names]
+            rows: tuple[list[Any], list[Any]] = ([], [])
+            for conn, log, raw in reader.messages(connections=conns):
+                s = names.index(conn.topic)
+                try:
+                    m: Any = reader.deserialize(raw, conn.msgtype)
+                except Exception as err:  # rosbags raises several kinds on bad bytes
+                    report.problem(f'{conn.topic}: message at {log} ns dropped ({err})')
+                    report.count(report.bad_messages, conn.topic, 1)
+                    continue
+                st = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                if s == IMU:
+                    a = m.linear_acceleration
+                    rows[0].append((log, st, a.x, a.y, a.z))
+                else:
+                    rows[1].append((log, st, m.pose.pose.position.x, m.twist.twist.linear.x))
+                if len(rows[0]) + len(rows[1]) >= SQLITE_ROWS:
+                    yield _arrays(rows)
+                    rows = ([], [])
+            yield _arrays(rows)
+    except AnyReaderError as err:
+        raise BagError(f'{info.path}: rosbags cannot read it: {err}') from err
+
+
+def _arrays(rows: tuple[list[Any], list[Any]]) -> tuple[ImuArrays, OdomArrays]:
+    i = np.array(rows[0], dtype=object).reshape(-1, 5)
+    o = np.array(rows[1], dtype=object).reshape(-1, 4)
+    return (ImuArrays(log_ns=i[:, 0].astype(np.int64), stamp_ns=i[:, 1].astype(np.int64),
+                      accel_mps2=i[:, 2:].astype(np.float64)),
+            OdomArrays(log_ns=o[:, 0].astype(np.int64), stamp_ns=o[:, 1].astype(np.int64),
+                       pose_x_m=o[:, 2].astype(np.float64),
+                       speed_mps=o[:, 3].astype(np.float64)))
+
+
+def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: str = 'fast',
+                 report: ReadReport) -> Iterator[tuple[ImuArrays, OdomArrays]]:
+    """Decoded IMU and odometry, block by block in file order; problems go to ``report``."""
+    choice('decoder', decoder, DECODERS)
+    names = (imu_topic, odom_topic)
+    if decoder == 'fast' and info.compression_mode in ('message', 'file'):
+        report.problem(f'{info.path.name}: compression_mode {info.compression_mode!r}; read with '
+                       'the general (rosbags) decoder')
+        decoder = 'rosbags'
+    gen = _fast(info, names, report) if decoder == 'fast' else _general(info, names, report)
+    last: dict[str, int | None] = {imu_topic: None, odom_topic: None}
+    for imu, odom in gen:
+        for name, arr in ((imu_topic, imu), (odom_topic, odom)):
+            n = int(arr.log_ns.size)
+            report.count(report.messages, name, n)
+            if n:
+                prev = last[name]
+                back = int(np.count_nonzero(arr.log_ns[1:] < arr.log_ns[:-1]))
+                back += int(prev is not None and arr.log_ns[0] < prev)
+                report.count(report.log_backwards, name, back)
+                last[name] = arr.log_ns[-1]
+        yield imu, odom
+
+
+def bag_values(info: BagInfo) -> dict[str, Any]:
+    """Monitor parameters from the bag's ``trc_monitor.*`` custom metadata."""
+    out: dict[str, Any] = {}
+    for key, (name, kind) in CUSTOM_PARAMETERS.items():
+        if key in info.custom:
+            try:
+                out[name] = kind(info.custom[key])
+            except ValueError as err:
+                raise InputError(f'{info.path}: custom_data {key}={info.custom[key]!r} is not '
+                                 f'a {kind.__name__}') from err
+    return out
