@@ -171,7 +171,7 @@ def test_sensor_faults_wrong_axis_and_nan_are_reported_not_raised():
     out = feed(core, t, acc, odom_samples(10.0))
     assert core.nonfinite == 10
     faults = [a for a in out.alerts if a.reason == REASON_SENSOR_FAULT]
-    assert faults and '10 non-finite samples' in faults[0].text
+    assert faults and '10 non-finite or out-of-range samples' in faults[0].text
 
 
 def test_diagnostics_stale_and_rates():

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from trc_monitor._validate import positive
 from trc_monitor.catalog.lines import Line
@@ -24,8 +24,19 @@ from trc_monitor.monitor.axes import AxisMap
 from trc_monitor.monitor.position import PositionSettings, PositionTracker
 from trc_monitor.monitor.predictions import SOURCE_NONE, Lookup, PredictionStore
 from trc_monitor.monitor.rawstats import RawStats
+from trc_monitor.monitor.stamps import imu_guard, odom_guard
 
 STALE = 3
+STANDARD_GRAVITY = 9.80665
+#: default accelerometer range: +-16 g, the largest full scale of common MEMS IMUs
+ACCEL_LIMIT_MPS2 = 16 * STANDARD_GRAVITY
+#: the largest accel_limit_mps2 accepted: +-200 g (shock accelerometers)
+ACCEL_LIMIT_MAX_MPS2 = 200 * STANDARD_GRAVITY
+#: default odometry speed range: 100 m/s (360 km/h, above every metro and most high-speed trains)
+SPEED_LIMIT_MPS = 100.0
+SPEED_LIMIT_MAX_MPS = 200.0
+#: |pose x| beyond 10 000 km is not a position on a line
+POSE_LIMIT_M = 1e7
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -37,11 +48,19 @@ class MonitorSettings:
     imu_timeout_s: float = 0.5
     odom_timeout_s: float = 1.0
     max_traverse_s: float = 600.0
+    accel_limit_mps2: float = ACCEL_LIMIT_MPS2
+    speed_limit_mps: float = SPEED_LIMIT_MPS
 
     def __post_init__(self) -> None:
         positive('imu_timeout_s', self.imu_timeout_s)
         positive('odom_timeout_s', self.odom_timeout_s)
         positive('max_traverse_s', self.max_traverse_s)
+        if positive('accel_limit_mps2', self.accel_limit_mps2) > ACCEL_LIMIT_MAX_MPS2:
+            raise InputError(f'accel_limit_mps2={self.accel_limit_mps2!r} must be <= '
+                             f'{ACCEL_LIMIT_MAX_MPS2:g} (200 g)')
+        if positive('speed_limit_mps', self.speed_limit_mps) > SPEED_LIMIT_MAX_MPS:
+            raise InputError(f'speed_limit_mps={self.speed_limit_mps!r} must be <= '
+                             f'{SPEED_LIMIT_MAX_MPS:g}')
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -101,7 +120,29 @@ class DiagnosticReport:
 class MonitorCore:
     def __init__(self, settings: MonitorSettings, line: Line, store: PredictionStore) -> None:
         self.settings, self.line, self.store = settings, line, store
+        self._base = {'late': 0, 'duplicate': 0, 'restarts': 0, 'no_position': 0}
+        self._new_stream()
+        self._pos = PositionTracker(settings.position)
+        self._rejected_base = 0
         w = settings.window
+        self._imu_guard = imu_guard(w.fs_hz, w.reorder_s)
+        self._odom_guard = odom_guard(settings.odom_timeout_s)
+        self.alerts = AlertEngine(settings.alerts, line=line.name)
+        self.nonfinite = 0
+        self.out_of_range = 0
+        self.odom_out_of_range = 0
+        self.odom_nonfinite = 0
+        self.bursts = 0
+        self.imu_samples = 0
+        self.odom_samples = 0
+        self.last_index: IndexRecord | None = None
+        self._receipts: dict[str, list[int]] = {'imu': [], 'odom': []}
+        self._last_receipt: dict[str, int | None] = {'imu': None, 'odom': None}
+        self._started_ns: int | None = None
+
+    def _new_stream(self) -> None:
+        """The IMU pipeline from nothing: at start and after a backward clock jump."""
+        w = self.settings.window
         vset = WindowSettings(fs_hz=w.fs_hz, window_s=w.window_s, hop_s=w.hop_s,
                               direction='vertical', detrend=w.detrend, max_gap_s=w.max_gap_s,
                               restart_gap_s=w.restart_gap_s, reorder_s=w.reorder_s)
@@ -109,26 +150,27 @@ class MonitorCore:
         self._vroll = RollingComfort(vset)
         self._lres: UniformResampler | None = None
         self._lroll: RollingComfort | None = None
-        if settings.axes.lateral_enabled:
+        if self.settings.axes.lateral_enabled:
             lset = WindowSettings(fs_hz=w.fs_hz, window_s=w.window_s, hop_s=w.hop_s,
                                   direction='lateral', detrend=w.detrend, max_gap_s=w.max_gap_s,
                                   restart_gap_s=w.restart_gap_s, reorder_s=w.reorder_s)
             self._lres, self._lroll = UniformResampler(lset.grid), RollingComfort(lset)
         self._segacc = SegmentAccumulator(
-            line.intervals(),
+            self.line.intervals(),
             TraverseSettings(fs_hz=w.fs_hz, direction='vertical', detrend=w.detrend,
-                             max_traverse_s=settings.max_traverse_s, max_gap_s=w.max_gap_s,
+                             max_traverse_s=self.settings.max_traverse_s, max_gap_s=w.max_gap_s,
                              restart_gap_s=w.restart_gap_s, reorder_s=w.reorder_s))
-        self._pos = PositionTracker(settings.position)
         self._raw = RawStats()
-        self.alerts = AlertEngine(settings.alerts, line=line.name)
-        self.nonfinite = 0
-        self.imu_samples = 0
-        self.odom_samples = 0
-        self.last_index: IndexRecord | None = None
-        self._receipts: dict[str, list[int]] = {'imu': [], 'odom': []}
-        self._last_receipt: dict[str, int | None] = {'imu': None, 'odom': None}
-        self._started_ns: int | None = None
+
+    def _restart_stream(self, out: MonitorOutput) -> None:
+        """A backward clock jump was confirmed: close the old stream, start a new one."""
+        out.extend(self._finish_stream())
+        c = self._vres.counters
+        self._base['late'] += c.late
+        self._base['duplicate'] += c.duplicate
+        self._base['restarts'] += c.restarts + 1
+        self._base['no_position'] += self._segacc.no_position
+        self._new_stream()
 
     # -- data ---------------------------------------------------------------------------------
     def push_imu(self, t_ns: ArrayLike, accel_mps2: ArrayLike) -> MonitorOutput:
@@ -141,23 +183,33 @@ class MonitorCore:
         a = np.asarray(accel_mps2, dtype=np.float64).reshape(-1, 3)
         if a.shape[0] != t.size:
             raise InputError(f'imu t_ns has {t.size} stamps but accel_mps2 {a.shape[0]} rows')
-        ok = np.isfinite(a).all(axis=1)
+        finite: NDArray[np.bool_] = np.isfinite(a).all(axis=1)
+        ok = finite & (np.abs(np.where(np.isfinite(a), a, 0.0))
+                       <= self.settings.accel_limit_mps2).all(axis=1)
+        self.nonfinite += int(np.count_nonzero(~finite))
+        self.out_of_range += int(np.count_nonzero(finite & ~ok))
+        out = MonitorOutput()
         if not ok.all():
-            self.nonfinite += int((~ok).sum())
-        vertical, lateral = self.settings.axes.apply(a[ok])
-        t_ok = t[ok]
-        self.imu_samples += int(t_ok.size)
-        self._raw.add(t_ok, vertical, t[~ok])
+            self._raw.add(np.empty(0, np.int64), np.empty(0), t[~ok])
+        self.imu_samples += int(np.count_nonzero(ok))
+        for tr, ar, back in self._imu_guard.push(t[ok], a[ok]):
+            if back:
+                self._restart_stream(out)
+            self._imu_run(tr, ar, out)
+        return out
+
+    def _imu_run(self, t_ok: np.ndarray, a: np.ndarray, out: MonitorOutput) -> None:
+        """Accepted samples (in range, stamps checked) into the pipeline."""
+        vertical, lateral = self.settings.axes.apply(a)
+        self._raw.add(t_ok, vertical, np.empty(0, np.int64))
         chunks = self._vres.push(t_ok, vertical)
         vwin = self._vroll.consume_grid(chunks)
         lwin = (self._lroll.consume_grid(self._lres.push(t_ok, lateral))
                 if self._lroll is not None and self._lres is not None and lateral is not None
                 else [])
-        out = MonitorOutput()
         trav = self._segacc.consume_grid(chunks)
         self._windows(vwin, lwin, out)
         self._traverses(trav, out)
-        return out
 
     def next_due_ns(self) -> int | None:
         """The IMU stamp that completes the next window (None before the first sample)."""
@@ -168,16 +220,16 @@ class MonitorCore:
 
     def push_odometry(self, t_ns: int, *, speed_mps: float, pose_x_m: float) -> MonitorOutput:
         """One odometry sample: forward speed (m/s, twist.linear.x) and pose x (m)."""
-        self.odom_samples += 1
-        fix = self._pos.push(int(t_ns), speed_mps=speed_mps, pose_x_m=pose_x_m)
-        out = MonitorOutput()
-        if fix is not None:
-            self._traverses(self._segacc.push_position(fix.t_ns, fix.chainage_m), out)
-        return out
+        return self.push_odometry_many(np.array([int(t_ns)], np.int64), speed_mps=[speed_mps],
+                                       pose_x_m=[pose_x_m])
 
     def push_odometry_many(self, t_ns: ArrayLike, *, speed_mps: ArrayLike,
                            pose_x_m: ArrayLike) -> MonitorOutput:
-        """Several odometry samples at once: the same as :meth:`push_odometry` for each."""
+        """Several odometry samples at once: the same as :meth:`push_odometry` for each.
+
+        A sample with a non-finite value, |speed| > ``speed_limit_mps`` or |pose x| >
+        ``POSE_LIMIT_M`` is dropped and counted; stamps go through the outlier rule.
+        """
         t = np.atleast_1d(as_stamps(t_ns, 'odom t_ns'))
         v = np.atleast_1d(np.asarray(speed_mps, dtype=np.float64))
         x = np.atleast_1d(np.asarray(pose_x_m, dtype=np.float64))
@@ -185,14 +237,37 @@ class MonitorCore:
             raise InputError(f'odom t_ns {t.shape}, speed_mps {v.shape} and pose_x_m '
                              f'{x.shape} must have one shape')
         self.odom_samples += int(t.size)
-        ft, fc, _ = self._pos.push_many(t, v, x)
+        finite = np.isfinite(v) & np.isfinite(x)
+        ok = finite & (np.abs(np.where(finite, v, 0.0)) <= self.settings.speed_limit_mps) & (
+            np.abs(np.where(finite, x, 0.0)) <= POSE_LIMIT_M)
+        self.odom_nonfinite += int(np.count_nonzero(~finite))
+        self.odom_out_of_range += int(np.count_nonzero(finite & ~ok))
         out = MonitorOutput()
-        if ft.size:
-            self._traverses(self._segacc.push_position(ft, fc), out)
+        for tr, vx, back in self._odom_guard.push(t[ok], np.c_[v[ok], x[ok]]):
+            if back:
+                self._rejected_base += self._pos.rejected
+                self._pos = PositionTracker(self.settings.position)
+            ft, fc, _ = self._pos.push_many(tr, vx[:, 0], vx[:, 1])
+            if ft.size:
+                self._traverses(self._segacc.push_position(ft, fc), out)
         return out
 
     def finish(self) -> MonitorOutput:
         """End of the stream (replay, or a node shutting down): flush what is held."""
+        out = MonitorOutput()
+        for tr, vx, back in self._odom_guard.flush():
+            if not back:
+                ft, fc, _ = self._pos.push_many(tr, vx[:, 0], vx[:, 1])
+                if ft.size:
+                    self._traverses(self._segacc.push_position(ft, fc), out)
+        for tr, ar, back in self._imu_guard.flush():
+            if back:
+                self._restart_stream(out)
+            self._imu_run(tr, ar, out)
+        out.extend(self._finish_stream())
+        return out
+
+    def _finish_stream(self) -> MonitorOutput:
         out = MonitorOutput()
         chunks = self._vres.flush()
         vwin = self._vroll.consume_grid(chunks)
@@ -226,7 +301,7 @@ class MonitorCore:
         n, mean, std, bad = self._raw.window(w.t_start_ns, w.t_end_ns)
         s = self.settings.alerts
         if bad:
-            return f'{bad} non-finite samples in the window (dropped)'
+            return f'{bad} non-finite or out-of-range samples in the window (dropped)'
         if n == 0:
             return ''
         if abs(mean) > s.gravity_tolerance_mps2:
@@ -250,12 +325,19 @@ class MonitorCore:
 
     def counters(self) -> dict[str, int]:
         """What was counted instead of used: the sample and message tallies."""
-        c = self._vres.counters
+        c, b, ig, og = self._vres.counters, self._base, self._imu_guard, self._odom_guard
         return {'imu_samples': self.imu_samples, 'odom_samples': self.odom_samples,
-                'late_samples': c.late, 'duplicate_samples': c.duplicate,
-                'grid_restarts': c.restarts, 'nonfinite_samples': self.nonfinite,
-                'samples_without_position': self._segacc.no_position,
-                'rejected_odometry': self._pos.rejected}
+                'late_samples': b['late'] + c.late,
+                'duplicate_samples': b['duplicate'] + c.duplicate,
+                'grid_restarts': b['restarts'] + c.restarts, 'nonfinite_samples': self.nonfinite,
+                'out_of_range_samples': self.out_of_range, 'outlier_stamps': ig.outliers,
+                'clock_jumps_forward': ig.jumps_forward, 'clock_jumps_back': ig.jumps_back,
+                'samples_without_position': b['no_position'] + self._segacc.no_position,
+                'rejected_odometry': self._rejected_base + self._pos.rejected,
+                'nonfinite_odometry': self.odom_nonfinite,
+                'out_of_range_odometry': self.odom_out_of_range,
+                'odometry_outlier_stamps': og.outliers,
+                'odometry_clock_jumps': og.jumps_forward + og.jumps_back}
 
     # -- diagnostics (the receiver's clock comes in as now_ns) ---------------------------------
     def note_receipt(self, kind: str, now_ns: int, count: int = 1) -> None:

@@ -1,0 +1,164 @@
+"""RSS of the comfort_monitor PROCESS over a long live feed, against a bare subscriber.
+
+Run: ./tools/bootstrap.sh && .venv/bin/python benchmarks/bench_node_memory.py [--minutes 30]
+
+One run starts, on real DDS (localhost):
+
+* a **feed** process publishing 640 Hz Imu and 50 Hz Odometry at their pace: a train shuttling at
+  15 m/s over the first 400 m of the line (so segments keep being entered and left);
+* ``comfort_monitor`` with the shipped parameters (config/comfort_monitor.yaml);
+* a **bare subscriber** of the same two topics that does nothing (the baseline: rclpy and DDS
+  alone), fed by the same publisher at the same time.
+
+The RSS of both is sampled every ``--every`` seconds; the slope after the warm-up (the first
+``--warmup`` minutes) is fitted by least squares and printed in MB per hour for each, with the
+difference (what the node itself adds). The goal is < 5 MB/h for the node.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='trc-bench-log-'))
+
+
+def rss_mb(pid: int) -> float:
+    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+        if line.startswith('VmRSS:'):
+            return int(line.split()[1]) / 1024
+    return float('nan')
+
+
+def role_bare() -> int:
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Imu
+
+    from trc_monitor.ros.comfort_monitor import SENSOR_QOS
+    from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
+    stop = init(sys.argv)
+    node = rclpy.create_node('bare_subscriber')
+    node.create_subscription(Imu, '/imu/data', lambda m: None, SENSOR_QOS)
+    node.create_subscription(Odometry, '/odom', lambda m: None, SENSOR_QOS)
+    ex = make_executor('single')
+    ex.add_node(node)
+    spin_until_stopped(ex, stop)
+    return 0
+
+
+def role_feed(seconds: float) -> int:
+    """640 Hz Imu, 50 Hz Odometry; x shuttles over [0, 400] m at 15 m/s."""
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Imu
+
+    from trc_monitor.ros.convert import to_time
+    from trc_monitor.ros.spinning import init
+    stop = init(sys.argv)
+    node = rclpy.create_node('bench_memory_feed')
+    ip = node.create_publisher(Imu, '/imu/data', 100)
+    op = node.create_publisher(Odometry, '/odom', 100)
+    deadline = time.monotonic() + 30
+    while ip.get_subscription_count() < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    rate, speed = 640, 15.0
+    t0 = 1_700_000_000_000_000_000
+    imu, odom = Imu(), Odometry()
+    imu.header.frame_id = 'carbody_imu'
+    rng = np.random.default_rng(0)
+    start = time.monotonic()
+    i = 0
+    z = 9.80665 + 0.3 * rng.standard_normal(rate)
+    y = 0.1 * rng.standard_normal(rate)
+    while not stop.is_set() and i < seconds * rate:
+        due = start + i / rate
+        d = due - time.monotonic()
+        if d > 0:
+            time.sleep(d)
+        stamp = t0 + i * 1_562_500
+        if i == 0 or (i * 50) // rate != ((i - 1) * 50) // rate:    # 50 Hz
+            s = speed * i / rate % 800.0
+            odom.header.stamp = to_time(stamp)
+            odom.twist.twist.linear.x = speed if s < 400.0 else -speed
+            odom.pose.pose.position.x = s if s < 400.0 else 800.0 - s
+            op.publish(odom)
+        imu.header.stamp = to_time(stamp)
+        imu.linear_acceleration.y = float(y[i % rate])
+        imu.linear_acceleration.z = float(z[i % rate])
+        ip.publish(imu)
+        i += 1
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+def slope_mb_per_h(t_s: np.ndarray, mb: np.ndarray) -> float:
+    """Least-squares slope of RSS against time, in MB/h."""
+    return float(np.polyfit(t_s / 3600.0, mb, 1)[0])
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--role', nargs='+')
+    ap.add_argument('--minutes', type=float, default=30.0, help='measured run (default 30)')
+    ap.add_argument('--warmup', type=float, default=3.0, help='minutes left out of the fit')
+    ap.add_argument('--every', type=float, default=10.0, help='seconds between RSS samples')
+    ap.add_argument('--json', help='also write the samples to this file')
+    a = ap.parse_args()
+    if a.role:
+        return role_bare() if a.role[0] == 'bare' else role_feed(float(a.role[1]))
+    total_s = (a.warmup + a.minutes) * 60.0
+    params = str(ROOT / 'config' / 'comfort_monitor.yaml')
+    node = subprocess.Popen([str(BIN / 'comfort_monitor'), '--ros-args', '--params-file',
+                             params], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    bare = subprocess.Popen([sys.executable, __file__, '--role', 'bare'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(3.0)
+    feed = subprocess.Popen([sys.executable, __file__, '--role', 'feed', str(total_s + 30)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    start = time.monotonic()
+    samples: list[tuple[float, float, float]] = []
+    try:
+        while time.monotonic() - start < total_s:
+            time.sleep(a.every)
+            if node.poll() is not None or bare.poll() is not None or feed.poll() is not None:
+                print('error: a process of the benchmark ended early', file=sys.stderr)
+                return 1
+            samples.append((time.monotonic() - start, rss_mb(node.pid), rss_mb(bare.pid)))
+    finally:
+        for p in (feed, node, bare):
+            p.send_signal(2)
+        for p in (feed, node, bare):
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    s = np.array(samples)
+    keep = s[:, 0] >= a.warmup * 60.0
+    t, node_mb, bare_mb = s[keep, 0], s[keep, 1], s[keep, 2]
+    ns, bs = slope_mb_per_h(t, node_mb), slope_mb_per_h(t, bare_mb)
+    print(f'comfort_monitor RSS over {(t[-1] - t[0]) / 60:.1f} min after {a.warmup:g} min warm-up'
+          f' (640 Hz Imu + 50 Hz Odometry, shipped parameters)')
+    print(f'  node   {node_mb[0]:6.1f} -> {node_mb[-1]:6.1f} MB, slope {ns:+6.2f} MB/h')
+    print(f'  bare   {bare_mb[0]:6.1f} -> {bare_mb[-1]:6.1f} MB, slope {bs:+6.2f} MB/h (baseline)')
+    print(f'  node - bare: {ns - bs:+.2f} MB/h (goal < 5 MB/h for the node)')
+    if a.json:
+        Path(a.json).write_text(json.dumps({'t_s': s[:, 0].tolist(), 'node_mb': s[:, 1].tolist(),
+                                            'bare_mb': s[:, 2].tolist()}))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,186 @@
+"""One outlier stamp must not blind the monitor; a real clock jump is followed (issue 14 #1).
+
+Expected window counts come from the closed form of a rolling window over N samples at fs:
+``floor((N / fs - window_s) / hop_s) + 1`` windows per continuous piece.
+"""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from ros_data import FS, ODOM_HZ, imu_samples
+
+from trc_monitor.catalog.lines import get_line
+from trc_monitor.comfort.rolling import WindowSettings
+from trc_monitor.monitor.core import MonitorCore, MonitorOutput, MonitorSettings
+from trc_monitor.monitor.position import PositionSettings
+from trc_monitor.monitor.predictions import PredictionStore
+from trc_monitor.monitor.stamps import StampGuard, imu_guard
+
+WINDOW_S, HOP_S = 2.0, 0.5
+BIG = 300_000_000 * 1_000_000_000            # +3e8 s, the glitch of the issue
+
+
+def n_windows(n_samples):
+    return math.floor((n_samples / FS - WINDOW_S) / HOP_S + 1e-9) + 1
+
+
+def make_core():
+    line = get_line('tehran_line1')
+    s = MonitorSettings(window=WindowSettings(fs_hz=FS, window_s=WINDOW_S, hop_s=HOP_S,
+                                              reorder_s=0.005),
+                        position=PositionSettings(start_chainage_m=0.0))
+    return MonitorCore(s, line, PredictionStore(line))
+
+
+def odom_for(t_imu):
+    """50 Hz odometry at 15 m/s, stamped on the IMU stamps' clock (one per 12.8 samples)."""
+    every = FS / ODOM_HZ
+    idx = np.arange(0, t_imu.size, every).astype(int)
+    return idx, t_imu[idx], 15.0 * (t_imu[idx] - t_imu[0]) * 1e-9
+
+
+def run(t, acc, chunks=None, odom=True, odom_t=None):
+    """IMU in arrival order cut into ``chunks`` (sizes, cycled); odometry before its sample."""
+    core = make_core()
+    out = MonitorOutput()
+    oi, ot, ox = odom_for(t) if odom else (np.empty(0, int), None, None)
+    if odom_t is not None:
+        ot = odom_t
+    sizes = chunks or [32]
+    i = k = j = 0
+    while i < t.size:
+        n = sizes[j % len(sizes)]
+        j += 1
+        b = min(t.size, i + n)
+        while k < oi.size and oi[k] < b:
+            if oi[k] > i:
+                out.extend(core.push_imu(t[i:oi[k]], acc[i:oi[k]]))
+                i = int(oi[k])
+            out.extend(core.push_odometry(int(ot[k]), speed_mps=15.0, pose_x_m=float(ox[k])))
+            k += 1
+        if b > i:
+            out.extend(core.push_imu(t[i:b], acc[i:b]))
+        i = b
+    out.extend(core.finish())
+    return core, out
+
+
+def wz(out):
+    return [(r.t_end_ns, r.vertical.wz) for r in out.indices]
+
+
+@pytest.fixture(scope='module')
+def clean():
+    t, acc = imu_samples(8.0)
+    core, out = run(t, acc)
+    return t, acc, core, out
+
+
+def test_clean_stream_has_the_closed_form_count(clean):
+    t, _, core, out = clean
+    assert len(out.indices) == n_windows(t.size) == 13
+    assert core.counters()['outlier_stamps'] == 0
+
+
+@pytest.mark.parametrize('shift', [BIG, -BIG, 2_000_000_000, -2_000_000_000])
+def test_one_outlier_stamp_is_dropped_and_counted(clean, shift):
+    t, acc, _, ref = clean
+    k = 3000
+    t2, acc2 = np.insert(t, k, t[k] + shift), np.insert(acc, k, acc[k], axis=0)
+    core, out = run(t2, acc2)
+    c = core.counters()
+    assert c['outlier_stamps'] == 1 and c['late_samples'] == 0
+    assert c['clock_jumps_forward'] == c['clock_jumps_back'] == 0
+    assert len(out.indices) == n_windows(t.size)
+    # the same windows as without the glitch: the outlier never touched the data
+    np.testing.assert_allclose([w for _, w in wz(out)], [w for _, w in wz(ref)], rtol=1e-12)
+    assert all(r.vertical.valid for r in out.indices)
+
+
+@pytest.mark.parametrize('burst', [2, 3])
+def test_a_burst_of_outliers_is_dropped(clean, burst):
+    t, acc, _, ref = clean
+    k = 2000
+    bad = t[k] + BIG + np.arange(burst) * 1_562_500
+    t2 = np.insert(t, k, bad)
+    acc2 = np.insert(acc, k, acc[k:k + burst], axis=0)
+    core, out = run(t2, acc2)
+    assert core.counters()['outlier_stamps'] == burst
+    assert len(out.indices) == n_windows(t.size)
+    np.testing.assert_allclose([w for _, w in wz(out)], [w for _, w in wz(ref)], rtol=1e-12)
+
+
+@pytest.mark.parametrize('shift_s', [100.0, -1000.0])
+def test_a_real_clock_jump_is_followed(clean, shift_s):
+    t, acc, _, _ = clean
+    k = 3000                                   # every sample from k on is shifted
+    t2 = t.copy()
+    t2[k:] += int(shift_s * 1e9)
+    core, out = run(t2, acc)
+    c = core.counters()
+    assert c['outlier_stamps'] == 0 and c['late_samples'] == 0
+    assert c['clock_jumps_forward' if shift_s > 0 else 'clock_jumps_back'] == 1
+    # two pieces, each with its closed-form count; the second piece has windows again. A
+    # forward jump is a hole in one stream: one invalid record covers it (reason 'gap'); a
+    # backward jump starts a new stream, so nothing covers the time in between
+    valid = [r for r in out.indices if r.vertical.valid]
+    assert len(valid) == n_windows(k) + n_windows(t.size - k)
+    assert len(out.indices) - len(valid) == (1 if shift_s > 0 else 0)
+    assert sum(t2[k] <= r.t_start_ns <= t2[-1] for r in valid) == n_windows(t.size - k)
+
+
+def test_odometry_outlier_does_not_stop_the_position(clean):
+    t, acc, _, ref = clean
+    oi, ot, ox = odom_for(t)
+    ot = ot.copy()
+    ot[50] += BIG                              # one odometry message stamped +3e8 s
+    core, out = run(t, acc, odom_t=ot)
+    c = core.counters()
+    assert c['odometry_outlier_stamps'] == 1 and c['rejected_odometry'] == 0
+    # chainage goes on: the last window ends at 8 s, 15 m/s -> 120 m (minus one period)
+    last = out.indices[-1]
+    assert last.chainage_m == pytest.approx(15.0 * (last.t_end_ns - t[0]) * 1e-9, abs=0.5)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.integers(1, 700), min_size=1, max_size=6),
+       st.sampled_from(['future', 'past', 'burst', 'jump']))
+def test_random_chunking_gives_identical_results(sizes, case):
+    t, acc = imu_samples(6.0)
+    k = 1500
+    if case == 'future':
+        t, acc = np.insert(t, k, t[k] + BIG), np.insert(acc, k, acc[k], axis=0)
+    elif case == 'past':
+        t, acc = np.insert(t, k, t[k] - BIG), np.insert(acc, k, acc[k], axis=0)
+    elif case == 'burst':
+        t = np.insert(t, k, t[k] + BIG + np.arange(3) * 1_562_500)
+        acc = np.insert(acc, k, acc[k:k + 3], axis=0)
+    else:
+        t = t.copy()
+        t[k:] += 50_000_000_000
+    core_a, a = run(t, acc, chunks=[t.size])
+    core_b, b = run(t, acc, chunks=sizes)
+    assert wz(a) == wz(b)
+    assert core_a.counters() == core_b.counters()
+
+
+def test_guard_rule_on_its_own():
+    g = StampGuard(tolerance_ns=10, confirm=2, width=1)
+    seq = [0, 1, 2, 1000, 3, 4, 500, 501, 502, 503, 2]
+    acc = []
+    for s in seq:
+        for tr, _, _ in g.push(np.array([s]), np.zeros((1, 1))):
+            acc += tr.tolist()
+    # 1000 is contradicted by 3 (outlier); 500 is continued by 501 and 502: a jump, followed;
+    # the final 2 is then a lone sample in the past: an outlier on its own... held, undecided
+    assert acc == [0, 1, 2, 3, 4, 500, 501, 502, 503]
+    assert g.outliers == 1 and g.jumps_forward == 1 and g.holding == 1
+
+
+def test_imu_rule_from_the_rate():
+    g = imu_guard(640.0, 0.005)
+    assert g.confirm == 7                      # 10 ms at 640 Hz, rounded up
+    assert g.tolerance_ns == round(5e6 + 2 * 1e9 / 640)
+
