@@ -189,7 +189,7 @@ class Listener:
                            m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec))
 
     def _on_diag(self, m) -> None:
-        self.diag = {kv.key: kv.value for kv in m.status[0].values}
+        self.diag = {kv.key: kv.value for st in m.status for kv in st.values}
 
     def reset(self) -> None:
         self.index, self.diag = [], {}

@@ -4,9 +4,11 @@ Run: ./tools/bootstrap.sh && .venv/bin/python benchmarks/bench_node_memory.py [-
 
 One run starts, on real DDS (localhost):
 
-* a **feed** process publishing 640 Hz Imu and 50 Hz Odometry at their pace: a train shuttling at
-  15 m/s over the first 400 m of the line (so segments keep being entered and left);
+* a **feed** process publishing 640 Hz Imu and 50 Hz Odometry at their pace: a train shuttling
+  at up to 15 m/s over the first 400 m of the line, stopping at both ends (segments keep being
+  entered and left at every speed);
 * ``comfort_monitor`` with the shipped parameters (config/comfort_monitor.yaml);
+* a listener of every output of the node (a recorder or dashboard would be there);
 * a **bare subscriber** of the same two topics that does nothing (the baseline: rclpy and DDS
   alone), fed by the same publisher at the same time.
 
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -58,8 +61,33 @@ def role_bare() -> int:
     return 0
 
 
+def role_listen() -> int:
+    """What a deployment has: a subscriber of every output of the node (it does nothing)."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort
+
+    from trc_monitor.ros.comfort_monitor import LATCHED_QOS, RELIABLE_QOS
+    from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
+    stop = init(sys.argv)
+    node = rclpy.create_node('bench_memory_listener')
+    node.create_subscription(ComfortIndex, 'trc/comfort_index', lambda m: None, RELIABLE_QOS)
+    node.create_subscription(SegmentComfort, 'trc/segment_comfort', lambda m: None,
+                             RELIABLE_QOS)
+    node.create_subscription(ComfortAlert, 'trc/alerts', lambda m: None, LATCHED_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: None, 10)
+    ex = make_executor('single')
+    ex.add_node(node)
+    spin_until_stopped(ex, stop)
+    return 0
+
+
 def role_feed(seconds: float) -> int:
-    """640 Hz Imu, 50 Hz Odometry; x shuttles over [0, 400] m at 15 m/s."""
+    """640 Hz Imu, 50 Hz Odometry; x shuttles over [0, 400] m, 0 to 15 m/s and back.
+
+    x = 200 (1 - cos(w t)) with w = 15/200 rad/s: the speed 200 w sin(w t) runs from 0 to
+    15 m/s and back each way, as a shuttle that stops at both ends.
+    """
     import rclpy
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import Imu
@@ -73,7 +101,7 @@ def role_feed(seconds: float) -> int:
     deadline = time.monotonic() + 30
     while ip.get_subscription_count() < 2 and time.monotonic() < deadline:
         time.sleep(0.05)
-    rate, speed = 640, 15.0
+    rate, w = 640, 15.0 / 200.0
     t0 = 1_700_000_000_000_000_000
     imu, odom = Imu(), Odometry()
     imu.header.frame_id = 'carbody_imu'
@@ -89,10 +117,10 @@ def role_feed(seconds: float) -> int:
             time.sleep(d)
         stamp = t0 + i * 1_562_500
         if i == 0 or (i * 50) // rate != ((i - 1) * 50) // rate:    # 50 Hz
-            s = speed * i / rate % 800.0
+            ts = i / rate
             odom.header.stamp = to_time(stamp)
-            odom.twist.twist.linear.x = speed if s < 400.0 else -speed
-            odom.pose.pose.position.x = s if s < 400.0 else 800.0 - s
+            odom.twist.twist.linear.x = 200.0 * w * math.sin(w * ts)
+            odom.pose.pose.position.x = 200.0 * (1.0 - math.cos(w * ts))
             op.publish(odom)
         imu.header.stamp = to_time(stamp)
         imu.linear_acceleration.y = float(y[i % rate])
@@ -118,6 +146,8 @@ def main() -> int:
     ap.add_argument('--json', help='also write the samples to this file')
     a = ap.parse_args()
     if a.role:
+        if a.role[0] == 'listen':
+            return role_listen()
         return role_bare() if a.role[0] == 'bare' else role_feed(float(a.role[1]))
     total_s = (a.warmup + a.minutes) * 60.0
     params = str(ROOT / 'config' / 'comfort_monitor.yaml')
@@ -125,6 +155,8 @@ def main() -> int:
                              params], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     bare = subprocess.Popen([sys.executable, __file__, '--role', 'bare'],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    listen = subprocess.Popen([sys.executable, __file__, '--role', 'listen'],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(3.0)
     feed = subprocess.Popen([sys.executable, __file__, '--role', 'feed', str(total_s + 30)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -138,9 +170,9 @@ def main() -> int:
                 return 1
             samples.append((time.monotonic() - start, rss_mb(node.pid), rss_mb(bare.pid)))
     finally:
-        for p in (feed, node, bare):
+        for p in (feed, node, bare, listen):
             p.send_signal(2)
-        for p in (feed, node, bare):
+        for p in (feed, node, bare, listen):
             try:
                 p.wait(timeout=15)
             except subprocess.TimeoutExpired:

@@ -181,13 +181,17 @@ def test_diagnostics_stale_and_rates():
         core.note_receipt('imu', s + k * 15_625_000, 10)         # 640 samples/s for 1 s
     for k in range(50):
         core.note_receipt('odom', s + k * 20_000_000)
-    rep = core.diagnostics(s + 990_000_000)
-    vals = dict(rep.values)
-    assert rep.level == OK and vals['imu_rate_hz'] == '640.0' and vals['odom_rate_hz'] == '50.0'
-    rep = core.diagnostics(s + 1_700_000_000)                      # IMU 0.72 s silent
-    assert rep.level == STALE and 'no IMU' in rep.message and 'odometry' not in rep.message
-    assert core.diagnostics(s + 3_000_000_000).message == ('no IMU and no odometry within the '
-                                                          'timeout')
+    imu, odom, comfort, pred = core.diagnostics(s + 990_000_000)
+    assert [r.task for r in (imu, odom, comfort, pred)] == ['imu input', 'odometry', 'comfort',
+                                                            'prediction source']
+    assert imu.level == odom.level == OK
+    assert dict(imu.values)['imu_rate_hz'] == '640.0'
+    assert dict(odom.values)['odom_rate_hz'] == '50.0'
+    imu, odom, _, _ = core.diagnostics(s + 1_700_000_000)          # IMU 0.72 s silent
+    assert imu.level == STALE and 'no IMU' in imu.message and 'silent for 0.7 s' in imu.message
+    assert odom.level == OK
+    imu, odom, _, _ = core.diagnostics(s + 3_000_000_000)
+    assert imu.level == odom.level == STALE and 'no odometry within' in odom.message
 
 
 def test_table_overrides_the_paper_model_per_segment(tmp_path):

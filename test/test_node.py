@@ -112,12 +112,17 @@ def test_diagnostics_go_stale_without_data(node):
         node.on_imu(imu_msg(t[i], acc[i]))
     node.on_odom(odom_msg(t[-1], 10.0, 0.0))
     node.publish_diagnostics()
-    st = node.pub_diag.msgs[-1].status[0]
-    assert st.level == bytes([0]), st.message
+    sts = {s.name: s for s in node.pub_diag.msgs[-1].status}
+    assert sorted(sts) == ['/comfort_monitor: comfort', '/comfort_monitor: imu input',
+                           '/comfort_monitor: odometry', '/comfort_monitor: prediction source']
+    imu = sts['/comfort_monitor: imu input']
+    assert imu.level == bytes([0]) and imu.hardware_id == 'carbody_imu', imu.message
     clock['now'] += 2_000_000_000
     node.publish_diagnostics()
-    st = node.pub_diag.msgs[-1].status[0]
-    assert st.level == bytes([3]) and 'no IMU and no odometry' in st.message
+    sts = {s.name: s for s in node.pub_diag.msgs[-1].status}
+    assert sts['/comfort_monitor: imu input'].level == bytes([3])
+    assert 'no IMU within' in sts['/comfort_monitor: imu input'].message
+    assert sts['/comfort_monitor: odometry'].level == bytes([3])
 
 
 def test_bad_parameter_changes_are_rejected_with_a_reason(node):

@@ -8,6 +8,7 @@ from typing import Any
 from trc_monitor.bags.replay import ReplayResult
 from trc_monitor.monitor.alerts import Alert
 from trc_monitor.monitor.core import IndexRecord, SegmentRecord
+from trc_monitor.monitor.outputs import clean, finite_or_none
 from trc_monitor.monitor.predictions import SOURCE_NAMES
 
 SEGMENT_FIELDS = ('segment_id', 'chainage_start_m', 'chainage_end_m', 'wz_measured',
@@ -23,8 +24,9 @@ def _r(v: float | None, nd: int = 6) -> float | None:
 
 
 def segment_row(s: SegmentRecord) -> dict[str, Any]:
+    """One traverse as a row; no NaN or inf (trc_monitor.monitor.outputs)."""
     t, p = s.traverse, s.prediction
-    return {
+    return _finite_row({
         'segment_id': t.segment_id, 'chainage_start_m': s.chainage_start_m,
         'chainage_end_m': s.chainage_end_m, 'wz_measured': t.wz,
         'wz_predicted': None if p is None else p.wz, 'deviation': s.deviation,
@@ -36,43 +38,50 @@ def segment_row(s: SegmentRecord) -> dict[str, Any]:
         'prediction_source': '' if p is None else SOURCE_NAMES.get(p.source, str(p.source)),
         'prediction_version': '' if p is None else p.version,
         'extrapolated': False if p is None else p.extrapolated,
-    }
+    }, 'wz_measured')
+
+
+def _finite_row(row: dict[str, Any], wz_key: str) -> dict[str, Any]:
+    """The output rule: non-finite numbers become None; a non-finite W_z is not valid."""
+    out = {k: finite_or_none(v) for k, v in row.items()}
+    if out[wz_key] is None and row[wz_key] is not None:
+        out['valid'] = False
+        out['reason'] = out.get('reason') or 'non_finite'
+    return out
 
 
 def window_row(w: IndexRecord) -> dict[str, Any]:
+    """One window as a row; no NaN or inf (trc_monitor.monitor.outputs)."""
     v, lat = w.vertical, w.lateral
-    return {'t_start_ns': w.t_start_ns, 't_end_ns': w.t_end_ns, 'wz_vertical': v.wz,
+    return _finite_row({'t_start_ns': w.t_start_ns, 't_end_ns': w.t_end_ns, 'wz_vertical': v.wz,
             'valid': v.valid, 'reason': v.reason,
             'wz_lateral': None if lat is None else lat.wz, 'speed_kmh': None if w.speed_mps
             is None else w.speed_mps * 3.6, 'chainage_m': w.chainage_m,
             'segment_id': w.segment_id,
-            'wz_predicted': None if w.prediction is None else w.prediction.wz}
+            'wz_predicted': None if w.prediction is None else w.prediction.wz}, 'wz_vertical')
 
 
 def alert_row(a: Alert) -> dict[str, Any]:
-    return {'t_ns': a.t_ns, 'level': LEVELS.get(a.level, str(a.level)), 'reason': a.reason,
+    return clean({'t_ns': a.t_ns, 'level': LEVELS.get(a.level, str(a.level)), 'reason': a.reason,
             'active': a.active, 'segment_id': a.segment_id, 'text': a.text, 'value': a.value,
-            'threshold': a.threshold, 'wz_predicted': a.wz_predicted}
+            'threshold': a.threshold, 'wz_predicted': a.wz_predicted})
 
 
 def plain(v: Any) -> Any:
-    """numpy scalars to Python numbers, recursively (JSON has no int64)."""
-    if isinstance(v, dict):
-        return {k: plain(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [plain(x) for x in v]
-    return v.item() if hasattr(v, 'item') and hasattr(v, 'dtype') else v
+    """numpy scalars to Python numbers, NaN and inf to None, recursively (standard JSON)."""
+    return clean(v)
 
 
 def replay_json(res: ReplayResult) -> dict[str, Any]:
     """The ``--json`` document: ``line``, ``segments``, ``alerts`` and what reading met."""
-    valid = [w.vertical.wz for w in res.indices if w.vertical.wz is not None]
+    rows = [window_row(w) for w in res.indices]
+    valid = [r['wz_vertical'] for r in rows if r['wz_vertical'] is not None]
     return plain({
         'bag': str(res.bag), 'line': res.line, 'imu_topic': res.imu_topic,
         'odom_topic': res.odom_topic, 'decoder': res.decoder,
         'segments': [segment_row(s) for s in res.segments],
         'alerts': [alert_row(a) for a in res.alerts],
-        'windows': [window_row(w) for w in res.indices],
+        'windows': rows,
         'window_summary': {'count': len(res.indices), 'valid': len(valid),
                            'wz_max': max(valid) if valid else None},
         'counters': res.counters, 'messages': res.report.messages,

@@ -35,9 +35,11 @@ from trc_monitor._dask import dask_results
 from trc_monitor.bags.reader import bag_values, choose_topic, open_bag
 from trc_monitor.bags.records import IMU_TYPE, ODOM_TYPE
 from trc_monitor.bags.replay import replay
+from trc_monitor.bags.report import segment_row, window_row
 from trc_monitor.errors import InputError, TrcError
 from trc_monitor.fleet.sources import BagIdentity, content_hash, identify
 from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
+from trc_monitor.monitor.outputs import finite_or_none
 from trc_monitor.monitor.predictions import SOURCE_NAMES
 from trc_monitor.prediction.model import MODEL_VERSION as PREDICTION_VERSION
 
@@ -119,23 +121,26 @@ def process_bag(job: BagJob) -> BagOutput:
     common = {'bag': key, 'vehicle_id': ident.vehicle_id, 'run_id': ident.run_id}
     win: dict[str, list[Any]] = {c: [] for c in WINDOW_COLUMNS}
     for w in res.indices:
+        wr = window_row(w)              # the output rule: no NaN or inf, null instead
         row = dict(common, t_start_ns=w.t_start_ns, t_end_ns=w.t_end_ns,
-                   wz_vertical=w.vertical.wz, valid=w.vertical.valid, reason=w.vertical.reason,
-                   wz_lateral=None if w.lateral is None else w.lateral.wz,
-                   speed_mps=w.speed_mps, chainage_m=w.chainage_m, segment_id=w.segment_id,
-                   wz_predicted=None if w.prediction is None else w.prediction.wz)
+                   wz_vertical=wr['wz_vertical'], valid=wr['valid'], reason=wr['reason'],
+                   wz_lateral=wr['wz_lateral'], speed_mps=finite_or_none(w.speed_mps),
+                   chainage_m=wr['chainage_m'], segment_id=w.segment_id,
+                   wz_predicted=wr['wz_predicted'])
         for c in WINDOW_COLUMNS:
             win[c].append(row[c])
     trv: dict[str, list[Any]] = {c: [] for c in TRAVERSE_COLUMNS}
     for s in res.segments:
         t, p = s.traverse, s.prediction
+        sr = segment_row(s)             # the output rule: no NaN or inf, null instead
         row = dict(common, segment_id=t.segment_id, chainage_start_m=s.chainage_start_m,
                    chainage_end_m=s.chainage_end_m, t_start_ns=t.t_start_ns,
-                   t_end_ns=t.t_end_ns, wz_measured=t.wz,
-                   wz_predicted=None if p is None else p.wz, deviation=s.deviation,
-                   deviation_ratio=s.deviation_ratio,
-                   speed_mean_mps=None if s.speed is None else s.speed[0],
-                   complete=t.complete, valid=t.valid, reason=t.reason, n_samples=t.n_samples,
+                   t_end_ns=t.t_end_ns, wz_measured=sr['wz_measured'],
+                   wz_predicted=sr['wz_predicted'], deviation=sr['deviation'],
+                   deviation_ratio=sr['deviation_ratio'],
+                   speed_mean_mps=None if s.speed is None else finite_or_none(s.speed[0]),
+                   complete=t.complete, valid=sr['valid'], reason=sr['reason'],
+                   n_samples=t.n_samples,
                    prediction_source='' if p is None else SOURCE_NAMES.get(p.source, ''),
                    prediction_version='' if p is None else p.version)
         for c in TRAVERSE_COLUMNS:

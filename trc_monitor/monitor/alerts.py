@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 from trc_monitor._validate import at_least, positive
 from trc_monitor.errors import InputError
+from trc_monitor.monitor.outputs import bounded
 
 OK, WARN, ERROR = 0, 1, 2
 REASON_ABSOLUTE_LIMIT, REASON_ABOVE_PREDICTION, REASON_SENSOR_FAULT, REASON_DATA_LOSS = 1, 2, 3, 4
@@ -132,8 +133,9 @@ class AlertEngine:
             new = self._abs.update(raw, hold)
             if new is not None:
                 limit = s.wz_error if new == ERROR else s.wz_warn
-                text = (f'W_z {wz:.2f} has stayed at or above {limit:g} for {s.raise_windows} '
-                        'windows' if new != OK else f'W_z back below the limits ({wz:.2f})')
+                text = (f'W_z {bounded(wz, 2)} has stayed at or above {limit:g} for '
+                        f'{s.raise_windows} windows' if new != OK
+                        else f'W_z back below the limits ({bounded(wz, 2)})')
                 out.append(self._emit(Alert(t_ns=t_ns, level=new, reason=REASON_ABSOLUTE_LIMIT,
                                             active=new != OK, segment_id=segment_id, text=text,
                                             value=wz, threshold=limit if new else s.wz_warn)))
@@ -169,10 +171,11 @@ class AlertEngine:
             return []
         self._segments[segment_id] = new
         limit = s.deviation_error if new == ERROR else s.deviation_warn
-        text = (f'segment {segment_id}: measured W_z {wz_measured:.2f} is {100 * ratio:.0f} % '
-                f'above the predicted {wz_predicted:.2f}' if new
-                else f'segment {segment_id}: measured W_z {wz_measured:.2f} back within '
-                f'{100 * s.deviation_warn:.0f} % of the predicted {wz_predicted:.2f}')
+        text = (f'segment {segment_id}: measured W_z {bounded(wz_measured, 2)} is '
+                f'{bounded(100 * ratio, 0)} % above the predicted {bounded(wz_predicted, 2)}'
+                if new else f'segment {segment_id}: measured W_z {bounded(wz_measured, 2)} back '
+                f'within {100 * s.deviation_warn:.0f} % of the predicted '
+                f'{bounded(wz_predicted, 2)}')
         return [self._emit(Alert(t_ns=t_ns, level=new, reason=REASON_ABOVE_PREDICTION,
                                  active=bool(new), segment_id=segment_id, text=text,
                                  value=ratio, threshold=limit, wz_predicted=wz_predicted))]

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from trc_monitor._validate import positive
 from trc_monitor.catalog.lines import Line
@@ -19,10 +19,11 @@ from trc_monitor.comfort.distance import SegmentAccumulator, TraverseResult, Tra
 from trc_monitor.comfort.resample import UniformResampler, as_stamps
 from trc_monitor.comfort.rolling import RollingComfort, WindowResult, WindowSettings
 from trc_monitor.errors import InputError
-from trc_monitor.monitor.alerts import OK, Alert, AlertEngine, AlertSettings
+from trc_monitor.monitor.alerts import OK, WARN, Alert, AlertEngine, AlertSettings
 from trc_monitor.monitor.axes import AxisMap
+from trc_monitor.monitor.outputs import bounded
 from trc_monitor.monitor.position import PositionSettings, PositionTracker
-from trc_monitor.monitor.predictions import SOURCE_NONE, Lookup, PredictionStore
+from trc_monitor.monitor.predictions import SOURCE_NAMES, SOURCE_NONE, Lookup, PredictionStore
 from trc_monitor.monitor.rawstats import RawStats
 from trc_monitor.monitor.stamps import imu_guard, odom_guard
 
@@ -112,9 +113,31 @@ class MonitorOutput:
 
 @dataclass(frozen=True, kw_only=True)
 class DiagnosticReport:
+    task: str                        # the concern: one of DIAGNOSTIC_TASKS
     level: int                       # 0 OK, 1 WARN, 2 ERROR, 3 STALE (diagnostic_msgs)
     message: str
     values: tuple[tuple[str, str], ...]
+
+
+DIAGNOSTIC_TASKS = ('imu input', 'odometry', 'comfort', 'prediction source')
+#: counters of each input and how the diagnostics name an increase
+_IMU_EVENTS = (('outlier_stamps', 'outlier stamps dropped'),
+               ('out_of_range_samples', 'samples beyond accel_limit_mps2 dropped'),
+               ('nonfinite_samples', 'non-finite samples dropped'),
+               ('late_samples', 'late samples dropped'),
+               ('duplicate_samples', 'repeated stamps dropped'),
+               ('clock_jumps_forward', 'clock jumps forward followed'),
+               ('clock_jumps_back', 'clock jumps back followed (new stream)'),
+               ('grid_restarts', 'grid restarts after a silence'),
+               ('bad_imu_messages', 'undecodable Imu messages dropped'),
+               ('bursts', 'bursts above twice the grid rate'))
+_ODOM_EVENTS = (('odometry_outlier_stamps', 'outlier stamps dropped'),
+                ('out_of_range_odometry', 'samples beyond speed_limit_mps or POSE_LIMIT_M '
+                 'dropped'),
+                ('nonfinite_odometry', 'non-finite samples dropped'),
+                ('rejected_odometry', 'samples out of order or repeated dropped'),
+                ('odometry_clock_jumps', 'clock jumps followed'),
+                ('samples_without_position', 'IMU samples left without a position'))
 
 
 class MonitorCore:
@@ -139,6 +162,7 @@ class MonitorCore:
         self._receipts: dict[str, list[int]] = {'imu': [], 'odom': []}
         self._last_receipt: dict[str, int | None] = {'imu': None, 'odom': None}
         self._started_ns: int | None = None
+        self._diag_prev: dict[str, int] = {}
 
     def _new_stream(self) -> None:
         """The IMU pipeline from nothing: at start and after a backward clock jump."""
@@ -183,7 +207,7 @@ class MonitorCore:
         a = np.asarray(accel_mps2, dtype=np.float64).reshape(-1, 3)
         if a.shape[0] != t.size:
             raise InputError(f'imu t_ns has {t.size} stamps but accel_mps2 {a.shape[0]} rows')
-        finite: NDArray[np.bool_] = np.isfinite(a).all(axis=1)
+        finite = np.asarray(np.isfinite(a).all(axis=1), dtype=bool)
         ok = finite & (np.abs(np.where(np.isfinite(a), a, 0.0))
                        <= self.settings.accel_limit_mps2).all(axis=1)
         self.nonfinite += int(np.count_nonzero(~finite))
@@ -347,8 +371,14 @@ class MonitorCore:
         self._receipts[kind].extend([now_ns] * count)
         self._last_receipt[kind] = now_ns
 
-    def diagnostics(self, now_ns: int, *, period_s: float = 1.0) -> DiagnosticReport:
-        """Level and key values for ``/diagnostics``; rates over the last ``period_s``."""
+    def diagnostics(self, now_ns: int, *, period_s: float = 1.0,
+                    bad_imu_messages: int = 0) -> list[DiagnosticReport]:
+        """One report per concern (:data:`DIAGNOSTIC_TASKS`); rates over the last ``period_s``.
+
+        A counter that grew since the previous call makes its concern WARN for that report and
+        is named in the message; the values carry the running totals. Silence beyond
+        ``imu_timeout_s`` / ``odom_timeout_s`` makes the input STALE.
+        """
         s = self.settings
         rates = {}
         for kind, stamps in self._receipts.items():
@@ -356,30 +386,64 @@ class MonitorCore:
             kept = [x for x in stamps if x > cut]
             self._receipts[kind] = kept
             rates[kind] = len(kept) / period_s
-        stale = []
-        for kind, timeout in (('imu', s.imu_timeout_s), ('odom', s.odom_timeout_s)):
+        if rates['imu'] > 2.0 * s.window.fs_hz:
+            self.bursts += 1
+        c = self.counters()
+        c.update(bad_imu_messages=bad_imu_messages, bursts=self.bursts)
+        prev, self._diag_prev = self._diag_prev, dict(c)
+        reports = []
+        for task, kind, timeout, events, label in (
+                ('imu input', 'imu', s.imu_timeout_s, _IMU_EVENTS, 'IMU'),
+                ('odometry', 'odom', s.odom_timeout_s, _ODOM_EVENTS, 'odometry')):
             last = self._last_receipt[kind]
             since = self._started_ns if last is None else last
+            grew = [f'{c[k] - prev.get(k, 0)} {text}' for k, text in events
+                    if c[k] > prev.get(k, 0)]
             if since is None or (now_ns - since) * 1e-9 > timeout:
-                stale.append(kind)
+                silent = 'never received' if last is None else (
+                    f'silent for {(now_ns - last) * 1e-9:.1f} s')
+                level, msg = STALE, f'no {label} within the timeout ({timeout:g} s): {silent}'
+            elif grew:
+                level, msg = WARN, '; '.join(grew) + ' since the last report'
+            else:
+                level, msg = OK, f'{label} at {rates[kind]:.1f} Hz'
+            counted = ('imu_samples',) if kind == 'imu' else ('odom_samples',)
+            values = ((f'{kind}_rate_hz', f'{rates[kind]:.1f}'),) + tuple(
+                (k, str(c[k])) for k in counted + tuple(k for k, _ in events))
+            reports.append(DiagnosticReport(task=task, level=level, message=msg, values=values))
         level = self.alerts.worst_level
-        if stale:
-            level, msg = STALE, 'no ' + ' and no '.join(
-                {'imu': 'IMU', 'odom': 'odometry'}[k] for k in stale) + ' within the timeout'
+        li = self.last_index
+        if li is None:
+            msg = 'no window computed yet'
         elif level == OK:
             msg = 'comfort within limits'
         else:
             msg = '; '.join(a.text for a in self.alerts.active.values())
-        li = self.last_index
         wz = li.vertical.wz if li is not None else None
-        values = (
-            ('imu_rate_hz', f'{rates["imu"]:.1f}'), ('odom_rate_hz', f'{rates["odom"]:.1f}'),
-            ('wz_vertical', 'n/a' if wz is None else f'{wz:.3f}'),
+        reports.append(DiagnosticReport(task='comfort', level=level, message=msg, values=(
+            ('wz_vertical', 'n/a' if wz is None else bounded(wz)),
+            ('window_valid', 'n/a' if li is None else str(li.vertical.valid).lower()),
             ('segment_id', li.segment_id if li is not None else ''),
-        ) + tuple((k, str(v)) for k, v in self.counters().items()) + (
-            ('active_alerts', str(len(self.alerts.active))),
-        )
-        return DiagnosticReport(level=level, message=msg, values=values)
+            ('active_alerts', str(len(self.alerts.active))))))
+        p = li.prediction if li is not None else None
+        if li is None:
+            level, msg = OK, 'no window computed yet'
+        elif p is None:
+            level = WARN if li.segment_id else OK
+            msg = (f'no prediction for segment {li.segment_id}' if li.segment_id
+                   else 'off the line: no segment to predict')
+        else:
+            name = SOURCE_NAMES.get(p.source, str(p.source))
+            level = WARN if p.extrapolated else OK
+            msg = f'{name} {p.version}' + (' (extrapolated beyond its speeds)'
+                                           if p.extrapolated else '')
+        reports.append(DiagnosticReport(task='prediction source', level=level, message=msg,
+                                        values=(
+            ('source', '' if p is None else SOURCE_NAMES.get(p.source, str(p.source))),
+            ('version', '' if p is None else p.version),
+            ('wz_predicted', 'n/a' if p is None else bounded(p.wz)),
+            ('extrapolated', 'n/a' if p is None else str(p.extrapolated).lower()))))
+        return reports
 
 
 def prediction_fields(p: Lookup | None) -> tuple[float, int, str, bool]:

@@ -5,7 +5,6 @@ Run: ``comfort_monitor --ros-args --params-file config/comfort_monitor.yaml``.
 from __future__ import annotations
 
 import sys
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -164,11 +163,10 @@ class ComfortMonitor(Node):
     def publish_diagnostics(self) -> None:
         self.flush_imu()          # a stream that stops leaves no sample waiting in the batch
         now = self.now_ns()
-        rep = self.core.diagnostics(now, period_s=self.cfg.diagnostics_period_s)
-        rep = replace(rep, values=rep.values + (('bad_imu_messages',
-                                                 str(self.bad_imu_messages)),))
+        reports = self.core.diagnostics(now, period_s=self.cfg.diagnostics_period_s,
+                                        bad_imu_messages=self.bad_imu_messages)
         self.pub_diag.publish(convert.diagnostics_msg(
-            rep, now_ns=now, name='trc_monitor: comfort_monitor',
+            reports, now_ns=now, node_name=self.get_fully_qualified_name(),
             hardware_id=self._frame_id or 'imu'))
 
     def shutdown(self) -> None:

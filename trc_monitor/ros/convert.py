@@ -10,9 +10,10 @@ from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort, Seg
 from trc_monitor.monitor.alerts import Alert
 from trc_monitor.monitor.core import DiagnosticReport, IndexRecord, SegmentRecord
 from trc_monitor.monitor.core import prediction_fields as _pred
+from trc_monitor.monitor.outputs import NO_SIGNED_VALUE, msg_value
 from trc_monitor.prediction.table import SpeedCurve
 
-NAN = math.nan
+NO = msg_value(None)          # -1.0: unknown or not finite (trc_monitor.monitor.outputs)
 
 
 def stamp_ns(t: Time) -> int:
@@ -24,7 +25,17 @@ def to_time(t_ns: int) -> Time:
 
 
 def _f(v: float | None) -> float:
-    return NAN if v is None else float(v)
+    """A non-negative quantity: -1.0 when unknown or not finite."""
+    return msg_value(v)
+
+
+def _signed(v: float | None) -> float:
+    """A signed quantity: 0.0 when unknown or not finite (read it only when flagged valid)."""
+    return msg_value(v, NO_SIGNED_VALUE)
+
+
+def _valid(valid: bool, value: float | None) -> bool:
+    return bool(valid) and value is not None and math.isfinite(value)
 
 
 def index_msg(r: IndexRecord, *, frame_id: str, line: str) -> ComfortIndex:
@@ -34,19 +45,22 @@ def index_msg(r: IndexRecord, *, frame_id: str, line: str) -> ComfortIndex:
     m.window_start = to_time(r.t_start_ns)
     m.window_s = (r.t_end_ns - r.t_start_ns) * 1e-9
     v = r.vertical
-    m.wz_vertical, m.valid_vertical, m.reason_vertical = _f(v.wz), v.valid, v.reason
+    m.wz_vertical, m.valid_vertical = _f(v.wz), _valid(v.valid, v.wz)
+    m.reason_vertical = v.reason if m.valid_vertical or v.reason else 'non_finite'
     m.cc_vertical_mps2 = _f(v.cc_mps2)
     lat = r.lateral
     if lat is None:
-        m.wz_lateral, m.valid_lateral, m.reason_lateral, m.cc_lateral_mps2 = (NAN, False,
-                                                                             'disabled', NAN)
+        m.wz_lateral, m.valid_lateral, m.reason_lateral, m.cc_lateral_mps2 = (NO, False,
+                                                                             'disabled', NO)
     else:
-        m.wz_lateral, m.valid_lateral, m.reason_lateral = _f(lat.wz), lat.valid, lat.reason
+        m.wz_lateral, m.valid_lateral = _f(lat.wz), _valid(lat.valid, lat.wz)
+        m.reason_lateral = lat.reason if m.valid_lateral or lat.reason else 'non_finite'
         m.cc_lateral_mps2 = _f(lat.cc_mps2)
-    m.speed_mps, m.chainage_m = _f(r.speed_mps), _f(r.chainage_m)
+    m.speed_mps, m.chainage_m = _f(r.speed_mps), _signed(r.chainage_m)
     m.line, m.segment_id = line, r.segment_id
-    (m.wz_predicted, m.prediction_source, m.prediction_version,
-     m.prediction_extrapolated) = _pred(r.prediction)
+    wz_p, m.prediction_source, m.prediction_version, m.prediction_extrapolated = _pred(
+        r.prediction)
+    m.wz_predicted = _f(wz_p)
     return m
 
 
@@ -57,13 +71,14 @@ def segment_msg(r: SegmentRecord, *, line: str) -> SegmentComfort:
     m.line, m.segment_id = line, t.segment_id
     m.chainage_start_m, m.chainage_end_m = float(r.chainage_start_m), float(r.chainage_end_m)
     m.entry_time, m.exit_time = to_time(t.t_start_ns), to_time(t.t_end_ns)
-    m.complete, m.valid, m.reason = bool(t.complete), bool(t.valid), t.reason
+    m.complete, m.valid = bool(t.complete), _valid(t.valid, t.wz)
+    m.reason = t.reason if m.valid or t.reason else 'non_finite'
     m.wz_measured = _f(t.wz)
-    m.wz_predicted, m.prediction_source, m.prediction_version, m.extrapolated = _pred(
-        r.prediction)
-    m.deviation, m.deviation_ratio = _f(r.deviation), _f(r.deviation_ratio)
-    mean, lo, hi = r.speed if r.speed is not None else (NAN, NAN, NAN)
-    m.speed_mean_mps, m.speed_min_mps, m.speed_max_mps = float(mean), float(lo), float(hi)
+    wz_p, m.prediction_source, m.prediction_version, m.extrapolated = _pred(r.prediction)
+    m.wz_predicted = _f(wz_p)
+    m.deviation, m.deviation_ratio = _signed(r.deviation), _signed(r.deviation_ratio)
+    mean, lo, hi = r.speed if r.speed is not None else (None, None, None)
+    m.speed_mean_mps, m.speed_min_mps, m.speed_max_mps = _f(mean), _f(lo), _f(hi)
     m.sample_count = int(t.n_samples)
     return m
 
@@ -73,19 +88,22 @@ def alert_msg(a: Alert, *, line: str) -> ComfortAlert:
     m.header.stamp = to_time(a.t_ns)
     m.level, m.reason, m.active = a.level, a.reason, a.active
     m.line, m.segment_id, m.text = line, a.segment_id, a.text
-    m.value, m.threshold, m.wz_predicted = float(a.value), float(a.threshold), _f(a.wz_predicted)
+    m.value, m.threshold = _signed(a.value), _signed(a.threshold)
+    m.wz_predicted = _f(a.wz_predicted)
     return m
 
 
-def diagnostics_msg(rep: DiagnosticReport, *, now_ns: int, name: str,
+def diagnostics_msg(reports: list[DiagnosticReport], *, now_ns: int, node_name: str,
                     hardware_id: str) -> DiagnosticArray:
+    """One DiagnosticStatus per concern, named ``'<node fully-qualified name>: <task>'``."""
     arr = DiagnosticArray()
     arr.header.stamp = to_time(now_ns)
-    st = DiagnosticStatus()
-    st.level = bytes([rep.level])
-    st.name, st.message, st.hardware_id = name, rep.message, hardware_id
-    st.values = [KeyValue(key=k, value=v) for k, v in rep.values]
-    arr.status = [st]
+    for rep in reports:
+        st = DiagnosticStatus()
+        st.level = bytes([rep.level])
+        st.name, st.message, st.hardware_id = f'{node_name}: {rep.task}', rep.message, hardware_id
+        st.values = [KeyValue(key=k, value=v) for k, v in rep.values]
+        arr.status.append(st)
     return arr
 
 
