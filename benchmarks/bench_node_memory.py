@@ -7,7 +7,8 @@ One run starts, on real DDS (localhost):
 * a **feed** process publishing 640 Hz Imu and 50 Hz Odometry at their pace: a train shuttling
   at up to 15 m/s over the first 400 m of the line, stopping at both ends (segments keep being
   entered and left at every speed);
-* ``comfort_monitor`` with the shipped parameters (config/comfort_monitor.yaml);
+* ``comfort_monitor`` with the shipped parameters (config/comfort_monitor.yaml), in the namespace
+  /bench_memory (its input topics too), so tests on the same ROS_DOMAIN_ID do not cross it;
 * a listener of every output of the node (a recorder or dashboard would be there);
 * a **bare subscriber** of the same two topics that does nothing (the baseline: rclpy and DDS
   alone), fed by the same publisher at the same time.
@@ -44,6 +45,10 @@ def rss_mb(pid: int) -> float:
     return float('nan')
 
 
+NS = '/bench_memory'       # a namespace of its own: tests on the same domain do not cross it
+IMU_TOPIC, ODOM_TOPIC = f'{NS}/imu/data', f'{NS}/odom'
+
+
 def role_bare() -> int:
     import rclpy
     from nav_msgs.msg import Odometry
@@ -52,17 +57,18 @@ def role_bare() -> int:
     from trc_monitor.ros.comfort_monitor import SENSOR_QOS
     from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
     stop = init(sys.argv)
-    node = rclpy.create_node('bare_subscriber')
-    node.create_subscription(Imu, '/imu/data', lambda m: None, SENSOR_QOS)
-    node.create_subscription(Odometry, '/odom', lambda m: None, SENSOR_QOS)
+    node = rclpy.create_node('bare_subscriber', namespace=NS)
+    node.create_subscription(Imu, IMU_TOPIC, lambda m: None, SENSOR_QOS)
+    node.create_subscription(Odometry, ODOM_TOPIC, lambda m: None, SENSOR_QOS)
     ex = make_executor('single')
     ex.add_node(node)
     spin_until_stopped(ex, stop)
     return 0
 
 
-def role_listen() -> int:
-    """What a deployment has: a subscriber of every output of the node (it does nothing)."""
+def role_listen(log: str) -> int:
+    """What a deployment has: a subscriber of every output of the node. It counts the
+    ComfortIndex messages (written to ``log`` at the end: the node did work)."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort
@@ -70,8 +76,14 @@ def role_listen() -> int:
     from trc_monitor.ros.comfort_monitor import LATCHED_QOS, RELIABLE_QOS
     from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
     stop = init(sys.argv)
-    node = rclpy.create_node('bench_memory_listener')
-    node.create_subscription(ComfortIndex, 'trc/comfort_index', lambda m: None, RELIABLE_QOS)
+    node = rclpy.create_node('bench_memory_listener', namespace=NS)
+    count = {'index': 0, 'valid': 0}
+
+    def on_index(m: ComfortIndex) -> None:
+        count['index'] += 1
+        count['valid'] += int(m.valid_vertical)
+
+    node.create_subscription(ComfortIndex, 'trc/comfort_index', on_index, RELIABLE_QOS)
     node.create_subscription(SegmentComfort, 'trc/segment_comfort', lambda m: None,
                              RELIABLE_QOS)
     node.create_subscription(ComfortAlert, 'trc/alerts', lambda m: None, LATCHED_QOS)
@@ -79,6 +91,7 @@ def role_listen() -> int:
     ex = make_executor('single')
     ex.add_node(node)
     spin_until_stopped(ex, stop)
+    Path(log).write_text(json.dumps(count))
     return 0
 
 
@@ -95,9 +108,9 @@ def role_feed(seconds: float) -> int:
     from trc_monitor.ros.convert import to_time
     from trc_monitor.ros.spinning import init
     stop = init(sys.argv)
-    node = rclpy.create_node('bench_memory_feed')
-    ip = node.create_publisher(Imu, '/imu/data', 100)
-    op = node.create_publisher(Odometry, '/odom', 100)
+    node = rclpy.create_node('bench_memory_feed', namespace=NS)
+    ip = node.create_publisher(Imu, IMU_TOPIC, 100)
+    op = node.create_publisher(Odometry, ODOM_TOPIC, 100)
     deadline = time.monotonic() + 30
     while ip.get_subscription_count() < 2 and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -147,15 +160,21 @@ def main() -> int:
     a = ap.parse_args()
     if a.role:
         if a.role[0] == 'listen':
-            return role_listen()
+            return role_listen(a.role[1])
         return role_bare() if a.role[0] == 'bare' else role_feed(float(a.role[1]))
     total_s = (a.warmup + a.minutes) * 60.0
-    params = str(ROOT / 'config' / 'comfort_monitor.yaml')
-    node = subprocess.Popen([str(BIN / 'comfort_monitor'), '--ros-args', '--params-file',
-                             params], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # the shipped parameters, for the node in its namespace (key '/**' instead of its name)
+    shipped = (ROOT / 'config' / 'comfort_monitor.yaml').read_text()
+    params = Path(tempfile.mkdtemp(prefix='trc-bench-')) / 'comfort_monitor.yaml'
+    params.write_text(shipped.replace('\ncomfort_monitor:\n', '\n/**:\n'))
+    node = subprocess.Popen([str(BIN / 'comfort_monitor'), '--ros-args', '-r', f'__ns:={NS}',
+                             '--params-file', str(params), '-p', f'imu_topic:={IMU_TOPIC}',
+                             '-p', f'odom_topic:={ODOM_TOPIC}'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     bare = subprocess.Popen([sys.executable, __file__, '--role', 'bare'],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    listen = subprocess.Popen([sys.executable, __file__, '--role', 'listen'],
+    log = Path(tempfile.mkdtemp(prefix='trc-bench-')) / 'listen.json'
+    listen = subprocess.Popen([sys.executable, __file__, '--role', 'listen', str(log)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(3.0)
     feed = subprocess.Popen([sys.executable, __file__, '--role', 'feed', str(total_s + 30)],
@@ -186,6 +205,9 @@ def main() -> int:
     print(f'  node   {node_mb[0]:6.1f} -> {node_mb[-1]:6.1f} MB, slope {ns:+6.2f} MB/h')
     print(f'  bare   {bare_mb[0]:6.1f} -> {bare_mb[-1]:6.1f} MB, slope {bs:+6.2f} MB/h (baseline)')
     print(f'  node - bare: {ns - bs:+.2f} MB/h (goal < 5 MB/h for the node)')
+    got = json.loads(log.read_text()) if log.exists() else {}
+    print(f'  ComfortIndex received by the listener: {got.get("index", 0)} '
+          f'({got.get("valid", 0)} valid)')
     if a.json:
         Path(a.json).write_text(json.dumps({'t_s': s[:, 0].tolist(), 'node_mb': s[:, 1].tolist(),
                                             'bare_mb': s[:, 2].tolist()}))

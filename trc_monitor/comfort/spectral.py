@@ -11,8 +11,10 @@ rectangular window is exact for whole periods and unbiased on average otherwise 
 """
 from __future__ import annotations
 
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
-from functools import lru_cache
+from typing import Any, TypeVar
 
 import numpy as np
 import scipy.fft
@@ -25,6 +27,53 @@ from trc_monitor.errors import InputError
 
 DETRENDS = ('linear', 'constant')
 SPERLING_BAND_HZ = (0.5, 30.0)
+#: bytes of weight matrices and ramps kept per cached function: the rolling windows (one n) hit
+#: it every hop; traverses have a new n each time and must not fill memory (issue 14, class 9)
+CACHE_BYTES = 8 * 1024 * 1024
+
+F = TypeVar('F', bound=Callable[..., Any])
+
+
+def _nbytes(v: Any) -> int:
+    if isinstance(v, tuple):
+        return sum(_nbytes(x) for x in v)
+    return int(getattr(v, 'nbytes', 64))
+
+
+def byte_bounded_cache(max_bytes: int = CACHE_BYTES) -> Callable[[F], F]:
+    """An LRU cache bounded by the bytes of the arrays it holds, not by its entry count.
+
+    ``functools.lru_cache(maxsize=128)`` of arrays of n samples holds 128 * n * 8 bytes: for
+    traverse lengths that differ every time (a train that changes speed) that grew the node by
+    ~90 MB/h until 128 of the largest were kept. Here the least recently used entries go once
+    the total exceeds ``max_bytes``; an entry larger than that is computed and not kept.
+    """
+    def wrap(fn: F) -> F:
+        store: OrderedDict[Hashable, Any] = OrderedDict()
+        size = [0]
+
+        def cached(*args: Hashable) -> Any:
+            hit = store.get(args)
+            if hit is not None:
+                store.move_to_end(args)
+                return hit
+            value = fn(*args)
+            b = _nbytes(value)
+            if b <= max_bytes:
+                store[args] = value
+                size[0] += b
+                while size[0] > max_bytes:
+                    _, old = store.popitem(last=False)
+                    size[0] -= _nbytes(old)
+            return value
+
+        def cache_bytes() -> int:
+            return size[0]
+
+        cached.cache_bytes = cache_bytes        # type: ignore[attr-defined]
+        cached.__doc__, cached.__name__ = fn.__doc__, fn.__name__
+        return cached  # type: ignore[return-value]
+    return wrap
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -60,7 +109,7 @@ def sperling_weighting(direction: str = 'vertical') -> Weighting:
     return Weighting(kind='sperling', curve=direction, band_hz=SPERLING_BAND_HZ)
 
 
-@lru_cache(maxsize=128)
+@byte_bounded_cache()
 def power_weights(n: int, fs: float, weightings: tuple[Weighting, ...]) -> NDArray[np.float64]:
     """Matrix ``(n//2 + 1, len(weightings))`` mapping ``|X_k|^2`` to weighted mean squares."""
     f = np.asarray(np.fft.rfftfreq(n, d=1.0 / fs), dtype=np.float64)
@@ -80,7 +129,7 @@ def power_weights(n: int, fs: float, weightings: tuple[Weighting, ...]) -> NDArr
     return m
 
 
-@lru_cache(maxsize=128)
+@byte_bounded_cache()
 def _interleaved_weights(n: int, fs: float, weightings: tuple[Weighting, ...]
                          ) -> NDArray[np.float64]:
     m = np.repeat(power_weights(n, fs, weightings), 2, axis=0)
@@ -88,7 +137,7 @@ def _interleaved_weights(n: int, fs: float, weightings: tuple[Weighting, ...]
     return m
 
 
-@lru_cache(maxsize=32)
+@byte_bounded_cache()
 def _ramp(n: int) -> tuple[NDArray[np.float64], float, NDArray[np.float64]]:
     """Zero-mean ramp, its squared norm, and its rFFT as interleaved (re, im) floats."""
     r = np.arange(n, dtype=np.float64) - (n - 1) / 2.0
