@@ -99,7 +99,7 @@ def role_feed(seconds: float) -> int:
     """640 Hz Imu, 50 Hz Odometry; x shuttles over [0, 400] m, 0 to 15 m/s and back.
 
     x = 200 (1 - cos(w t)) with w = 15/200 rad/s: the speed 200 w sin(w t) runs from 0 to
-    15 m/s and back each way, as a shuttle that stops at both ends.
+    15 m/s and back each way, as a shuttle that stops at both ends; plus odometry noise.
     """
     import rclpy
     from nav_msgs.msg import Odometry
@@ -119,6 +119,7 @@ def role_feed(seconds: float) -> int:
     imu, odom = Imu(), Odometry()
     imu.header.frame_id = 'carbody_imu'
     rng = np.random.default_rng(0)
+    noise = np.random.default_rng(1)
     start = time.monotonic()
     i = 0
     z = 9.80665 + 0.3 * rng.standard_normal(rate)
@@ -132,8 +133,11 @@ def role_feed(seconds: float) -> int:
         if i == 0 or (i * 50) // rate != ((i - 1) * 50) // rate:    # 50 Hz
             ts = i / rate
             odom.header.stamp = to_time(stamp)
-            odom.twist.twist.linear.x = 200.0 * w * math.sin(w * ts)
-            odom.pose.pose.position.x = 200.0 * (1.0 - math.cos(w * ts))
+            # odometry noise (5 cm, 5 cm/s): traverse lengths differ as on a real train
+            odom.twist.twist.linear.x = (200.0 * w * math.sin(w * ts)
+                                         + 0.05 * noise.standard_normal())
+            odom.pose.pose.position.x = (200.0 * (1.0 - math.cos(w * ts))
+                                         + 0.05 * noise.standard_normal())
             op.publish(odom)
         imu.header.stamp = to_time(stamp)
         imu.linear_acceleration.y = float(y[i % rate])
@@ -190,7 +194,7 @@ def main() -> int:
             samples.append((time.monotonic() - start, rss_mb(node.pid), rss_mb(bare.pid)))
     finally:
         for p in (feed, node, bare, listen):
-            p.send_signal(2)
+            p.send_signal(15)      # SIGTERM: a background shell ignores SIGINT
         for p in (feed, node, bare, listen):
             try:
                 p.wait(timeout=15)

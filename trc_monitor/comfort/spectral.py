@@ -27,9 +27,10 @@ from trc_monitor.errors import InputError
 
 DETRENDS = ('linear', 'constant')
 SPERLING_BAND_HZ = (0.5, 30.0)
-#: bytes of weight matrices and ramps kept per cached function: the rolling windows (one n) hit
-#: it every hop; traverses have a new n each time and must not fill memory (issue 14, class 9)
-CACHE_BYTES = 8 * 1024 * 1024
+#: bytes of weight matrices and ramps kept per cached function: the rolling windows (one n,
+#: 25-51 kB at 5 s and 640 Hz) hit it every hop; traverses have a new n nearly every time and
+#: must not fill memory (issue 14, class 9)
+CACHE_BYTES = 1024 * 1024
 
 F = TypeVar('F', bound=Callable[..., Any])
 
@@ -43,10 +44,11 @@ def _nbytes(v: Any) -> int:
 def byte_bounded_cache(max_bytes: int = CACHE_BYTES) -> Callable[[F], F]:
     """An LRU cache bounded by the bytes of the arrays it holds, not by its entry count.
 
-    ``functools.lru_cache(maxsize=128)`` of arrays of n samples holds 128 * n * 8 bytes: for
-    traverse lengths that differ every time (a train that changes speed) that grew the node by
-    ~90 MB/h until 128 of the largest were kept. Here the least recently used entries go once
-    the total exceeds ``max_bytes``; an entry larger than that is computed and not kept.
+    ``functools.lru_cache(maxsize=128)`` of arrays of n samples holds up to 128 * n * 8 bytes
+    per function: traverse lengths differ nearly every time (odometry noise, changing speed),
+    so it kept growing with the largest traverses (a 600 s traverse at 640 Hz is 3 MB an
+    entry). Here the least recently used entries go once the total exceeds ``max_bytes``; an
+    entry larger than that is computed and not kept.
     """
     def wrap(fn: F) -> F:
         store: OrderedDict[Hashable, Any] = OrderedDict()
