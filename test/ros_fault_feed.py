@@ -15,7 +15,7 @@ import time
 import numpy as np
 import rclpy
 from nav_msgs.msg import Odometry
-from ros_data import FS, G, T0_NS
+from ros_data import FS, T0_NS, G
 from sensor_msgs.msg import Imu
 
 from trc_monitor.ros.convert import to_time

@@ -154,7 +154,7 @@ def test_alert_fires_and_clears(run):
 def test_diagnostics_go_stale_when_the_imu_stops(run):
     got, fed_end, _, _ = run
     def imu_status(m):
-        (st,) = [s for s in m.status if s.name.endswith(': imu input')]
+        (st,) = [s for s in m.status if s.name == '/comfort_monitor: imu input']
         return st
     during = [imu_status(m) for t, m in got['diag'] if t < fed_end - 0.5]
     after = [imu_status(m) for t, m in got['diag'] if t > fed_end + 0.5]
