@@ -20,7 +20,7 @@ from trc_monitor.comfort.rolling import WindowSettings
 from trc_monitor.errors import InputError
 from trc_monitor.monitor.alerts import AlertSettings
 from trc_monitor.monitor.axes import AxisMap
-from trc_monitor.monitor.core import MonitorSettings
+from trc_monitor.monitor.core import ACCEL_LIMIT_MPS2, SPEED_LIMIT_MPS, MonitorSettings
 from trc_monitor.monitor.position import PositionSettings
 from trc_monitor.monitor.predictions import PredictionStore
 from trc_monitor.prediction.table import read_prediction_table
@@ -41,6 +41,10 @@ PARAMETERS: dict[str, tuple[Any, str, bool]] = {
     'vertical_axis': ('+z', 'signed sensor axis pointing up: +x -x +y -y +z -z', False),
     'lateral_axis': ('+y', "signed sensor axis pointing left, or 'none'", False),
     'gravity_mps2': (9.80665, 'gravity removed from the vertical axis [m/s^2]', False),
+    'accel_limit_mps2': (ACCEL_LIMIT_MPS2, 'a sample with |a| beyond this on any axis is '
+                         'dropped and counted [m/s^2]; 16 g, <= 200 g', False),
+    'speed_limit_mps': (SPEED_LIMIT_MPS, 'odometry |speed| beyond this is dropped and counted '
+                        '[m/s]; <= 200', False),
     'grid_rate_hz': (640.0, 'resampling grid rate [Hz], >= 60', False),
     'window_s': (None, 'rolling window [s] (default: config/comfort.yaml)', False),
     'hop_s': (None, 'hop between windows [s] (default: config/comfort.yaml)', False),
@@ -137,7 +141,9 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
                    gravity_mps2=p['gravity_mps2'])
     settings = MonitorSettings(window=window, axes=axes, position=position, alerts=alerts,
                                imu_timeout_s=p['imu_timeout_s'],
-                               odom_timeout_s=p['odom_timeout_s'])
+                               odom_timeout_s=p['odom_timeout_s'],
+                               accel_limit_mps2=p['accel_limit_mps2'],
+                               speed_limit_mps=p['speed_limit_mps'])
     source = choice('prediction_source', p['prediction_source'], PREDICTION_SOURCES)
     if source == 'table' and not p['prediction_table']:
         raise InputError("prediction_source='table' needs prediction_table, a file")
