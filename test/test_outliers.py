@@ -174,9 +174,19 @@ def test_guard_rule_on_its_own():
         for tr, _, _ in g.push(np.array([s]), np.zeros((1, 1))):
             acc += tr.tolist()
     # 1000 is contradicted by 3 (outlier); 500 is continued by 501 and 502: a jump, followed;
-    # the final 2 is then a lone sample in the past: an outlier on its own... held, undecided
+    # the final 2 is a candidate back in time, undecided when the stream ends: an outlier
     assert acc == [0, 1, 2, 3, 4, 500, 501, 502, 503]
     assert g.outliers == 1 and g.jumps_forward == 1 and g.holding == 1
+    assert g.flush() == [] and g.outliers == 2 and g.holding == 0
+
+
+def test_an_outlier_sorted_to_the_end_is_dropped(clean):
+    # a replay that orders messages by stamp puts the +3e8 s sample last
+    t, acc, _, ref = clean
+    core, out = run(np.r_[t, t[-1] + BIG], np.r_[acc, acc[-1:]])
+    c = core.counters()
+    assert c['outlier_stamps'] == 1 and c['clock_jumps_forward'] == 0
+    assert c['grid_restarts'] == 0 and wz(out) == wz(ref)
 
 
 def test_imu_rule_from_the_rate():

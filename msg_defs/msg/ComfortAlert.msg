@@ -18,4 +18,4 @@ string segment_id                       # '' when not tied to a segment
 string text                             # for a person
 float64 value                           # the value that fired the rule (unit in text)
 float64 threshold                       # the limit it was compared with
-float64 wz_predicted                    # [1]; NaN when not relevant
+float64 wz_predicted                    # [1]; -1 when not relevant

@@ -1,6 +1,7 @@
 # One rolling window of carbody ride comfort, published every hop by comfort_monitor.
 # W_z is Sperling's ride index, RMS form (Sadeghi et al. eq. 7): W_z = 4.42 a_w,rms^0.3, a in m/s^2.
-# A value that could not be computed is NaN and its valid flag is false, with the reason.
+# Never NaN or inf: a value that could not be computed is -1.0 (these quantities are never
+# negative) with its valid flag false and the reason; chainage_m is 0.0 when unknown.
 
 # Where the prediction came from (also used by SegmentComfort and SegmentPrediction).
 uint8 SOURCE_NONE=0
@@ -16,17 +17,17 @@ float64 wz_vertical                     # Sperling W_z, vertical [1]
 bool valid_vertical
 string reason_vertical                  # '' when valid; 'gap' when samples were missing
 float64 cc_vertical_mps2                # EN 12299 C_c, Wb-weighted RMS [m/s^2]
-float64 wz_lateral                      # Sperling W_z, lateral [1]; NaN when not configured
+float64 wz_lateral                      # Sperling W_z, lateral [1]; -1 when not configured
 bool valid_lateral
 string reason_lateral                   # '' when valid; 'disabled', 'gap'
 float64 cc_lateral_mps2                 # EN 12299 C_c, Wd-weighted RMS [m/s^2]
 
-float64 speed_mps                       # mean speed over the window [m/s]; NaN when unknown
-float64 chainage_m                      # chainage at the end of the window [m]; NaN when unknown
+float64 speed_mps                       # mean speed over the window [m/s]; -1 when unknown
+float64 chainage_m                      # chainage at the window end [m]; 0 when unknown
 string line                             # the configured line
 string segment_id                       # segment at the end of the window; '' outside any
 
-float64 wz_predicted                    # prediction for segment_id at speed_mps [1]; NaN if none
+float64 wz_predicted                    # prediction for segment_id at speed_mps [1]; -1 if none
 uint8 prediction_source                 # SOURCE_*
 string prediction_version               # model or table version of the prediction
 bool prediction_extrapolated            # the prediction lies outside its fitted range

@@ -10,15 +10,15 @@ builtin_interfaces/Time entry_time
 builtin_interfaces/Time exit_time
 bool complete                           # entered and left from known positions
 
-float64 wz_measured                     # Sperling W_z over the traverse [1]; NaN when not valid
+float64 wz_measured                     # Sperling W_z over the traverse [1]; -1 when not valid
 bool valid
 string reason                           # '' when valid; 'too_short', 'gap', 'too_long'
-float64 wz_predicted                    # [1]; NaN when no prediction
+float64 wz_predicted                    # [1]; -1 when no prediction
 uint8 prediction_source                 # ComfortIndex.SOURCE_*
 string prediction_version
 bool extrapolated                       # the prediction lies outside its fitted range
-float64 deviation                       # wz_measured - wz_predicted [1]; NaN when either is
-float64 deviation_ratio                 # wz_measured / wz_predicted - 1 [1]; NaN when either is
+float64 deviation                       # wz_measured - wz_predicted [1]; 0 when either is
+float64 deviation_ratio                 # wz_measured / wz_predicted - 1 [1]; 0 when either is
 
 float64 speed_min_mps                   # speed range over the traverse [m/s]
 float64 speed_max_mps

@@ -138,9 +138,21 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
     for key, what in (('late_samples', 'IMU samples stamped earlier than one already used '
                        '(time going backwards): dropped'),
                       ('duplicate_samples', 'IMU samples with a repeated stamp: the first kept'),
-                      ('rejected_odometry', 'odometry samples out of order, repeated or '
-                       'non-finite: dropped'),
-                      ('nonfinite_samples', 'IMU samples with a non-finite value: dropped')):
+                      ('rejected_odometry', 'odometry samples out of order or repeated: '
+                       'dropped'),
+                      ('nonfinite_samples', 'IMU samples with a non-finite value: dropped'),
+                      ('out_of_range_samples', 'IMU samples beyond accel_limit_mps2: dropped'),
+                      ('outlier_stamps', 'IMU samples with an outlier stamp (not followed by '
+                       'the stream): dropped'),
+                      ('clock_jumps_forward', 'IMU clock jumps forward: followed'),
+                      ('clock_jumps_back', 'IMU clock jumps back: followed as a new stream'),
+                      ('nonfinite_odometry', 'odometry samples with a non-finite value: '
+                       'dropped'),
+                      ('out_of_range_odometry', 'odometry samples beyond speed_limit_mps or '
+                       'the pose range: dropped'),
+                      ('odometry_outlier_stamps', 'odometry samples with an outlier stamp: '
+                       'dropped'),
+                      ('odometry_clock_jumps', 'odometry clock jumps: followed')):
         if res.counters[key]:
             report.problem(f'{res.counters[key]} {what}')
     return res

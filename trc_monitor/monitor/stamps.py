@@ -14,6 +14,7 @@ two are told apart by what follows:
 * When a regular sample arrives first, the candidate was an **outlier**: its samples are dropped
   and counted in ``outliers``, and the stream goes on from the last accepted stamp. A sample that
   is neither regular nor continues the candidate is an outlier on its own.
+* At the end of the stream a candidate still undecided is dropped and counted as outliers.
 
 Every decision is made per sample in arrival order, with state carried between calls, so the
 accepted sequence (and each count) is the same however the samples are cut into pushes.
@@ -139,11 +140,16 @@ class StampGuard:
         self._held_t, self._held_x = [], []
 
     def flush(self) -> list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]:
-        """End of stream: a candidate that was never contradicted is released (not counted as
-        an outlier: nothing came after it to say so)."""
+        """End of stream. A candidate not yet confirmed is dropped and counted as outliers
+        (fewer than ``confirm`` samples after it; a stream that sorts its messages by stamp
+        puts a far-future stamp last); only a stream that never had an accepted sample keeps
+        its held samples."""
         out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]] = []
-        if self._held_t:
+        if self._held_t and self._ref is None:
             self._accept_held(out)
+        elif self._held_t:
+            self.outliers += len(self._held_t)
+            self._held_t, self._held_x = [], []
         return out
 
 
