@@ -359,13 +359,35 @@ def test_backwards_and_duplicate_stamps_are_counted(tmp_path):
     rec = sine_recording(8.0)
     st_ns = rec.imu_stamp_ns.copy()
     st_ns[1000:1010] = st_ns[1000]             # nine duplicates
-    st_ns[2000] = st_ns[1500] + 1              # one stamp going back
+    st_ns[2000] = st_ns[1500] + 1              # one stamp going back 0.78 s: an outlier
+    st_ns[3000] = st_ns[2999] - 7_000_000      # 7 ms back: late (reorder_s 5 ms), regular
     write_recording(tmp_path / 'b', replace(rec, imu_stamp_ns=st_ns,
                                             imu_log_ns=rec.imu_stamp_ns))
     res = run_replay(tmp_path / 'b')
     assert res.counters['duplicate_samples'] == 9 and res.counters['late_samples'] == 1
+    assert res.counters['outlier_stamps'] == 1
     assert any('time going backwards' in p for p in res.report.problems)
     assert any('repeated stamp' in p for p in res.report.problems)
+    assert any('outlier stamp' in p for p in res.report.problems)
+
+
+def test_one_future_stamp_in_a_bag_does_not_blind_the_replay(tmp_path):
+    # the issue: one Imu stamped +3e8 s, logged in arrival order, left 2 of 8 windows
+    rec = sine_recording(12.0, custom={'trc_monitor.line': 'tehran_line1',
+                                       'trc_monitor.start_chainage_m': '0.0'})
+    st_ns = rec.imu_stamp_ns.copy()
+    st_ns[3000] += 300_000_000 * 1_000_000_000
+    write_recording(tmp_path / 'b', replace(rec, imu_stamp_ns=st_ns,
+                                            imu_log_ns=rec.imu_stamp_ns))
+    res = run_replay(tmp_path / 'b')
+    # the same bag without that sample (its value is lost with its stamp)
+    keep = np.arange(st_ns.size) != 3000
+    clean = run_replay(write_recording(tmp_path / 'c', replace(
+        rec, imu_stamp_ns=rec.imu_stamp_ns[keep], accel_mps2=rec.accel_mps2[keep])))
+    assert res.counters['outlier_stamps'] == 1 and res.counters['late_samples'] == 0
+    # 12 s at 5 s windows every 1 s: floor((12 - 5) / 1) + 1 = 8 windows, as without the glitch
+    assert len(res.indices) == len(clean.indices) == 8
+    assert [w.vertical.wz for w in res.indices] == [w.vertical.wz for w in clean.indices]
 
 
 def test_open_bag_errors(tmp_path):
