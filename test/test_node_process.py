@@ -153,11 +153,11 @@ def test_alert_fires_and_clears(run):
 
 def test_diagnostics_go_stale_when_the_imu_stops(run):
     got, fed_end, _, _ = run
-    def imu_status(m):
-        (st,) = [s for s in m.status if s.name == '/comfort_monitor: imu input']
-        return st
-    during = [imu_status(m) for t, m in got['diag'] if t < fed_end - 0.5]
-    after = [imu_status(m) for t, m in got['diag'] if t > fed_end + 0.5]
+    # this node's 'imu input' status (other nodes on the domain publish /diagnostics too)
+    mine = [(t, s) for t, m in got['diag'] for s in m.status
+            if s.name == '/comfort_monitor: imu input']
+    during = [s for t, s in mine if t < fed_end - 0.5]
+    after = [s for t, s in mine if t > fed_end + 0.5]
     assert during and any(s.level != bytes([3]) for s in during)
     assert after and after[-1].level == bytes([3]) and 'no IMU' in after[-1].message
     rates = dict((kv.key, kv.value) for kv in during[-1].values)
