@@ -13,9 +13,13 @@ One run starts, on real DDS (localhost):
 * a **bare subscriber** of the same two topics that does nothing (the baseline: rclpy and DDS
   alone), fed by the same publisher at the same time.
 
-The RSS of both is sampled every ``--every`` seconds; the slope after the warm-up (the first
-``--warmup`` minutes) is fitted by least squares and printed in MB per hour for each, with the
-difference (what the node itself adds). The goal is < 5 MB/h for the node.
+Before that, the cause is shown on the monitor core alone (no DDS), fed the same shuttle as fast
+as it runs for ``--core-minutes`` simulated minutes: once with the entry-count caches the
+spectral engine had before, once with the byte-bounded caches of now.
+
+The RSS of both processes is sampled every ``--every`` seconds; the slope after the warm-up
+(the first ``--warmup`` minutes) is fitted by least squares and printed in MB per hour for each,
+with the difference (what the node itself adds). The goal is < 5 MB/h for the node.
 """
 from __future__ import annotations
 
@@ -149,6 +153,67 @@ def role_feed(seconds: float) -> int:
     return 0
 
 
+def role_core(variant: str, minutes: float) -> int:
+    """The monitor core alone on the same shuttle (noisy odometry), simulated as fast as it runs;
+    ``variant`` 'count' puts back the entry-count caches the spectral engine had before (128,
+    128 and 32 entries, functools.lru_cache), 'bytes' keeps the byte-bounded ones. Prints
+    the RSS every simulated 2 minutes as JSON."""
+    import functools
+
+    import trc_monitor.comfort.spectral as sp
+    if variant == 'count':
+        for name, size in (('power_weights', 128), ('_interleaved_weights', 128),
+                           ('_ramp', 32)):
+            setattr(sp, name, functools.lru_cache(maxsize=size)(getattr(sp, name).__wrapped__))
+    from trc_monitor.catalog.lines import get_line
+    from trc_monitor.catalog.vehicles import get_vehicle
+    from trc_monitor.comfort.rolling import WindowSettings
+    from trc_monitor.monitor.core import MonitorCore, MonitorSettings
+    from trc_monitor.monitor.position import PositionSettings
+    from trc_monitor.monitor.predictions import PredictionStore
+    line = get_line('isfahan_line1')
+    store = PredictionStore(line)
+    store.use_paper_model(get_vehicle('isfahan_metro'))
+    core = MonitorCore(MonitorSettings(window=WindowSettings(fs_hz=640.0, reorder_s=0.005),
+                                       position=PositionSettings(start_chainage_m=line.start_m)),
+                       line, store)
+    rng, noise = np.random.default_rng(0), np.random.default_rng(1)
+    fs, t0, w = 640, 1_000_000_000, 15.0 / 200.0
+    out = {}
+    for sec in range(int(minutes * 60)):
+        t = t0 + np.arange(sec * fs, (sec + 1) * fs) * 1_562_500
+        acc = np.c_[np.zeros(fs), 0.1 * rng.standard_normal(fs),
+                    9.80665 + 0.3 * rng.standard_normal(fs)]
+        for j in range(0, fs, 32):
+            core.push_imu(t[j:j + 32], acc[j:j + 32])
+        for j in range(50):
+            ts = sec + j / 50
+            v = 200 * w * math.sin(w * ts) + 0.05 * noise.standard_normal()
+            x = 200 * (1 - math.cos(w * ts)) + 0.05 * noise.standard_normal()
+            core.push_odometry(t0 + sec * 1_000_000_000 + j * 20_000_000, speed_mps=v,
+                               pose_x_m=x)
+        if (sec + 1) % 120 == 0:
+            out[str(sec + 1)] = rss_mb(os.getpid())
+    print(json.dumps(out))
+    return 0
+
+
+def core_check(minutes: float) -> None:
+    """The cause, shown on the core: entry-count caches against byte-bounded ones."""
+    res = {}
+    for variant in ('count', 'bytes'):
+        run = subprocess.run([sys.executable, __file__, '--role', 'core', variant, str(minutes)],
+                             capture_output=True, text=True, check=True)
+        res[variant] = json.loads(run.stdout)
+    print(f'Monitor core alone, the same shuttle simulated for {minutes:g} min (RSS, MB):')
+    for variant, what in (('count', 'entry-count caches (before)'),
+                          ('bytes', 'byte-bounded caches (now) ')):
+        r = res[variant]
+        keys = sorted(r, key=int)
+        print(f'  {what}: ' + ' '.join(f'{r[k]:.1f}' for k in keys)
+              + f'  (growth {r[keys[-1]] - r[keys[0]]:+.1f} MB after the first 2 min)')
+
+
 def slope_mb_per_h(t_s: np.ndarray, mb: np.ndarray) -> float:
     """Least-squares slope of RSS against time, in MB/h."""
     return float(np.polyfit(t_s / 3600.0, mb, 1)[0])
@@ -161,11 +226,19 @@ def main() -> int:
     ap.add_argument('--warmup', type=float, default=3.0, help='minutes left out of the fit')
     ap.add_argument('--every', type=float, default=10.0, help='seconds between RSS samples')
     ap.add_argument('--json', help='also write the samples to this file')
+    ap.add_argument('--core-minutes', type=float, default=60.0,
+                    help='simulated minutes of the core-alone cache comparison (0: skip)')
     a = ap.parse_args()
     if a.role:
         if a.role[0] == 'listen':
             return role_listen(a.role[1])
+        if a.role[0] == 'core':
+            return role_core(a.role[1], float(a.role[2]))
         return role_bare() if a.role[0] == 'bare' else role_feed(float(a.role[1]))
+    if a.core_minutes > 0:
+        core_check(a.core_minutes)
+    if a.minutes <= 0:
+        return 0
     total_s = (a.warmup + a.minutes) * 60.0
     # the shipped parameters, for the node in its namespace (key '/**' instead of its name)
     shipped = (ROOT / 'config' / 'comfort_monitor.yaml').read_text()

@@ -73,6 +73,7 @@ def byte_bounded_cache(max_bytes: int = CACHE_BYTES) -> Callable[[F], F]:
             return size[0]
 
         cached.cache_bytes = cache_bytes        # type: ignore[attr-defined]
+        cached.__wrapped__ = fn                 # type: ignore[attr-defined]
         cached.__doc__, cached.__name__ = fn.__doc__, fn.__name__
         return cached  # type: ignore[return-value]
     return wrap
