@@ -227,3 +227,28 @@ def test_bad_prediction_tables(tmp_path, body, match):
     from trc_monitor.errors import CatalogError
     with pytest.raises(CatalogError, match=match):
         read_prediction_table(p)
+
+
+def test_prediction_source_diagnostics():
+    # a configured source with a window on a segment is OK and named; none configured is OK;
+    # a segment without a prediction (source configured, but not for it) is WARN
+    core = make_core()
+    t, acc = imu_samples(8.0)
+    feed(core, t, acc, odom_samples(8.0))
+    pred = core.diagnostics(t[-1])[3]
+    assert pred.task == 'prediction source' and pred.level == OK
+    assert pred.message.startswith('paper_model ') and dict(pred.values)['source'] == 'paper_model'
+    bare = make_core(source='none')
+    feed(bare, t, acc, odom_samples(8.0))
+    assert bare.diagnostics(t[-1])[3].message == 'no prediction source configured'
+    line = get_line(LINE)
+    store = PredictionStore(line)
+    from trc_monitor.prediction.table import SpeedCurve
+    store.set_curve('S01', SpeedCurve(speed_mps=(10.0, 20.0), wz_mean=(1.0, 2.0),
+                                      wz_std=(0.0, 0.0), seeds=(0, 0)), source=SOURCE_TABLE,
+                    version='t/1')
+    one = MonitorCore(make_core().settings, line, store)
+    feed(one, t, acc, odom_samples(8.0))
+    rep = one.diagnostics(t[-1])[3]
+    seg = one.last_index.segment_id
+    assert seg != 'S01' and rep.level == WARN and f'no prediction for segment {seg}' in rep.message

@@ -426,7 +426,9 @@ class MonitorCore:
             ('segment_id', li.segment_id if li is not None else ''),
             ('active_alerts', str(len(self.alerts.active))))))
         p = li.prediction if li is not None else None
-        if li is None:
+        if not self.store.configured:
+            level, msg = OK, 'no prediction source configured'
+        elif li is None:
             level, msg = OK, 'no window computed yet'
         elif p is None:
             level = WARN if li.segment_id else OK

@@ -46,6 +46,11 @@ class PredictionStore:
         self._curves: dict[str, _Curve] = {}
         self._paper_cache: dict[tuple[str, float], Lookup] = {}
 
+    @property
+    def configured(self) -> bool:
+        """Whether any source (the paper model, a table, a message) is set."""
+        return self._paper is not None or bool(self._curves)
+
     def use_paper_model(self, vehicle: Vehicle, *, model: Model | None = None,
                         version: str | None = None) -> None:
         """Every segment from the paper model (later tables or messages override per segment).
