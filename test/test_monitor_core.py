@@ -171,7 +171,7 @@ def test_sensor_faults_wrong_axis_and_nan_are_reported_not_raised():
     out = feed(core, t, acc, odom_samples(10.0))
     assert core.nonfinite == 10
     faults = [a for a in out.alerts if a.reason == REASON_SENSOR_FAULT]
-    assert faults and '10 non-finite samples' in faults[0].text
+    assert faults and '10 non-finite or out-of-range samples' in faults[0].text
 
 
 def test_diagnostics_stale_and_rates():
@@ -181,13 +181,17 @@ def test_diagnostics_stale_and_rates():
         core.note_receipt('imu', s + k * 15_625_000, 10)         # 640 samples/s for 1 s
     for k in range(50):
         core.note_receipt('odom', s + k * 20_000_000)
-    rep = core.diagnostics(s + 990_000_000)
-    vals = dict(rep.values)
-    assert rep.level == OK and vals['imu_rate_hz'] == '640.0' and vals['odom_rate_hz'] == '50.0'
-    rep = core.diagnostics(s + 1_700_000_000)                      # IMU 0.72 s silent
-    assert rep.level == STALE and 'no IMU' in rep.message and 'odometry' not in rep.message
-    assert core.diagnostics(s + 3_000_000_000).message == ('no IMU and no odometry within the '
-                                                          'timeout')
+    imu, odom, comfort, pred = core.diagnostics(s + 990_000_000)
+    assert [r.task for r in (imu, odom, comfort, pred)] == ['imu input', 'odometry', 'comfort',
+                                                            'prediction source']
+    assert imu.level == odom.level == OK
+    assert dict(imu.values)['imu_rate_hz'] == '640.0'
+    assert dict(odom.values)['odom_rate_hz'] == '50.0'
+    imu, odom, _, _ = core.diagnostics(s + 1_700_000_000)          # IMU 0.72 s silent
+    assert imu.level == STALE and 'no IMU' in imu.message and 'silent for 0.7 s' in imu.message
+    assert odom.level == OK
+    imu, odom, _, _ = core.diagnostics(s + 3_000_000_000)
+    assert imu.level == odom.level == STALE and 'no odometry within' in odom.message
 
 
 def test_table_overrides_the_paper_model_per_segment(tmp_path):
@@ -223,3 +227,28 @@ def test_bad_prediction_tables(tmp_path, body, match):
     from trc_monitor.base.errors import CatalogError
     with pytest.raises(CatalogError, match=match):
         read_prediction_table(p)
+
+
+def test_prediction_source_diagnostics():
+    # a configured source with a window on a segment is OK and named; none configured is OK;
+    # a segment without a prediction (source configured, but not for it) is WARN
+    core = make_core()
+    t, acc = imu_samples(8.0)
+    feed(core, t, acc, odom_samples(8.0))
+    pred = core.diagnostics(t[-1])[3]
+    assert pred.task == 'prediction source' and pred.level == OK
+    assert pred.message.startswith('paper_model ') and dict(pred.values)['source'] == 'paper_model'
+    bare = make_core(source='none')
+    feed(bare, t, acc, odom_samples(8.0))
+    assert bare.diagnostics(t[-1])[3].message == 'no prediction source configured'
+    line = get_line(LINE)
+    store = PredictionStore(line)
+    from trc_monitor.prediction.table import SpeedCurve
+    store.set_curve('S01', SpeedCurve(speed_mps=(10.0, 20.0), wz_mean=(1.0, 2.0),
+                                      wz_std=(0.0, 0.0), seeds=(0, 0)), source=SOURCE_TABLE,
+                    version='t/1')
+    one = MonitorCore(make_core().settings, line, store)
+    feed(one, t, acc, odom_samples(8.0))
+    rep = one.diagnostics(t[-1])[3]
+    seg = one.last_index.segment_id
+    assert seg != 'S01' and rep.level == WARN and f'no prediction for segment {seg}' in rep.message

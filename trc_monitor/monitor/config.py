@@ -22,7 +22,13 @@ from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.comfort.rolling import WindowSettings
 from trc_monitor.monitor.alerts import AlertSettings
 from trc_monitor.monitor.axes import AxisMap
-from trc_monitor.monitor.core import MonitorSettings
+from trc_monitor.monitor.core import (
+    ACCEL_LIMIT_MAX_MPS2,
+    ACCEL_LIMIT_MPS2,
+    SPEED_LIMIT_MAX_MPS,
+    SPEED_LIMIT_MPS,
+    MonitorSettings,
+)
 from trc_monitor.monitor.position import PositionSettings
 from trc_monitor.monitor.predictions import PredictionStore
 from trc_monitor.prediction.table import read_prediction_table
@@ -87,6 +93,11 @@ PARAMETERS: dict[str, Param] = {
                        choices=AXIS_CHOICES + ('none',)),
     'gravity_mps2': _p(9.80665, 'gravity removed from the vertical axis [m/s^2]; 0: the '
                        'sensor removes it', low=0.0, high=10.0),
+    'accel_limit_mps2': _p(ACCEL_LIMIT_MPS2, 'a sample with |a| beyond this on any axis is '
+                           'dropped and counted [m/s^2]; default 16 g', low=1.0,
+                           high=ACCEL_LIMIT_MAX_MPS2),
+    'speed_limit_mps': _p(SPEED_LIMIT_MPS, 'odometry |speed| beyond this is dropped and '
+                          'counted [m/s]', low=1.0, high=SPEED_LIMIT_MAX_MPS),
     'grid_rate_hz': _p(640.0, 'resampling grid rate [Hz]', low=60.0, high=10000.0),
     'window_s': _p(None, 'rolling window [s] (default: config/comfort.yaml)',
                    low=2.0, high=600.0),
@@ -234,7 +245,9 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
                    gravity_mps2=p['gravity_mps2'])
     settings = MonitorSettings(window=window, axes=axes, position=position, alerts=alerts,
                                imu_timeout_s=p['imu_timeout_s'],
-                               odom_timeout_s=p['odom_timeout_s'])
+                               odom_timeout_s=p['odom_timeout_s'],
+                               accel_limit_mps2=p['accel_limit_mps2'],
+                               speed_limit_mps=p['speed_limit_mps'])
     source = choice('prediction_source', p['prediction_source'], PREDICTION_SOURCES)
     if source == 'table' and not p['prediction_table']:
         raise InputError("prediction_source='table' needs prediction_table, a file")

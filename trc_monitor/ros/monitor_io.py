@@ -7,7 +7,6 @@ node decides when: the plain node at once, the managed one on its transitions.
 """
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -265,13 +264,13 @@ class MonitorIO:
             self.pub_alert.publish(convert.alert_msg(a, line=line))
 
     def publish_diagnostics(self) -> None:
+        node: Any = self
         self.flush_imu()          # a stream that stops leaves no sample waiting in the batch
         now = self.now_ns()
-        rep = self.core.diagnostics(now, period_s=self.cfg.diagnostics_period_s)
-        rep = replace(rep, values=rep.values + (('bad_imu_messages',
-                                                 str(self.bad_imu_messages)),))
+        reports = self.core.diagnostics(now, period_s=self.cfg.diagnostics_period_s,
+                                        bad_imu_messages=self.bad_imu_messages)
         self.pub_diag.publish(convert.diagnostics_msg(
-            rep, now_ns=now, name='trc_monitor: comfort_monitor',
+            reports, now_ns=now, node_name=node.get_fully_qualified_name(),
             hardware_id=self._frame_id or 'imu'))
 
     def shutdown(self) -> None:
