@@ -1,0 +1,1 @@
+"""Calibration of the interaction model against measured W_z (``trc calibrate``)."""
