@@ -96,6 +96,15 @@ def run_cal_case(case: CalCase) -> CaseResult:
                             'track': seg.track.name})
 
 
+def measured_line(line: Line, ms: Iterable[Measurement]) -> Line:
+    """``line`` cut to the measured segments, as ``trc simulate --segments`` cuts it: the rails
+    are then those of ``trc simulate --segments <the same>``, and a traverse generates the
+    rail of those segments only, not of the whole line."""
+    ids = {m.segment_id for m in ms}
+    return replace(line, segments=tuple(s for s in line.segments if s.segment_id in ids),
+                   gaps=())
+
+
 def dask_mapper(scheduler: str | None, workers: int | None) -> Mapper:
     """The Dask path of ``trc study``: an existing scheduler or a local cluster."""
     def run(func: Callable[[Any], Any], jobs: Sequence[Any]) -> Iterator[Any]:

@@ -21,6 +21,7 @@ from trc_monitor.calibration.run import (
     Problem,
     calibrate,
     dask_mapper,
+    measured_line,
     report,
     serial_mapper,
 )
@@ -77,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out or f'calibrate_{line.name}_{vehicle.name}')
     cat = Path(args.catalog_out) if args.catalog_out else out / 'catalog'
     check_names(cat, name, track=has_track)
-    problem = Problem(line=line, vehicle=full_vehicle(vehicle, conf),
+    problem = Problem(line=measured_line(line, ms), vehicle=full_vehicle(vehicle, conf),
                       track=track if has_track else None, params=params,
                       measurements=tuple(ms), seeds=args.seeds, conf=conf)
     mapper = (serial_mapper if args.workers == 0
