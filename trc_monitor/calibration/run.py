@@ -206,6 +206,12 @@ class Calibration:
     traverses_run: int
 
 
+def _local_weights(u: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """exp(-d^2 / LOCAL_WIDTH^2) + LOCAL_FLOOR, d the unit distance of each point from centre."""
+    return np.asarray(np.exp(-np.sum((u - centre) ** 2, axis=1) / LOCAL_WIDTH ** 2)
+                      + LOCAL_FLOOR)
+
+
 def _pinned(lo: float, hi: float) -> str:
     at_lo, at_hi = lo <= -1.0 + 1e-9, hi >= 1.0 - 1e-9
     if at_lo and at_hi:
@@ -249,17 +255,27 @@ def calibrate(problem: Problem, out: Path, *, mapper: Mapper,
     cases = problem.cases()
     fitm = [m for m in problem.measurements if m.use == 'fit']
     idx = np.array([cases.index((m.segment_id, m.speed_kmh)) for m in problem.measurements])
-    spread = np.sqrt(np.mean(stds ** 2, axis=0))          # pooled over the design points
     n = np.array([problem.seeds_of(s) for s, _ in cases])
-    sig = np.sqrt(spread[idx] ** 2 * (1 + 1 / n[idx])
-                  + np.array([m.wz_sd for m in problem.measurements]) ** 2)
+    wz_sd = np.array([m.wz_sd for m in problem.measurements])
+    use = np.array([m.use == 'fit' for m in problem.measurements])
+
+    def sigma(weights: np.ndarray) -> np.ndarray:
+        # the seed spread pooled over the design points with these weights
+        spread = np.sqrt(weights @ stds ** 2 / np.sum(weights))
+        return np.asarray(np.sqrt(spread[idx] ** 2 * (1 + 1 / n[idx]) + wz_sd ** 2))
+
+    sig = sigma(np.ones(len(u)))
     if np.any(sig <= 0):
         bad = problem.measurements[int(np.flatnonzero(sig <= 0)[0])]
         raise InputError(f'{bad.source}: no spread to weigh it by (one seed, wz_sd 0): give '
                          '--seeds >= 2 or the measurement a wz_sd')
-    use = np.array([m.use == 'fit' for m in problem.measurements])
     mis = Misfit(surface=surf, case_index=idx[use], wz=np.array([m.wz for m in fitm]),
                  sigma=sig[use])
+    fr = fit(mis, u)
+    # the spread depends on the parameters (less damping, more scatter): weigh the design
+    # points by their nearness to the optimum, as the polished surface does, and fit again
+    sig = sigma(_local_weights(u, fr.u_best))
+    mis = replace(mis, sigma=sig[use])
     fr = fit(mis, u)
     values = tuple(p.from_unit(x) for p, x in zip(ps, fr.u_best))
     # polish: run the model at the optimum, add it to the design, refit the surface weighted
@@ -275,8 +291,7 @@ def calibrate(problem: Problem, out: Path, *, mapper: Mapper,
         us.append(fr.u_best)
         ms_.append(confirm[0])
         uu = np.array(us)
-        wgt = np.exp(-np.sum((uu - fr.u_best) ** 2, axis=1) / LOCAL_WIDTH ** 2) + LOCAL_FLOOR
-        surf = fit_surface(uu, np.array(ms_), weights=wgt)
+        surf = fit_surface(uu, np.array(ms_), weights=_local_weights(uu, fr.u_best))
         mis = replace(mis, surface=surf)
         fr = fit(mis, uu)
         values = tuple(p.from_unit(x) for p, x in zip(ps, fr.u_best))
