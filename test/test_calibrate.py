@@ -277,3 +277,31 @@ def test_cli_runs_a_tiny_calibration_end_to_end(tmp_path, capsys, monkeypatch):
     assert rep['residuals'][0]['measured_wz'] == 0.85
     assert Path(rep['catalog_files'][0]).is_file()
     assert (tmp_path / 'o' / 'calibration.json').is_file()
+
+
+def test_a_bag_gives_its_segment_traverses_as_measurements(tmp_path):
+    from trc_monitor.bags.synthetic import SensorModel, recording_from_run
+    from trc_monitor.bags.writer import write_recording
+    from trc_monitor.calibration.measurements import read_recordings
+    from trc_monitor.simulation.model import simulate_run
+    conf, veh = load_sim_config(), get_vehicle('isfahan_metro')
+    full = get_line('isfahan_line1')
+    short = replace(full, segments=full.segments[1:5])          # S02-S05, 160 m
+    run = simulate_run(line=short, vehicle=veh, speed_kmh=50.0, seed=0, conf=conf)
+    quiet = SensorModel(noise_density_mps2_per_rthz=0.0, resolution_mps2=2.0 ** -30)
+    custom = {'trc_monitor.line': 'isfahan_line1', 'trc_monitor.vehicle': 'isfahan_metro',
+              'trc_monitor.vertical_axis': '+x', 'trc_monitor.lateral_axis': '-y',
+              'trc_monitor.start_chainage_m': repr(short.start_m)}
+    rec = recording_from_run(run, line_start_m=short.start_m, seed=1, sensor=quiet,
+                             custom=custom)
+    bag = write_recording(tmp_path / 'b', rec)
+    ms = read_recordings([str(bag)])
+    assert {m.line for m in ms} == {'isfahan_line1'}
+    assert [m.speed_kmh for m in ms] == [50.0] * len(ms)
+    assert 2 <= len(ms) and {m.segment_id for m in ms} <= {'S03', 'S04', 'S05'}
+    for m in ms:          # the monitor's W_z of the recording is the model's (test_synthetic)
+        seg = next(s for s in short.segments if s.segment_id == m.segment_id)
+        alone = simulate_segment(segment=seg, line=short, vehicle=veh, speed_kmh=50.0, seed=0,
+                                 conf=conf)
+        assert m.wz == pytest.approx(alone.wz, rel=0.01)
+    check_against_line(ms, full)
