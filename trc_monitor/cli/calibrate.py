@@ -89,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     date = datetime.datetime.now(datetime.UTC).date().isoformat()
-    files = write_entries(cal, cat, name=name, date=date, recordings=args.recordings)
+    files = write_entries(cal, cat, name=name, date=date,
+                          recordings=[str(Path(r).resolve()) for r in args.recordings])
     rep: dict[str, Any] = dict(report(cal), name=name, date=date,
                                catalog_files=[str(f) for f in files],
                                use=f'TRC_MONITOR_CONFIG={cat}')
