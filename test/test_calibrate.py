@@ -66,6 +66,24 @@ def test_design_and_surface_recover_a_known_quadratic():
     assert np.all(surf.rms_log < 1e-10)
 
 
+def test_the_minimum_and_range_on_a_known_surface():
+    from trc_monitor.calibration.surface import PROFILE_POINTS, Misfit, Surface, fit
+    # log W = a + b u: chi2 = ((exp(a + b u) - w) / sigma)^2 is 0 at u* = (ln w - a) / b and
+    # 1 where exp(a + b u) = w -/+ sigma
+    a, b, w, sig = 0.0, 0.2, 1.05, 0.03
+    surf = Surface(coef=np.array([[a], [b], [0.0]]), rms_log=np.zeros(1))
+    f = Misfit(surface=surf, case_index=np.array([0]), wz=np.array([w]),
+               sigma=np.array([sig]))
+    r = fit(f, design(1))
+    assert r.u_best[0] == pytest.approx((np.log(w) - a) / b, abs=1e-5)
+    step = 2.0 / (PROFILE_POINTS - 1)
+    lo, hi = r.ranges[0]
+    assert lo == pytest.approx((np.log(w - sig) - a) / b, abs=step)
+    assert hi == pytest.approx((np.log(w + sig) - a) / b, abs=step)
+    lo95, hi95 = r.ranges95[0]
+    assert hi95 == pytest.approx((np.log(w + 2 * sig) - a) / b, abs=step)
+
+
 def _made_with(tiny, cs):
     line, vehicle, conf = tiny
     made = full_vehicle(vehicle, conf)

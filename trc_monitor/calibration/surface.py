@@ -135,8 +135,11 @@ def fit(f: Misfit, starts: NDArray[np.float64]) -> FitResult:
     profiles = []
     grid = np.linspace(-1.0, 1.0, PROFILE_POINTS)
     for j in range(starts.shape[1]):
-        prof = np.array([_best(f, starts, {j: g})[1] for g in grid])
-        chi2 = min(chi2, float(prof.min()))
+        runs = [_best(f, starts, {j: g}) for g in grid]
+        prof = np.array([c for _, c in runs])
+        k = int(np.argmin(prof))
+        if prof[k] < chi2:          # a profile found a lower point: the optimum moves there
+            u_best, chi2 = runs[k][0], float(prof[k])
         profiles.append(np.column_stack([grid, prof]))
     return FitResult(u_best=u_best, chi2_min=chi2, ranges=_ranges(profiles, chi2, DELTA_CHI2),
                      ranges95=_ranges(profiles, chi2, DELTA_CHI2_95), profiles=profiles)
