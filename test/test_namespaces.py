@@ -3,7 +3,9 @@
 Each is its own process started with ``-r __ns:=/carN`` and the shipped parameter file of the
 Tehran sample bags (keyed ``/**``: vertical axis +x, lateral -y, line tehran_line1). Each gets
 its own sine on its own relative input topics and publishes on its own namespaced outputs; each
-W_z matches its own amplitude.
+W_z matches its own amplitude, and each reports its own diagnostics on the shared
+``/diagnostics``: one status per concern, named ``<node fully-qualified name>: <task>``, so two
+cars never collide in an aggregator.
 """
 import signal
 import subprocess
@@ -15,9 +17,12 @@ from pathlib import Path
 import pytest
 
 rclpy = pytest.importorskip('rclpy')
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from ros_sine import SineFeed, expected_wz  # noqa: E402
 from trc_monitor_msgs.msg import ComfortIndex  # noqa: E402
+
+from trc_monitor.monitor.core import DIAGNOSTIC_TASKS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -37,6 +42,11 @@ def test_two_namespaced_monitors_each_measure_their_own_input():
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     for ns in CARS:
         node.create_subscription(ComfortIndex, f'{ns}/trc/comfort_index', got[ns].append, qos)
+    statuses: dict[str, set[str]] = {}           # status name -> hardware ids seen
+    node.create_subscription(
+        DiagnosticArray, '/diagnostics',
+        lambda a: [statuses.setdefault(s.name, set()).add(s.hardware_id) for s in a.status],
+        10)
     feeds = {ns: SineFeed(node, ns=ns, amp=amp, axis=0) for ns, amp in CARS.items()}
     ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
@@ -61,7 +71,10 @@ def test_two_namespaced_monitors_each_measure_their_own_input():
         for s in senders:
             s.join()
         end = time.monotonic() + 5
-        while time.monotonic() < end and not all(len(v) >= 2 for v in got.values()):
+        while time.monotonic() < end and not (
+                all(len(v) >= 2 for v in got.values())
+                and all(f'{ns}/comfort_monitor: {task}' in statuses
+                        for ns in CARS for task in DIAGNOSTIC_TASKS)):
             time.sleep(0.05)
     finally:
         stop.set()
@@ -85,3 +98,8 @@ def test_two_namespaced_monitors_each_measure_their_own_input():
             assert m.line == 'tehran_line1'                 # the /** file reached the node
             assert m.wz_vertical == pytest.approx(want, rel=1e-6), ns
     assert expected_wz(0.6, 4.0, 2.0) / expected_wz(0.2, 4.0, 2.0) == pytest.approx(3 ** 0.3)
+    # diagnostics apart: each car's node publishes one status per concern under its own name
+    for ns in CARS:
+        mine = {n for n in statuses if n.startswith(f'{ns}/comfort_monitor: ')}
+        assert mine == {f'{ns}/comfort_monitor: {task}' for task in DIAGNOSTIC_TASKS}, statuses
+    assert not any(n.startswith('trc_monitor: ') for n in statuses)   # the old fixed name
