@@ -22,13 +22,18 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
+from trc_monitor.base.enums import AlertLevel, AlertReason
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import at_least, positive
 from trc_monitor.monitor.outputs import bounded
 
-OK, WARN, ERROR = 0, 1, 2
-REASON_ABSOLUTE_LIMIT, REASON_ABOVE_PREDICTION, REASON_SENSOR_FAULT, REASON_DATA_LOSS = 1, 2, 3, 4
-LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
+#: the levels and reasons under their message names (``ComfortAlert.OK``, ``REASON_*``)
+OK, WARN, ERROR = AlertLevel.OK, AlertLevel.WARN, AlertLevel.ERROR
+REASON_ABSOLUTE_LIMIT = AlertReason.ABSOLUTE_LIMIT
+REASON_ABOVE_PREDICTION = AlertReason.ABOVE_PREDICTION
+REASON_SENSOR_FAULT = AlertReason.SENSOR_FAULT
+REASON_DATA_LOSS = AlertReason.DATA_LOSS
+LEVEL_NAMES = {lv: lv.name for lv in AlertLevel}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -67,8 +72,8 @@ class AlertSettings:
 @dataclass(frozen=True, kw_only=True)
 class Alert:
     t_ns: int
-    level: int
-    reason: int
+    level: AlertLevel
+    reason: AlertReason
     active: bool
     segment_id: str
     text: str
@@ -83,10 +88,10 @@ class _Debounced:
 
     def __init__(self, n_up: int, n_down: int) -> None:
         self.level = OK
-        self._up: deque[int] = deque(maxlen=n_up)
-        self._down: deque[int] = deque(maxlen=n_down)
+        self._up: deque[AlertLevel] = deque(maxlen=n_up)
+        self._down: deque[AlertLevel] = deque(maxlen=n_down)
 
-    def update(self, raw: int, hold: int) -> int | None:
+    def update(self, raw: AlertLevel, hold: AlertLevel) -> AlertLevel | None:
         self._up.append(raw)
         self._down.append(hold)
         if len(self._up) == self._up.maxlen and min(self._up) > self.level:
@@ -98,7 +103,7 @@ class _Debounced:
         return None
 
 
-def _grade(value: float, warn: float, error: float) -> int:
+def _grade(value: float, warn: float, error: float) -> AlertLevel:
     return ERROR if value >= error else WARN if value >= warn else OK
 
 
@@ -111,8 +116,8 @@ class AlertEngine:
         self._abs = _Debounced(settings.raise_windows, settings.clear_windows)
         self._fault = _Debounced(settings.fault_windows, settings.clear_windows)
         self._loss = _Debounced(settings.data_loss_windows, settings.clear_windows)
-        self._segments: dict[str, int] = {}
-        self.active: dict[tuple[int, str], Alert] = {}
+        self._segments: dict[str, AlertLevel] = {}
+        self.active: dict[tuple[AlertReason, str], Alert] = {}
 
     def _emit(self, a: Alert) -> Alert:
         key = (a.reason, a.segment_id)
@@ -140,7 +145,7 @@ class AlertEngine:
                                             active=new != OK, segment_id=segment_id, text=text,
                                             value=wz, threshold=limit if new else s.wz_warn)))
         lost = 1 if gap else 0
-        new = self._loss.update(lost * WARN, lost * WARN)
+        new = self._loss.update(WARN if gap else OK, WARN if gap else OK)
         if new is not None:
             text = (f'{s.data_loss_windows} consecutive windows lost samples' if new
                     else 'accelerometer samples complete again')
@@ -181,5 +186,6 @@ class AlertEngine:
                                  value=ratio, threshold=limit, wz_predicted=wz_predicted))]
 
     @property
-    def worst_level(self) -> int:
+    def worst_level(self) -> AlertLevel:
+        """The highest level among the active alerts (``OK`` when none is active)."""
         return max((a.level for a in self.active.values()), default=OK)

@@ -13,13 +13,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from trc_monitor.base.enums import DiagnosticLevel
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import positive
 from trc_monitor.catalog.lines import Line
 from trc_monitor.comfort.distance import SegmentAccumulator, TraverseResult, TraverseSettings
 from trc_monitor.comfort.resample import UniformResampler, as_stamps
 from trc_monitor.comfort.rolling import RollingComfort, WindowResult, WindowSettings
-from trc_monitor.monitor.alerts import OK, WARN, Alert, AlertEngine, AlertSettings
+from trc_monitor.monitor.alerts import Alert, AlertEngine, AlertSettings
 from trc_monitor.monitor.axes import AxisMap
 from trc_monitor.monitor.outputs import bounded
 from trc_monitor.monitor.position import PositionSettings, PositionTracker
@@ -27,7 +28,9 @@ from trc_monitor.monitor.predictions import SOURCE_NAMES, SOURCE_NONE, Lookup, P
 from trc_monitor.monitor.rawstats import RawStats
 from trc_monitor.monitor.stamps import imu_guard, odom_guard
 
-STALE = 3
+#: an input silent beyond its timeout (``diagnostic_msgs/DiagnosticStatus.STALE``)
+STALE = DiagnosticLevel.STALE
+OK, WARN = DiagnosticLevel.OK, DiagnosticLevel.WARN
 STANDARD_GRAVITY = 9.80665
 #: default accelerometer range: +-16 g, the largest full scale of common MEMS IMUs
 ACCEL_LIMIT_MPS2 = 16 * STANDARD_GRAVITY
@@ -114,7 +117,7 @@ class MonitorOutput:
 @dataclass(frozen=True, kw_only=True)
 class DiagnosticReport:
     task: str                        # the concern: one of DIAGNOSTIC_TASKS
-    level: int                       # 0 OK, 1 WARN, 2 ERROR, 3 STALE (diagnostic_msgs)
+    level: DiagnosticLevel           # OK, WARN, ERROR, STALE (diagnostic_msgs)
     message: str
     values: tuple[tuple[str, str], ...]
 
@@ -163,6 +166,19 @@ class MonitorCore:
         self._last_receipt: dict[str, int | None] = {'imu': None, 'odom': None}
         self._started_ns: int | None = None
         self._diag_prev: dict[str, int] = {}
+
+    def apply_dynamic_settings(self, settings: MonitorSettings) -> None:
+        """Take new settings at run time (the node's dynamic parameters).
+
+        Parameters
+        ----------
+        settings : MonitorSettings
+            The new settings. The alert rules take the new limits from the next window on (their
+            debounce state is kept); the timeouts count from the next diagnostics report. Window,
+            grid and position settings are read-only parameters, fixed when the core was made.
+        """
+        self.settings = settings
+        self.alerts.s = settings.alerts
 
     def _new_stream(self) -> None:
         """The IMU pipeline from nothing: at start and after a backward clock jump."""
@@ -411,7 +427,7 @@ class MonitorCore:
             values = ((f'{kind}_rate_hz', f'{rates[kind]:.1f}'),) + tuple(
                 (k, str(c[k])) for k in counted + tuple(k for k, _ in events))
             reports.append(DiagnosticReport(task=task, level=level, message=msg, values=values))
-        level = self.alerts.worst_level
+        level = DiagnosticLevel(self.alerts.worst_level)
         li = self.last_index
         if li is None:
             msg = 'no window computed yet'

@@ -155,8 +155,7 @@ class MonitorIO:
             return SetParametersResult(successful=False, reason=str(err))
         if getattr(self, 'core', None) is not None:
             self.cfg = cfg
-            self.core.settings = cfg.settings
-            self.core.alerts.s = cfg.settings.alerts
+            self.core.apply_dynamic_settings(cfg.settings)
         return SetParametersResult(successful=True)
 
     # -- set-up -----------------------------------------------------------------------------

@@ -20,7 +20,6 @@ from typing import BinaryIO
 
 import numba
 import numpy as np
-from backports import zstd  # the standard library's compression.zstd from Python 3.14
 from numpy.typing import NDArray
 
 from trc_monitor.base.errors import BagError
