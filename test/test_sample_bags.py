@@ -5,9 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from trc_monitor.app.replay import replay
-from trc_monitor.monitor.config import build_config, make_store
-from trc_monitor.storage.reader import bag_values, open_bag
+from trc_monitor.app.replay import replay_bag
+from trc_monitor.storage.reader import open_bag
 
 BAGS = Path(__file__).resolve().parents[1] / 'bags'
 ROW = re.compile(r'^\| (S\d+) \| ([\d.]+)–([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([+-][\d.]+) \| '
@@ -41,8 +40,8 @@ def test_every_bag_is_documented():
 def test_sample_bag_gives_the_stated_results(name):
     info = open_bag(BAGS / name)
     assert info.custom['trc_monitor.synthetic'].startswith('true')
-    cfg = build_config(bag_values(info))
-    res = replay(info, cfg, make_store(cfg), imu_topic='/imu/data', odom_topic='/odom')
+    res = replay_bag(info).result
+    assert (res.imu_topic, res.odom_topic) == ('/imu/data', '/odom')
     want = STATED[name]
     assert res.report.messages == {'/imu/data': want['imu'], '/odom': want['odom']}
     assert sum(a.active for a in res.alerts) == want['alerts']
@@ -63,9 +62,7 @@ def test_a_sample_bag_measures_what_the_model_simulated():
     from trc_monitor.catalog.lines import get_line
     from trc_monitor.catalog.vehicles import get_vehicle
     from trc_monitor.simulation.model import load_sim_config, simulate_segment
-    info = open_bag(BAGS / 'isfahan_line1_50kmh')
-    cfg = build_config(bag_values(info))
-    res = replay(info, cfg, make_store(cfg), imu_topic='/imu/data', odom_topic='/odom')
+    res = replay_bag(BAGS / 'isfahan_line1_50kmh').result
     line, veh, conf = get_line('isfahan_line1'), get_vehicle('isfahan_metro'), load_sim_config()
     done = [s for s in res.segments if s.traverse.complete]
     assert len(done) == 9

@@ -9,25 +9,44 @@ A slice must stay well inside the core's 30 s position history; it is capped at 
 """
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from trc_monitor.base.errors import BagError, InputError
+from trc_monitor.base.resources import load_yaml
 from trc_monitor.monitor.alerts import Alert
-from trc_monitor.monitor.config import MonitorConfig
+from trc_monitor.monitor.config import PARAMETERS, MonitorConfig, build_config, make_store
 from trc_monitor.monitor.core import IndexRecord, MonitorCore, MonitorOutput, SegmentRecord
 from trc_monitor.monitor.predictions import PredictionStore
-from trc_monitor.storage.reader import BagInfo, read_streams
-from trc_monitor.storage.records import ImuArrays, OdomArrays, ReadReport
+from trc_monitor.storage.reader import BagInfo, bag_values, choose_topic, open_bag, read_streams
+from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE, ImuArrays, OdomArrays, ReadReport
 
 MAX_SLICE_S = 10.0
 
 
 @dataclass
 class ReplayResult:
+    """What a replay of one bag produced, and what reading it met.
+
+    Attributes
+    ----------
+    bag : Path
+        The bag replayed.
+    line, imu_topic, odom_topic, decoder : str
+        The line and the topics the monitor ran on, and the decoder that read them.
+    report : ReadReport
+        Messages read per topic and every problem met (dropped samples are counted here).
+    indices, segments, alerts : list
+        The per-window records (unless ``keep_indices`` was false), the per-traverse records and
+        the alerts that changed state, in stream order.
+    counters : dict of str to int
+        The core's counters at the end (:meth:`MonitorCore.counters`).
+    """
+
     bag: Path
     line: str
     imu_topic: str
@@ -40,6 +59,7 @@ class ReplayResult:
     counters: dict[str, int] = field(default_factory=dict)
 
     def add(self, out: MonitorOutput, keep_indices: bool) -> None:
+        """Append one core call's output (its windows only when ``keep_indices``)."""
         if keep_indices:
             self.indices += out.indices
         self.segments += out.segments
@@ -157,3 +177,124 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
             report.problem(f'{res.counters[key]} {what}')
     return res
 
+
+
+#: the node's name, whose sections of a ROS parameter file a replay reads
+NODE = 'comfort_monitor'
+#: the keys of a ROS parameter file that apply to the node, in the order ROS applies them
+NODE_KEYS = ('/**', NODE, f'/{NODE}', f'/**/{NODE}')
+#: parameters every ROS 2 node takes, accepted in a parameter file and not used by a replay
+ROS_PARAMETERS = ('use_sim_time', 'qos_overrides', 'start_type_description_service')
+
+
+def params_file(path: str) -> dict[str, Any]:
+    """The ``ros__parameters`` that a ROS parameter file gives ``comfort_monitor``.
+
+    The sections ``/**`` (every node, the shipped files), ``comfort_monitor`` and
+    ``/comfort_monitor`` are merged in that order, as rclcpp/rclpy apply them.
+
+    Raises
+    ------
+    InputError
+        A file without such a section, a section without ``ros__parameters``, or an unknown
+        parameter (named).
+    """
+    data = load_yaml(Path(path))
+    values: dict[str, Any] = {}
+    found = False
+    for key in NODE_KEYS:
+        section = data.get(key) if isinstance(data, dict) else None
+        if section is None:
+            continue
+        params = section.get('ros__parameters') if isinstance(section, dict) else None
+        if not isinstance(params, dict):
+            raise InputError(f'--params {path!r}: {key}: has no ros__parameters: mapping')
+        values.update(params)
+        found = True
+    if not found:
+        raise InputError(f'--params {path!r}: no /**: or {NODE}: section with '
+                         'ros__parameters')
+    unknown = sorted(str(k) for k in values if k not in PARAMETERS and k not in ROS_PARAMETERS)
+    if unknown:
+        raise InputError(f'--params {path!r}: unknown parameter {unknown[0]!r} of {NODE} '
+                         '(its parameters: trc_monitor/monitor/config.py, docs/monitor.md)')
+    return values
+
+
+@dataclass(frozen=True, kw_only=True)
+class BagReplay:
+    """A bag replayed with the settings it was given.
+
+    Attributes
+    ----------
+    info : BagInfo
+        The bag as opened.
+    config : MonitorConfig
+        The monitor configuration the settings built.
+    result : ReplayResult
+        What the replay produced.
+    """
+
+    info: BagInfo
+    config: MonitorConfig
+    result: ReplayResult
+
+
+def bag_settings(info: BagInfo, *, defaults: Mapping[str, Any] | None = None,
+                 params: Mapping[str, Any] | None = None,
+                 overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The monitor parameters of a replay, each layer over the one before it.
+
+    Node defaults (:data:`~trc_monitor.monitor.config.PARAMETERS`) < ``defaults`` (a caller's
+    fallbacks, such as a default line) < the bag's ``trc_monitor.*`` metadata < ``params`` (a
+    parameter file) < ``overrides`` (command options, a fleet's line). The IMU and odometry
+    topics are the ones named, checked against the bag, or else the one topic of each type.
+    Keys that are no parameter of the node (ROS's own, such as ``use_sim_time``) are left out.
+    """
+    values: dict[str, Any] = dict(defaults or {})
+    values.update(bag_values(info))
+    values.update(params or {})
+    values.update(overrides or {})
+    imu = choose_topic(info, values.get('imu_topic'), IMU_TYPE, 'IMU')
+    odom = choose_topic(info, values.get('odom_topic'), ODOM_TYPE, 'odometry')
+    values.update(imu_topic=imu, odom_topic=odom)
+    return {k: v for k, v in values.items() if k in PARAMETERS}
+
+
+def replay_bag(bag: str | Path | BagInfo, *, defaults: Mapping[str, Any] | None = None,
+               params: Mapping[str, Any] | None = None, params_path: str | None = None,
+               overrides: Mapping[str, Any] | None = None, decoder: str = 'fast',
+               keep_indices: bool = True) -> BagReplay:
+    """Replay a bag the way ``trc replay``, the fleet pipeline and calibration all do.
+
+    Parameters
+    ----------
+    bag : str, Path or BagInfo
+        The bag folder or file, or a bag already opened.
+    defaults, params, overrides : mapping, optional
+        Parameter layers, lowest first (see :func:`bag_settings`).
+    params_path : str, optional
+        A ROS parameter file (:func:`params_file`); its values go under ``params``.
+    decoder : {'fast', 'rosbags'}
+        The message decoder (:data:`~trc_monitor.storage.reader.DECODERS`).
+    keep_indices : bool
+        Keep the per-window records (a fleet keeps them; a long study may not).
+
+    Returns
+    -------
+    BagReplay
+        The bag, the configuration and the result.
+
+    Raises
+    ------
+    TrcError
+        A bag that cannot be read, a bad parameter (named) or a topic that is missing.
+    """
+    info = bag if isinstance(bag, BagInfo) else open_bag(bag)
+    layered = dict(params_file(params_path)) if params_path else {}
+    layered.update(params or {})
+    values = bag_settings(info, defaults=defaults, params=layered, overrides=overrides)
+    cfg = build_config(values)
+    res = replay(info, cfg, make_store(cfg), imu_topic=values['imu_topic'],
+                 odom_topic=values['odom_topic'], decoder=decoder, keep_indices=keep_indices)
+    return BagReplay(info=info, config=cfg, result=res)

@@ -6,63 +6,34 @@ import io
 from typing import Any
 
 from trc_monitor.app.replay import ReplayResult
+from trc_monitor.app.rows import (
+    REPORT_SEGMENT_FIELDS,
+    REPORT_WINDOW_FIELDS,
+    segment_values,
+    window_values,
+)
+from trc_monitor.base.enums import AlertLevel
 from trc_monitor.monitor.alerts import Alert
 from trc_monitor.monitor.core import IndexRecord, SegmentRecord
-from trc_monitor.monitor.outputs import clean, finite_or_none
-from trc_monitor.monitor.predictions import SOURCE_NAMES
+from trc_monitor.monitor.outputs import clean
 
-SEGMENT_FIELDS = ('segment_id', 'chainage_start_m', 'chainage_end_m', 'wz_measured',
-                  'wz_predicted', 'deviation', 'deviation_ratio', 'speed_kmh', 'complete',
-                  'valid', 'reason', 'entry_chainage_m', 'exit_chainage_m', 't_start_ns',
-                  't_end_ns', 'n_samples', 'prediction_source', 'prediction_version',
-                  'extrapolated')
-LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR'}
-
-
-def _r(v: float | None, nd: int = 6) -> float | None:
-    return None if v is None else round(float(v), nd)
+#: the columns of ``trc replay --csv`` (the one table: :mod:`trc_monitor.app.rows`)
+SEGMENT_FIELDS = REPORT_SEGMENT_FIELDS
 
 
 def segment_row(s: SegmentRecord) -> dict[str, Any]:
-    """One traverse as a row; no NaN or inf (trc_monitor.monitor.outputs)."""
-    t, p = s.traverse, s.prediction
-    return _finite_row({
-        'segment_id': t.segment_id, 'chainage_start_m': s.chainage_start_m,
-        'chainage_end_m': s.chainage_end_m, 'wz_measured': t.wz,
-        'wz_predicted': None if p is None else p.wz, 'deviation': s.deviation,
-        'deviation_ratio': s.deviation_ratio,
-        'speed_kmh': None if s.speed is None else s.speed[0] * 3.6,
-        'complete': t.complete, 'valid': t.valid, 'reason': t.reason,
-        'entry_chainage_m': t.entry_chainage_m, 'exit_chainage_m': t.exit_chainage_m,
-        't_start_ns': t.t_start_ns, 't_end_ns': t.t_end_ns, 'n_samples': t.n_samples,
-        'prediction_source': '' if p is None else SOURCE_NAMES.get(p.source, str(p.source)),
-        'prediction_version': '' if p is None else p.version,
-        'extrapolated': False if p is None else p.extrapolated,
-    }, 'wz_measured')
-
-
-def _finite_row(row: dict[str, Any], wz_key: str) -> dict[str, Any]:
-    """The output rule: non-finite numbers become None; a non-finite W_z is not valid."""
-    out = {k: finite_or_none(v) for k, v in row.items()}
-    if out[wz_key] is None and row[wz_key] is not None:
-        out['valid'] = False
-        out['reason'] = out.get('reason') or 'non_finite'
-    return out
+    """One traverse as a report row; no NaN or inf (trc_monitor.monitor.outputs)."""
+    return segment_values(s, REPORT_SEGMENT_FIELDS)
 
 
 def window_row(w: IndexRecord) -> dict[str, Any]:
-    """One window as a row; no NaN or inf (trc_monitor.monitor.outputs)."""
-    v, lat = w.vertical, w.lateral
-    return _finite_row({'t_start_ns': w.t_start_ns, 't_end_ns': w.t_end_ns, 'wz_vertical': v.wz,
-            'valid': v.valid, 'reason': v.reason,
-            'wz_lateral': None if lat is None else lat.wz, 'speed_kmh': None if w.speed_mps
-            is None else w.speed_mps * 3.6, 'chainage_m': w.chainage_m,
-            'segment_id': w.segment_id,
-            'wz_predicted': None if w.prediction is None else w.prediction.wz}, 'wz_vertical')
+    """One window as a report row; no NaN or inf (trc_monitor.monitor.outputs)."""
+    return window_values(w, REPORT_WINDOW_FIELDS)
 
 
 def alert_row(a: Alert) -> dict[str, Any]:
-    return clean({'t_ns': a.t_ns, 'level': LEVELS.get(a.level, str(a.level)), 'reason': a.reason,
+    """One alert as a report row: its level by name, its reason code, text and values."""
+    return clean({'t_ns': a.t_ns, 'level': AlertLevel(a.level).name, 'reason': int(a.reason),
             'active': a.active, 'segment_id': a.segment_id, 'text': a.text, 'value': a.value,
             'threshold': a.threshold, 'wz_predicted': a.wz_predicted})
 
@@ -90,6 +61,7 @@ def replay_json(res: ReplayResult) -> dict[str, Any]:
 
 
 def segments_csv(res: ReplayResult) -> str:
+    """The ``--csv`` table: a header of :data:`SEGMENT_FIELDS`, one row per traverse."""
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=SEGMENT_FIELDS, lineterminator='\n')
     w.writeheader()
@@ -122,7 +94,7 @@ def text_report(res: ReplayResult) -> list[str]:
     raised = [a for a in res.alerts if a.active]
     out.append(f'alerts: {len(raised)} raised' + (':' if raised else ''))
     for a in raised:
-        out.append(f'  {a.t_ns * 1e-9:.3f} s {LEVELS.get(a.level, a.level)} '
+        out.append(f'  {a.t_ns * 1e-9:.3f} s {AlertLevel(a.level).name} '
                    f'{a.segment_id or "-"}: {a.text}')
     for p in res.report.problems:
         out.append(f'note: {p}')

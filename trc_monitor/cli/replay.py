@@ -13,18 +13,11 @@ import json
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.app.replay import replay
+from trc_monitor.app.replay import replay_bag
 from trc_monitor.app.report import replay_json, segments_csv, text_report
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.outputs import writable_file
-from trc_monitor.base.resources import load_yaml
-from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
-from trc_monitor.storage.reader import DECODERS, bag_values, choose_topic, open_bag
-from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE
-
-NODE = 'comfort_monitor'
-#: parameters every ROS 2 node takes, accepted in --params and not used by a replay
-ROS_PARAMETERS = ('use_sim_time', 'qos_overrides', 'start_type_description_service')
+from trc_monitor.storage.reader import DECODERS
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -50,60 +43,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--plot', metavar='OUT.png', help='draw W_z along the chainage')
 
 
-#: the keys of a ROS parameter file that apply to the node, in the order ROS applies them
-NODE_KEYS = ('/**', NODE, f'/{NODE}', f'/**/{NODE}')
-
-
-def params_file(path: str) -> dict[str, Any]:
-    """The ``ros__parameters`` that a ROS parameter file gives ``comfort_monitor``.
-
-    The sections ``/**`` (every node, the shipped files), ``comfort_monitor`` and
-    ``/comfort_monitor`` are merged in that order, as rclcpp/rclpy apply them.
-    """
-    data = load_yaml(Path(path))
-    values: dict[str, Any] = {}
-    found = False
-    for key in NODE_KEYS:
-        section = data.get(key) if isinstance(data, dict) else None
-        if section is None:
-            continue
-        params = section.get('ros__parameters') if isinstance(section, dict) else None
-        if not isinstance(params, dict):
-            raise InputError(f'--params {path!r}: {key}: has no ros__parameters: mapping')
-        values.update(params)
-        found = True
-    if not found:
-        raise InputError(f'--params {path!r}: no /**: or {NODE}: section with '
-                         'ros__parameters')
-    unknown = sorted(str(k) for k in values if k not in PARAMETERS and k not in ROS_PARAMETERS)
-    if unknown:
-        raise InputError(f'--params {path!r}: unknown parameter {unknown[0]!r} of {NODE} '
-                         '(its parameters: trc_monitor/monitor/config.py, docs/monitor.md)')
-    return values
-
-
 def run(args: argparse.Namespace) -> int:
     for opt in ('csv', 'plot'):
         if getattr(args, opt):
             writable_file(f'--{opt}', getattr(args, opt))
-    info = open_bag(args.bag)
-    values = bag_values(info)
-    if args.params:
-        values.update(params_file(args.params))
-    for opt, name in (('line', 'line'), ('vehicle', 'vehicle'), ('vertical_axis',
-                      'vertical_axis'), ('lateral_axis', 'lateral_axis')):
-        if getattr(args, opt) is not None:
-            values[name] = getattr(args, opt)
-    if args.prediction_table:
-        values.update(prediction_source='table', prediction_table=args.prediction_table)
+    overrides: dict[str, Any] = {name: getattr(args, name) for name in (
+        'line', 'vehicle', 'vertical_axis', 'lateral_axis') if getattr(args, name) is not None}
     # a topic named here or in --params is checked; otherwise the one of its type is used
-    imu = choose_topic(info, args.imu_topic or values.get('imu_topic'), IMU_TYPE, 'IMU')
-    odom = choose_topic(info, args.odom_topic or values.get('odom_topic'), ODOM_TYPE,
-                        'odometry')
-    values.update(imu_topic=imu, odom_topic=odom)
-    cfg = build_config({k: v for k, v in values.items() if k in PARAMETERS})
-    res = replay(info, cfg, make_store(cfg), imu_topic=imu, odom_topic=odom,
-                 decoder=args.decoder)
+    overrides.update({name: getattr(args, name) for name in ('imu_topic', 'odom_topic')
+                      if getattr(args, name)})
+    if args.prediction_table:
+        overrides.update(prediction_source='table', prediction_table=args.prediction_table)
+    done = replay_bag(args.bag, params_path=args.params, overrides=overrides,
+                      decoder=args.decoder)
+    cfg, res = done.config, done.result
     if args.plot:
         from trc_monitor.app.plot import plot_replay
         alerts = cfg.settings.alerts

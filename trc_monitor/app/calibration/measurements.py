@@ -105,19 +105,8 @@ def read_table(path: Path) -> list[Measurement]:
 def read_bag(path: Path, *, line: str | None = None) -> list[Measurement]:
     """The complete, valid segment traverses of a recorded bag, replayed as ``trc replay``
     does (the monitor's settings from the bag's metadata; ``line`` overrides the bag's)."""
-    from trc_monitor.app.replay import replay
-    from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
-    from trc_monitor.storage.reader import bag_values, choose_topic, open_bag
-    from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE
-    info = open_bag(str(path))
-    values = bag_values(info)
-    if line is not None and 'line' not in values:
-        values['line'] = line
-    imu = choose_topic(info, values.get('imu_topic'), IMU_TYPE, 'IMU')
-    odom = choose_topic(info, values.get('odom_topic'), ODOM_TYPE, 'odometry')
-    values.update(imu_topic=imu, odom_topic=odom)
-    cfg = build_config({k: v for k, v in values.items() if k in PARAMETERS})
-    res = replay(info, cfg, make_store(cfg), imu_topic=imu, odom_topic=odom)
+    from trc_monitor.app.replay import replay_bag
+    res = replay_bag(str(path), defaults=None if line is None else {'line': line}).result
     out = []
     for rec in res.segments:
         t = rec.traverse

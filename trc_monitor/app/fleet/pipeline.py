@@ -35,15 +35,20 @@ from typing import Any
 from trc_monitor.app.cluster import dask_results
 from trc_monitor.app.fleet.lock import dataset_lock
 from trc_monitor.app.fleet.sources import BagIdentity, content_hash, identify
-from trc_monitor.app.replay import replay
-from trc_monitor.app.report import segment_row, window_row
+from trc_monitor.app.replay import replay_bag
+from trc_monitor.app.rows import (
+    FLEET_TRAVERSE_FIELDS,
+    FLEET_WINDOW_FIELDS,
+    IDENTITY_FIELDS,
+    SEGMENT_TABLE,
+    WINDOW_TABLE,
+    arrow_schema,
+    segment_values,
+    window_values,
+)
 from trc_monitor.base.errors import InputError, TrcError
-from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
-from trc_monitor.monitor.outputs import finite_or_none
-from trc_monitor.monitor.predictions import SOURCE_NAMES
 from trc_monitor.prediction.model import MODEL_VERSION as PREDICTION_VERSION
-from trc_monitor.storage.reader import bag_values, choose_topic, open_bag
-from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE
+from trc_monitor.storage.reader import open_bag
 
 PIPELINE_VERSION = 'trc-fleet/1'
 
@@ -76,13 +81,9 @@ class BagOutput:
     wall_s: float
 
 
-WINDOW_COLUMNS = ('bag', 'vehicle_id', 'run_id', 't_start_ns', 't_end_ns', 'wz_vertical',
-                  'valid', 'reason', 'wz_lateral', 'speed_mps', 'chainage_m', 'segment_id',
-                  'wz_predicted')
-TRAVERSE_COLUMNS = ('bag', 'vehicle_id', 'run_id', 'segment_id', 'chainage_start_m',
-                    'chainage_end_m', 't_start_ns', 't_end_ns', 'wz_measured', 'wz_predicted',
-                    'deviation', 'deviation_ratio', 'speed_mean_mps', 'complete', 'valid',
-                    'reason', 'n_samples', 'prediction_source', 'prediction_version')
+#: the fleet tables' column names, in order (their one definition: trc_monitor.app.rows)
+WINDOW_COLUMNS = IDENTITY_FIELDS + FLEET_WINDOW_FIELDS
+TRAVERSE_COLUMNS = IDENTITY_FIELDS + FLEET_TRAVERSE_FIELDS
 
 
 def process_bag(job: BagJob) -> BagOutput:
@@ -100,14 +101,7 @@ def process_bag(job: BagJob) -> BagOutput:
     ident: BagIdentity | None = None
     try:
         ident = identify(Path(job.path), info, list(job.mapping), job.default_line)
-        values = bag_values(info)
-        values.update(job.params)
-        values['line'] = ident.line
-        imu = choose_topic(info, values.get('imu_topic'), IMU_TYPE, 'IMU')
-        odom = choose_topic(info, values.get('odom_topic'), ODOM_TYPE, 'odometry')
-        values.update(imu_topic=imu, odom_topic=odom)
-        cfg = build_config({k: v for k, v in values.items() if k in PARAMETERS})
-        res = replay(info, cfg, make_store(cfg), imu_topic=imu, odom_topic=odom)
+        res = replay_bag(info, params=job.params, overrides={'line': ident.line}).result
     except TrcError as err:
         return BagOutput(path=job.path, key=key, status='skipped', reason=str(err),
                          identity=None if ident is None else asdict(ident), date='',
@@ -122,31 +116,13 @@ def process_bag(job: BagJob) -> BagOutput:
     date = datetime.fromtimestamp(first / 1e9, tz=UTC).strftime('%Y-%m-%d')
     common = {'bag': key, 'vehicle_id': ident.vehicle_id, 'run_id': ident.run_id}
     win: dict[str, list[Any]] = {c: [] for c in WINDOW_COLUMNS}
-    for w in res.indices:
-        wr = window_row(w)              # the output rule: no NaN or inf, null instead
-        row = dict(common, t_start_ns=w.t_start_ns, t_end_ns=w.t_end_ns,
-                   wz_vertical=wr['wz_vertical'], valid=wr['valid'], reason=wr['reason'],
-                   wz_lateral=wr['wz_lateral'], speed_mps=finite_or_none(w.speed_mps),
-                   chainage_m=wr['chainage_m'], segment_id=w.segment_id,
-                   wz_predicted=wr['wz_predicted'])
-        for c in WINDOW_COLUMNS:
-            win[c].append(row[c])
+    for w in res.indices:               # the output rule: no NaN or inf, null instead
+        for c, v in dict(common, **window_values(w, FLEET_WINDOW_FIELDS)).items():
+            win[c].append(v)
     trv: dict[str, list[Any]] = {c: [] for c in TRAVERSE_COLUMNS}
     for s in res.segments:
-        t, p = s.traverse, s.prediction
-        sr = segment_row(s)             # the output rule: no NaN or inf, null instead
-        row = dict(common, segment_id=t.segment_id, chainage_start_m=s.chainage_start_m,
-                   chainage_end_m=s.chainage_end_m, t_start_ns=t.t_start_ns,
-                   t_end_ns=t.t_end_ns, wz_measured=sr['wz_measured'],
-                   wz_predicted=sr['wz_predicted'], deviation=sr['deviation'],
-                   deviation_ratio=sr['deviation_ratio'],
-                   speed_mean_mps=None if s.speed is None else finite_or_none(s.speed[0]),
-                   complete=t.complete, valid=sr['valid'], reason=sr['reason'],
-                   n_samples=t.n_samples,
-                   prediction_source='' if p is None else SOURCE_NAMES.get(p.source, ''),
-                   prediction_version='' if p is None else p.version)
-        for c in TRAVERSE_COLUMNS:
-            trv[c].append(row[c])
+        for c, v in dict(common, **segment_values(s, FLEET_TRAVERSE_FIELDS)).items():
+            trv[c].append(v)
     return BagOutput(path=job.path, key=key, status='done', reason='', identity=asdict(ident),
                      date=date, windows=win, traverses=trv,
                      problems=tuple(res.report.problems), messages=dict(res.report.messages),
@@ -159,20 +135,8 @@ def version_tag() -> str:
 
 
 def _schemas() -> tuple[Any, Any]:
-    import pyarrow as pa
-    f64, i64, s, b = pa.float64(), pa.int64(), pa.string(), pa.bool_()
-    windows = pa.schema([('bag', s), ('vehicle_id', s), ('run_id', s), ('t_start_ns', i64),
-                         ('t_end_ns', i64), ('wz_vertical', f64), ('valid', b), ('reason', s),
-                         ('wz_lateral', f64), ('speed_mps', f64), ('chainage_m', f64),
-                         ('segment_id', s), ('wz_predicted', f64)])
-    traverses = pa.schema([('bag', s), ('vehicle_id', s), ('run_id', s), ('segment_id', s),
-                           ('chainage_start_m', f64), ('chainage_end_m', f64),
-                           ('t_start_ns', i64), ('t_end_ns', i64), ('wz_measured', f64),
-                           ('wz_predicted', f64), ('deviation', f64),
-                           ('deviation_ratio', f64), ('speed_mean_mps', f64), ('complete', b),
-                           ('valid', b), ('reason', s), ('n_samples', i64),
-                           ('prediction_source', s), ('prediction_version', s)])
-    return windows, traverses
+    return (arrow_schema(WINDOW_TABLE, FLEET_WINDOW_FIELDS),
+            arrow_schema(SEGMENT_TABLE, FLEET_TRAVERSE_FIELDS))
 
 
 def _atomic_bytes(path: Path, data: bytes) -> None:
