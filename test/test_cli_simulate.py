@@ -89,3 +89,95 @@ def test_interaction_sim_publishes_the_table_latched(table):
             node.destroy_node()
     finally:
         rclpy.shutdown()
+
+
+def _spin_for(ex, seconds, until=lambda: False):
+    import time
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and not until():
+        ex.spin_once(timeout_sec=0.01)
+
+
+def test_interaction_sim_simulates_while_the_executor_serves_other_nodes():
+    """The simulation runs beside the executor: a node on the same executor keeps its 100 Hz
+    timer while the sim is busy (a sim inside __init__ or a callback would give it none), and
+    destroying the sim stops the worker before its next run (one run is ~1.5 s here)."""
+    rclpy = pytest.importorskip('rclpy')
+    import time
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from trc_monitor.ros.interaction_sim import InteractionSim
+    rclpy.init()
+    try:
+        ticks = []
+        other = rclpy.create_node('sim_neighbour')
+        other.create_timer(0.01, lambda: ticks.append(time.monotonic()))
+        node = InteractionSim(parameter_overrides=[
+            Parameter('line', value='isfahan_line1_fst'), Parameter('speeds_kmh', value=[30.0]),
+            Parameter('seeds', value=3)])            # 30 runs: ~40 s of simulation
+        ex = SingleThreadedExecutor()
+        ex.add_node(other)
+        ex.add_node(node)
+        try:
+            assert node.simulating
+            t0 = time.monotonic()
+            _spin_for(ex, 2.0)
+            assert node.simulating and node.messages == []
+            assert len(ticks) >= 50, f'{len(ticks)} timer callbacks in 2 s beside the sim'
+            assert max(b - a for a, b in zip([t0] + ticks, ticks)) < 0.5
+        finally:
+            worker = node._worker
+            node.destroy_node()
+            other.destroy_node()
+        worker.join(timeout=5.0)
+        assert not worker.is_alive(), 'the worker did not stop after destroy_node'
+        assert node.messages == []
+    finally:
+        rclpy.shutdown()
+
+
+def test_interaction_sim_publishes_its_simulation_when_done(monkeypatch):
+    """Once the worker is done, the table goes out on the executor, latched, to a subscriber
+    on the same executor. (The line is cut to its first segment to keep the test short.)"""
+    rclpy = pytest.importorskip('rclpy')
+    from dataclasses import replace
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from trc_monitor_msgs.msg import SegmentPrediction
+
+    import trc_monitor.ros.interaction_sim as sim
+    from trc_monitor.ros.comfort_monitor import LATCHED_QOS
+    real = sim.simulate_table
+
+    def first_segment(*, line, **kw):
+        return real(line=replace(line, segments=line.segments[:1]), **kw)
+
+    monkeypatch.setattr(sim, 'simulate_table', first_segment)
+    rclpy.init()
+    try:
+        got = []
+        other = rclpy.create_node('sim_listener')
+        other.create_subscription(SegmentPrediction, 'trc/segment_prediction', got.append,
+                                  LATCHED_QOS)
+        node = sim.InteractionSim(parameter_overrides=[
+            Parameter('line', value='isfahan_line1_fst'), Parameter('speeds_kmh', value=[30.0]),
+            Parameter('seeds', value=1)])
+        ex = SingleThreadedExecutor()
+        ex.add_node(other)
+        ex.add_node(node)
+        try:
+            _spin_for(ex, 60.0, until=lambda: bool(got))
+            assert [m.segment_id for m in got] == ['S01'] and node.error is None
+            m = got[0]
+            assert m.source == SegmentPrediction.SOURCE_SIMULATION and list(m.seeds) == [1]
+            assert list(m.speed_mps) == pytest.approx([30 / 3.6])
+            # Isfahan FST, class 6: the field and the paper put W_z near 0.85-1.0 (Figure 9)
+            assert 0.7 < m.wz_mean[0] < 1.3
+        finally:
+            node.destroy_node()
+            other.destroy_node()
+    finally:
+        rclpy.shutdown()

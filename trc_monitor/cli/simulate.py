@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from trc_monitor.app.simulate import simulate_table
 from trc_monitor.app.synthetic import recording_from_run
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.limits import SIM_MAX_RUN_S, SIM_MAX_SEEDS
@@ -23,13 +24,11 @@ from trc_monitor.base.outputs import writable_dir, writable_file
 from trc_monitor.catalog.lines import Line, get_line
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.cli.progress import Progress
-from trc_monitor.prediction.table import FORMAT
 from trc_monitor.simulation.model import (
     MODEL_VERSION,
     SegmentRun,
     SimConfig,
     load_sim_config,
-    simulate_line,
     simulate_run,
 )
 from trc_monitor.storage.writer import STORAGES, write_recording
@@ -166,18 +165,16 @@ def run(args: argparse.Namespace) -> int:
                                  what='a finite chainage')) if args.probes_m else ())
         if probes and not args.histories:
             raise InputError('--probes-m needs --histories DIR to write the histories to')
-        rows = simulate_line(line=line, vehicle=vehicle, speeds_kmh=speeds, seeds=args.seeds,
-                             conf=conf, progress=bar, probes_m=probes,
-                             histories=history_writer(Path(args.histories), line)
-                             if args.histories else None)
+        table = simulate_table(line=line, vehicle=vehicle, speeds_kmh=speeds,
+                               seeds=args.seeds, conf=conf, progress=bar, probes_m=probes,
+                               histories=history_writer(Path(args.histories), line)
+                               if args.histories else None)
     finally:
         bar.close()
     if args.bag:
         bags = write_bags(Path(args.bag), line=whole, vehicle=vehicle, speeds=speeds, conf=conf,
                           storage=args.storage)
-    table: dict[str, Any] = {'format': FORMAT, 'source': 'simulation',
-                             'model_version': MODEL_VERSION, 'line': line.name,
-                             'vehicle': vehicle.name, 'segments': rows}
+    rows = table['segments']
     if args.out:
         try:
             Path(args.out).write_text(json.dumps(table, indent=1) + '\n', encoding='utf-8')

@@ -8,6 +8,7 @@ comfort_monitor started later still receives them.
 from __future__ import annotations
 
 import sys
+import threading
 from typing import Any
 
 import rclpy
@@ -15,19 +16,19 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from trc_monitor_msgs.msg import SegmentPrediction
 
+from trc_monitor.app.simulate import SimulationCancelled, simulate_table
 from trc_monitor.base.errors import InputError, TrcError
-from trc_monitor.catalog.lines import get_line
-from trc_monitor.catalog.vehicles import get_vehicle
+from trc_monitor.base.limits import SIM_MAX_SEEDS
+from trc_monitor.catalog.lines import Line, get_line
+from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
 from trc_monitor.monitor.predictions import SOURCE_CODES, SOURCE_TABLE
 from trc_monitor.prediction.table import (
-    FORMAT,
     PredictionTable,
     read_prediction_table,
     table_from_rows,
 )
 from trc_monitor.ros.comfort_monitor import LATCHED_QOS
 from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
-from trc_monitor.simulation.model import MODEL_VERSION, load_sim_config, simulate_line
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     'line': ('isfahan_line1', 'line of config/lines.yaml'),
@@ -40,6 +41,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
 
 
 def table_messages(table: PredictionTable, line_name: str) -> list[SegmentPrediction]:
+    """One SegmentPrediction per segment of the line that the table has a curve for."""
     line = get_line(line_name)
     out = []
     for seg in line.segments:
@@ -58,36 +60,96 @@ def table_messages(table: PredictionTable, line_name: str) -> list[SegmentPredic
 
 
 class InteractionSim(Node):
+    """Publishes the prediction table of a line, simulated or read, latched per segment.
+
+    The parameters are checked and a ``table`` file is read in the constructor (a bad one
+    raises :class:`~trc_monitor.base.errors.TrcError` there). A simulation runs in a worker
+    thread started by the constructor, so the executor that spins this node, and every other
+    node on it (``trc_launch`` puts the monitor beside it), keeps serving callbacks while it
+    runs; a timer on the executor publishes the table once it is ready. :meth:`destroy_node`
+    asks the worker to stop before its next run.
+
+    Attributes
+    ----------
+    messages : list of SegmentPrediction
+        What was published (empty until the table is ready).
+    error : TrcError or None
+        Why the simulation failed, once it has.
+    """
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('interaction_sim', **kwargs)
         for name, (default, text) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=text,
                                                                       read_only=True))
         p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        self._line = p['line']
         self.pub = self.create_publisher(SegmentPrediction, p['prediction_topic'], LATCHED_QOS)
+        self.messages: list[SegmentPrediction] = []
+        self.error: TrcError | None = None
+        self._cancel = threading.Event()
+        self._lock = threading.Lock()
+        self._table: PredictionTable | None = None
+        self._worker: threading.Thread | None = None
         if p['table']:
-            table = read_prediction_table(p['table'])
+            self._table = read_prediction_table(p['table'])
         else:
             seeds = int(p['seeds'])
-            if seeds < 1:
-                raise InputError(f'seeds={seeds!r} must be >= 1')
-            rows = simulate_line(line=get_line(p['line']), vehicle=get_vehicle(p['vehicle']),
-                                 speeds_kmh=[float(v) for v in p['speeds_kmh']], seeds=seeds,
-                                 conf=load_sim_config(), progress=self._progress)
-            table = table_from_rows({'format': FORMAT, 'source': 'simulation',
-                                     'model_version': MODEL_VERSION, 'line': p['line'],
-                                     'vehicle': p['vehicle'], 'segments': rows})
-        self.messages = table_messages(table, p['line'])
+            if not 1 <= seeds <= SIM_MAX_SEEDS:
+                raise InputError(f'seeds={seeds!r} must be in [1, {SIM_MAX_SEEDS}]')
+            line, vehicle = get_line(p['line']), get_vehicle(p['vehicle'])
+            speeds = [float(v) for v in p['speeds_kmh']]
+            self._worker = threading.Thread(target=self._simulate, name='interaction_sim',
+                                            args=(line, vehicle, speeds, seeds), daemon=True)
+            self._worker.start()
+        self._timer = self.create_timer(0.05, self._publish_when_ready)
+        self._publish_when_ready()
+
+    def _simulate(self, line: Line, vehicle: Vehicle, speeds: list[float], seeds: int) -> None:
+        try:
+            doc = simulate_table(line=line, vehicle=vehicle, speeds_kmh=speeds, seeds=seeds,
+                                 progress=self._progress, cancel=self._cancel)
+            table = table_from_rows(doc)
+        except SimulationCancelled:
+            return
+        except TrcError as err:
+            with self._lock:
+                self.error = err
+            return
+        with self._lock:
+            self._table = table
+
+    def _publish_when_ready(self) -> None:
+        with self._lock:
+            table, self._table, error = self._table, None, self.error
+        if error is not None:
+            self.get_logger().error(f'simulation failed: {error}')
+            self._timer.cancel()
+        if table is None:
+            return
+        self._timer.cancel()
+        self.messages = table_messages(table, self._line)
         for m in self.messages:
             m.header.stamp = self.get_clock().now().to_msg()
             self.pub.publish(m)
         self.get_logger().info(f'published {len(self.messages)} segment predictions')
 
+    @property
+    def simulating(self) -> bool:
+        """True while the worker thread is simulating."""
+        return self._worker is not None and self._worker.is_alive()
+
     def _progress(self, done: int, total: int, what: str) -> None:
         self.get_logger().info(f'simulating {done}/{total}: {what}')
 
+    def destroy_node(self) -> None:
+        """Stop the worker before its next run (it is a daemon: exit does not wait for it)."""
+        self._cancel.set()
+        super().destroy_node()
+
 
 def main(argv: list[str] | None = None) -> int:
+    """The ``interaction_sim`` executable: exit 0 on a signal, 2 on bad parameters."""
     stop = init(sys.argv if argv is None else argv)
     try:
         try:
@@ -98,9 +160,12 @@ def main(argv: list[str] | None = None) -> int:
         ex = make_executor('single')
         ex.add_node(node)
         try:
-            spin_until_stopped(ex, stop)
+            spin_until_stopped(ex, stop, also=lambda: node.error is not None)
         finally:
             node.destroy_node()
+        if node.error is not None:
+            print(f'error: interaction_sim: {node.error}', file=sys.stderr)
+            return 2
         return 0
     finally:
         if rclpy.ok():

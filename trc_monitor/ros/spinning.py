@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import FrameType
 
 import rclpy
@@ -42,10 +42,10 @@ def make_executor(kind: str = 'events') -> Executor:
 
 
 def spin_until_stopped(executor: Executor, stop: threading.Event, *,
-                       period_s: float = 0.1) -> None:
-    """Spin until ``stop`` is set (a signal) or rclpy shuts down."""
+                       period_s: float = 0.1, also: Callable[[], bool] | None = None) -> None:
+    """Spin until ``stop`` is set (a signal), ``also()`` is true, or rclpy shuts down."""
     try:
-        while rclpy.ok() and not stop.is_set():
+        while rclpy.ok() and not stop.is_set() and not (also is not None and also()):
             executor.spin_once(timeout_sec=period_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
