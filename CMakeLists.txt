@@ -59,7 +59,7 @@ foreach(_script IN LISTS _scripts)
 endforeach()
 
 # 4. Share files.
-install(DIRECTORY config launch DESTINATION "share/${PROJECT_NAME}")
+install(DIRECTORY config launch bags DESTINATION "share/${PROJECT_NAME}")
 
 # 5. colcon test: pytest on a fast subset, against the installed package.
 if(BUILD_TESTING)

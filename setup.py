@@ -20,7 +20,9 @@ setup(
         (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
         (f'share/{PACKAGE}/config/studies', sorted(glob('config/studies/*.yaml'))),
         (f'share/{PACKAGE}/launch', sorted(glob('launch/*.launch.*'))),
-    ],
+        (f'share/{PACKAGE}/bags', ['bags/README.md']),
+    ] + [(f'share/{PACKAGE}/{d}', sorted(glob(f'{d}/*')))      # the sample bags (trc fleet-synth)
+         for d in sorted(x.rstrip('/') for x in glob('bags/*/'))],
     install_requires=['numpy', 'scipy', 'numba', 'pyyaml', 'rosbags', 'lz4',
                       'backports.zstd; python_version < "3.14"', 'matplotlib',
                       'dask[distributed]', 'pyarrow'],

@@ -74,6 +74,52 @@ def test_config_found_from_checkout_and_from_an_install_prefix(tmp_path, monkeyp
     assert share in config_dirs()
 
 
+def _setup_data_files():
+    """The data_files setup.py declares (setuptools.setup replaced by a recorder)."""
+    import runpy
+
+    import setuptools
+    seen = {}
+    real = setuptools.setup
+    setuptools.setup = lambda **kw: seen.update(kw)
+    cwd = os.getcwd()
+    try:
+        os.chdir(ROOT)
+        runpy.run_path(str(ROOT / 'setup.py'))
+    finally:
+        setuptools.setup = real
+        os.chdir(cwd)
+    return seen['data_files']
+
+
+def test_sample_bags_found_from_checkout_and_from_an_install_prefix(tmp_path, monkeypatch):
+    """trc fleet-synth's sample bag: found in the checkout, and, as setup.py installs it, under
+    a prefix when there is no checkout beside the package."""
+    import trc_monitor.base.resources as res
+    assert res.sample_bag('isfahan_line1_50kmh') == ROOT / 'bags' / 'isfahan_line1_50kmh'
+    installed = {}
+    for dest, files in _setup_data_files():
+        for f in files:
+            installed[f] = dest
+    shipped = [p for p in (ROOT / 'bags').rglob('*') if p.is_file()]
+    assert len(shipped) == 9                      # README.md and 4 bags of 2 files
+    for p in shipped:                             # every file, to share/trc_monitor/bags/...
+        rel = p.relative_to(ROOT).as_posix()
+        assert installed.get(rel) == f'share/trc_monitor/{Path(rel).parent.as_posix()}', rel
+    for rel, dest in installed.items():           # install it into a prefix as pip would
+        if rel.startswith('bags/'):
+            (tmp_path / dest).mkdir(parents=True, exist_ok=True)
+            shutil.copy(ROOT / rel, tmp_path / dest)
+    monkeypatch.setattr(res, 'CHECKOUT', tmp_path / 'no-checkout')
+    monkeypatch.setenv('AMENT_PREFIX_PATH', str(tmp_path))
+    found = res.sample_bag('isfahan_line1_50kmh')
+    assert found == tmp_path / 'share' / 'trc_monitor' / 'bags' / 'isfahan_line1_50kmh'
+    with pytest.raises(CatalogError, match="sample bag 'nope' not found in: "):
+        res.sample_bag('nope')
+    cmake = (ROOT / 'CMakeLists.txt').read_text()
+    assert re.search(r'install\(DIRECTORY config launch bags DESTINATION', cmake)
+
+
 @pytest.mark.parametrize('text,match', [('window_s: [1]', "key 'window_s': [1] is not a number"),
                                         ('hop: 1', "unknown key 'hop'"),
                                         ('- 1', 'expected a mapping'),

@@ -1,8 +1,9 @@
-"""Where the shipped configuration lives, installed or in a checkout.
+"""Where the shipped configuration and sample bags live, installed or in a checkout.
 
-Looked up in order: ``$TRC_MONITOR_CONFIG`` (a folder), the checkout's ``config/`` beside the
-package, then ``share/trc_monitor/config`` under the Python prefix and under every
-``AMENT_PREFIX_PATH`` entry (where ``pip install .`` and colcon put ``data_files``).
+Looked up in order: ``$TRC_MONITOR_CONFIG`` (a folder, configuration only), the checkout's
+``config/`` (``bags/``) beside the package, then ``share/trc_monitor/config`` (``.../bags``)
+under the Python prefix and under every ``AMENT_PREFIX_PATH`` entry (where ``pip install .`` and
+colcon put ``data_files``).
 """
 from __future__ import annotations
 
@@ -17,19 +18,27 @@ import yaml
 from trc_monitor.base.errors import CatalogError, TrcError
 
 PACKAGE = 'trc_monitor'
+#: the checkout the package was imported from (its config/ and bags/ beside it)
+CHECKOUT = Path(__file__).resolve().parents[2]
+
+
+def share_dirs(kind: str) -> list[Path]:
+    """Candidate folders of the shipped ``kind`` (``'config'``, ``'bags'``), most specific first.
+
+    The checkout's ``kind/`` beside the package, then ``share/trc_monitor/kind`` under the
+    Python prefix and under every ``AMENT_PREFIX_PATH`` entry.
+    """
+    out = [CHECKOUT / kind]
+    prefixes = [sys.prefix] + [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(
+        os.pathsep) if p]
+    out += [Path(p) / 'share' / PACKAGE / kind for p in prefixes]
+    return out
 
 
 def config_dirs() -> list[Path]:
-    """Candidate configuration folders, most specific first."""
-    out = []
+    """Candidate configuration folders, most specific first (``$TRC_MONITOR_CONFIG`` first)."""
     env = os.environ.get('TRC_MONITOR_CONFIG')
-    if env:
-        out.append(Path(env))
-    out.append(Path(__file__).resolve().parents[2] / 'config')
-    prefixes = [sys.prefix] + [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(
-        os.pathsep) if p]
-    out += [Path(p) / 'share' / PACKAGE / 'config' for p in prefixes]
-    return out
+    return ([Path(env)] if env else []) + share_dirs('config')
 
 
 def config_path(name: str) -> Path:
@@ -39,6 +48,15 @@ def config_path(name: str) -> Path:
             return d / name
     raise CatalogError(f'config file {name!r} not found in: '
                        + ', '.join(str(d) for d in config_dirs()))
+
+
+def sample_bag(name: str) -> Path:
+    """The shipped sample recording ``name`` (a folder of ``bags/``, checkout or install)."""
+    for d in share_dirs('bags'):
+        if (d / name / 'metadata.yaml').is_file():
+            return d / name
+    raise CatalogError(f'sample bag {name!r} not found in: '
+                       + ', '.join(str(d) for d in share_dirs('bags')))
 
 
 #: bounds of every YAML file the project reads (docs/reliability.md, "The YAML loader")

@@ -14,7 +14,11 @@ from pathlib import Path
 
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.outputs import writable_dir, writable_file
+from trc_monitor.base.resources import sample_bag
 from trc_monitor.cli.progress import Progress
+
+#: the sample recording ``trc fleet-synth`` resamples unless ``--base`` names another
+SAMPLE_BAG = 'isfahan_line1_50kmh'
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -95,8 +99,7 @@ def run(args: argparse.Namespace) -> int:
         writable_dir('out', args.out)
         spec = FleetSpec(trains=args.trains, days=args.days, vehicle_spread=args.vehicle_spread,
                          degrade=_degrade(args.degrade), seed=args.seed)
-        base = args.base or str(Path(__file__).resolve().parents[2] / 'bags'
-                                / 'isfahan_line1_50kmh')
+        base = args.base or str(sample_bag(SAMPLE_BAG))
         paths = make_fleet(base, args.out, spec)
         print(f'wrote {len(paths)} bags into {args.out}')
         return 0
