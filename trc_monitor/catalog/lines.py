@@ -28,6 +28,8 @@ from trc_monitor.catalog.fields import Fields, catalog_root
 from trc_monitor.catalog.tracks import TrackSystem, load_tracks
 
 TOL_M = 1e-6
+#: the line a monitor, a replay or a fleet runs on when nothing names one
+DEFAULT_LINE = 'isfahan_line1'
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -63,6 +63,8 @@ class Vehicle:
                               .stiffness_n_per_m, mass_kg=self.carbody_mass_kg))
 
 
+#: the vehicle of the paper model when nothing names one (it runs on :data:`DEFAULT_LINE`)
+DEFAULT_VEHICLE = 'isfahan_metro'
 _KEYS = ('description', 'sources', 'carbody_mass_kg', 'carbody_pitch_inertia_kg_m2',
          'bogie_mass_kg', 'bogie_pitch_inertia_kg_m2', 'wheelset_mass_kg', 'primary',
          'secondary', 'bogie_half_spacing_m', 'wheelbase_half_m', 'axle_load_kg')

@@ -15,6 +15,7 @@ it exceeds ``max_traverse_s`` (``'too_long'``, a standing train; memory stays bo
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -63,8 +64,15 @@ class TraverseSettings:
 
     @property
     def grid(self) -> GridSettings:
+        """The resampling grid these settings run on."""
         return GridSettings(fs_hz=self.fs_hz, max_gap_s=self.max_gap_s,
                             restart_gap_s=self.restart_gap_s, reorder_s=self.reorder_s)
+
+    @classmethod
+    def on_grid(cls, grid: GridSettings, **kwargs: Any) -> TraverseSettings:
+        """Traverse settings on ``grid`` (the window stream's), the other fields from kwargs."""
+        return cls(fs_hz=grid.fs_hz, max_gap_s=grid.max_gap_s, restart_gap_s=grid.restart_gap_s,
+                   reorder_s=grid.reorder_s, **kwargs)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -17,8 +17,8 @@ from trc_monitor.base.enums import PredictionSource as S
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.resources import comfort_defaults
 from trc_monitor.base.validate import choice, positive
-from trc_monitor.catalog.lines import Line, get_line
-from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
+from trc_monitor.catalog.lines import DEFAULT_LINE, Line, get_line
+from trc_monitor.catalog.vehicles import DEFAULT_VEHICLE, Vehicle, get_vehicle
 from trc_monitor.comfort.rolling import WindowSettings
 from trc_monitor.monitor.alerts import AlertSettings
 from trc_monitor.monitor.axes import AxisMap
@@ -82,8 +82,8 @@ PARAMETERS: dict[str, Param] = {
     'imu_topic': _p('imu/data', 'sensor_msgs/Imu topic of the carbody accelerometer'),
     'odom_topic': _p('odom', 'nav_msgs/Odometry topic: twist.linear.x is the forward speed'),
     'prediction_topic': _p('trc/segment_prediction', 'SegmentPrediction input'),
-    'line': _p('isfahan_line1', 'line of config/lines.yaml the train runs on'),
-    'vehicle': _p('isfahan_metro', 'vehicle of config/vehicles.yaml (paper model)'),
+    'line': _p(DEFAULT_LINE, 'line of config/lines.yaml the train runs on'),
+    'vehicle': _p(DEFAULT_VEHICLE, 'vehicle of config/vehicles.yaml (paper model)'),
     'prediction_source': _p('paper_model', 'where predictions come from',
                             choices=PREDICTION_SOURCES),
     'prediction_table': _p('', 'prediction table file (with prediction_source table)'),

@@ -8,7 +8,7 @@ Diagnostics take the receiver's clock as an argument.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -183,23 +183,18 @@ class MonitorCore:
     def _new_stream(self) -> None:
         """The IMU pipeline from nothing: at start and after a backward clock jump."""
         w = self.settings.window
-        vset = WindowSettings(fs_hz=w.fs_hz, window_s=w.window_s, hop_s=w.hop_s,
-                              direction='vertical', detrend=w.detrend, max_gap_s=w.max_gap_s,
-                              restart_gap_s=w.restart_gap_s, reorder_s=w.reorder_s)
+        vset = replace(w, direction='vertical')
         self._vres = UniformResampler(vset.grid)
         self._vroll = RollingComfort(vset)
         self._lres: UniformResampler | None = None
         self._lroll: RollingComfort | None = None
         if self.settings.axes.lateral_enabled:
-            lset = WindowSettings(fs_hz=w.fs_hz, window_s=w.window_s, hop_s=w.hop_s,
-                                  direction='lateral', detrend=w.detrend, max_gap_s=w.max_gap_s,
-                                  restart_gap_s=w.restart_gap_s, reorder_s=w.reorder_s)
+            lset = replace(w, direction='lateral')
             self._lres, self._lroll = UniformResampler(lset.grid), RollingComfort(lset)
         self._segacc = SegmentAccumulator(
             self.line.intervals(),
-            TraverseSettings(fs_hz=w.fs_hz, direction='vertical', detrend=w.detrend,
-                             max_traverse_s=self.settings.max_traverse_s, max_gap_s=w.max_gap_s,
-                             restart_gap_s=w.restart_gap_s, reorder_s=w.reorder_s))
+            TraverseSettings.on_grid(w.grid, direction='vertical', detrend=w.detrend,
+                                     max_traverse_s=self.settings.max_traverse_s))
         self._raw = RawStats()
 
     def _restart_stream(self, out: MonitorOutput) -> None:

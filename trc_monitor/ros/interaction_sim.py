@@ -19,8 +19,8 @@ from trc_monitor_msgs.msg import SegmentPrediction
 from trc_monitor.app.simulate import SimulationCancelled, simulate_table
 from trc_monitor.base.errors import InputError, TrcError
 from trc_monitor.base.limits import SIM_MAX_SEEDS
-from trc_monitor.catalog.lines import Line, get_line
-from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
+from trc_monitor.catalog.lines import DEFAULT_LINE, Line, get_line
+from trc_monitor.catalog.vehicles import DEFAULT_VEHICLE, Vehicle, get_vehicle
 from trc_monitor.monitor.predictions import SOURCE_CODES, SOURCE_TABLE
 from trc_monitor.prediction.table import (
     PredictionTable,
@@ -31,8 +31,8 @@ from trc_monitor.ros.comfort_monitor import LATCHED_QOS
 from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
-    'line': ('isfahan_line1', 'line of config/lines.yaml'),
-    'vehicle': ('isfahan_metro', 'vehicle of config/vehicles.yaml'),
+    'line': (DEFAULT_LINE, 'line of config/lines.yaml'),
+    'vehicle': (DEFAULT_VEHICLE, 'vehicle of config/vehicles.yaml'),
     'speeds_kmh': ([30.0, 50.0], 'speeds to simulate [km/h]'),
     'seeds': (3, 'random profiles per segment x speed'),
     'table': ('', 'publish this prediction table instead of simulating'),

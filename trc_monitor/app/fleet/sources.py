@@ -29,6 +29,7 @@ from typing import Any
 
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.resources import load_yaml
+from trc_monitor.catalog.lines import DEFAULT_LINE
 from trc_monitor.storage.reader import BagInfo
 
 FIELDS = ('vehicle_id', 'run_id', 'line')
@@ -106,7 +107,7 @@ def identify(bag: Path, info: BagInfo, mapping: list[dict[str, str]],
     meta = {f: info.custom[f'trc_monitor.{f}'] for f in FIELDS
             if f'trc_monitor.{f}' in info.custom}
     defaults = {'vehicle_id': 'unknown', 'run_id': bag.stem if bag.is_file() else bag.name,
-                'line': default_line or 'isfahan_line1'}
+                'line': default_line or DEFAULT_LINE}
     values, sources = {}, []
     for f in FIELDS:
         for name, src in (('sidecar', side), ('mapping', mapped), ('metadata', meta),

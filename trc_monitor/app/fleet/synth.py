@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from trc_monitor.base.errors import InputError
-from trc_monitor.catalog.lines import get_line
+from trc_monitor.catalog.lines import DEFAULT_LINE, get_line
 from trc_monitor.monitor.axes import parse_axis
 from trc_monitor.storage.reader import open_bag, read_streams
 from trc_monitor.storage.records import ReadReport
@@ -61,7 +61,7 @@ def make_fleet(base: str | Path, out: str | Path, spec: FleetSpec) -> list[Path]
     ox = np.concatenate([p[1].pose_x_m for p in parts])
     ov = np.concatenate([p[1].speed_mps for p in parts])
     axis, _ = parse_axis('vertical_axis', info.custom.get('trc_monitor.vertical_axis', '+z'))
-    line = get_line(info.custom.get('trc_monitor.line', 'isfahan_line1'))
+    line = get_line(info.custom.get('trc_monitor.line', DEFAULT_LINE))
     start = float(info.custom.get('trc_monitor.start_chainage_m', line.start_m))
     chain = start + np.interp(ti.astype(float), to.astype(float), ox)
     seg_of = {s.segment_id: (s.start_m, s.end_m) for s in line.segments}
