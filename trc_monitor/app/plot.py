@@ -16,6 +16,13 @@ from trc_monitor.base.errors import InputError
 
 def plot_replay(res: ReplayResult, out: str | Path, *, deviation_warn: float,
                 wz_warn: float) -> Path:
+    """Draw a replay's W_z along the chainage (windows, traverses, predictions, alerts) as PNG.
+
+    Raises
+    ------
+    InputError
+        An output that does not end in ``.png`` or cannot be written.
+    """
     plt = pyplot()
     path = Path(out)
     if path.suffix.lower() != '.png':

@@ -33,6 +33,12 @@ MICRO_G = 1e-6 * STANDARD_GRAVITY_MPS2
 
 @dataclass(frozen=True, kw_only=True)
 class SensorModel:
+    """The accelerometer and odometry of a synthetic recording.
+
+    Rates [Hz], white-noise density [m/s^2/sqrt(Hz)], bias and resolution [m/s^2], gravity and
+    the first stamp [ns].
+    """
+
     imu_rate_hz: float = 640.0
     odom_rate_hz: float = 50.0
     noise_density_mps2_per_rthz: float = 100 * MICRO_G

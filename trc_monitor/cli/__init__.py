@@ -17,6 +17,7 @@ COMMANDS = {'wz': wz, 'catalog': catalog, 'predict': predict, 'simulate': simula
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``trc`` argument parser with one sub-command per module of :data:`COMMANDS`."""
     parser = argparse.ArgumentParser(
         prog='trc', description='Train ride comfort on slab track: measure and predict.')
     parser.add_argument('--version', action='version', version=f'trc_monitor {__version__}')

@@ -15,6 +15,7 @@ from trc_monitor.storage.playback import parse_topics
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``trc play`` and ``trc record`` to the ``trc`` sub-command parsers ``sub``."""
     p = sub.add_parser('play', help='publish a bag into ROS at its recorded pace (+ /clock)',
                        description=__doc__)
     p.add_argument('bag', help='bag folder (metadata.yaml) or one .mcap / .db3 file')
@@ -36,6 +37,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``trc play`` or ``trc record``; 0 on success.
+
+    Bad input raises TrcError (``trc`` prints ``error: ...`` and exits 2).
+    """
     topics = parse_topics(args.topics)
     if args.command == 'play':
         positive('--rate', args.rate)

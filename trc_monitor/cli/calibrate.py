@@ -35,6 +35,7 @@ MAX_SEEDS = 50
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``trc calibrate`` to the ``trc`` sub-command parsers ``sub``."""
     p = sub.add_parser('calibrate', help='fit the interaction model to measured W_z (Dask)',
                        description=__doc__)
     p.add_argument('recordings', nargs='+', metavar='RECORDING',
@@ -59,6 +60,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``trc calibrate``; 0 on success (bad input raises TrcError: ``error: ...``, exit 2)."""
     if not 2 <= args.seeds <= MAX_SEEDS:
         raise InputError(f'--seeds {args.seeds!r} must be 2..{MAX_SEEDS} (the seed spread '
                          'weighs the misfit)')

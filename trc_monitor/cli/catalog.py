@@ -13,6 +13,7 @@ KINDS = ('vehicles', 'tracks', 'lines')
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``trc catalog`` to the ``trc`` sub-command parsers ``sub``."""
     p = sub.add_parser('catalog', help='list the vehicles, track systems and lines',
                        description=__doc__)
     p.add_argument('kind', nargs='?', choices=KINDS, default=None,
@@ -69,6 +70,7 @@ def _table(kind: str, rows: list[dict[str, Any]]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``trc catalog``; 0 on success (bad input raises TrcError: ``error: ...``, exit 2)."""
     readers = {'vehicles': _vehicles, 'tracks': _tracks, 'lines': _lines}
     kinds = [args.kind] if args.kind else list(KINDS)
     data = {k: readers[k]() for k in kinds}

@@ -22,6 +22,7 @@ SAMPLE_BAG = 'isfahan_line1_50kmh'
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``trc fleet``, ``trc fleet-synth`` and ``trc fleet-report`` to the parsers ``sub``."""
     p = sub.add_parser('fleet', help='many bags into one Parquet dataset (Dask)',
                        description=__doc__)
     p.add_argument('inputs', nargs='+', help='bags, folders of bags, or globs')
@@ -74,6 +75,10 @@ def _degrade(text: str) -> dict[str, float]:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``trc fleet``, ``trc fleet-synth`` or ``trc fleet-report``; 0 on success.
+
+    Bad input raises TrcError (``trc`` prints ``error: ...`` and exits 2).
+    """
     if args.command == 'fleet-report':
         from trc_monitor.app.fleet.report import fleet_report
         if not 0 < args.alpha < 1 or args.min_rise < 0:

@@ -27,6 +27,7 @@ from trc_monitor.prediction.report import prediction_record, segment_record
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``trc predict`` to the ``trc`` sub-command parsers ``sub``."""
     p = sub.add_parser('predict', help='predicted W_z from the paper model (eq. 14-21)',
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     where = p.add_mutually_exclusive_group(required=True)
@@ -105,6 +106,7 @@ def _print_table(out: dict[str, Any]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``trc predict``; 0 on success (bad input raises TrcError: ``error: ...``, exit 2)."""
     if not math.isfinite(args.speed_kmh) or args.speed_kmh <= 0:
         raise InputError(f'--speed-kmh={args.speed_kmh!r} must be > 0')
     out = _line(args) if args.line is not None else _case(args)

@@ -21,6 +21,7 @@ from trc_monitor.storage.reader import DECODERS
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``trc replay`` to the ``trc`` sub-command parsers ``sub``."""
     p = sub.add_parser('replay', help='a rosbag2 bag through the monitor: per-segment report',
                        description=__doc__)
     p.add_argument('bag', help='bag folder, or one .mcap / .db3 file')
@@ -44,6 +45,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``trc replay``; 0 on success (bad input raises TrcError: ``error: ...``, exit 2)."""
     for opt in ('csv', 'plot'):
         if getattr(args, opt):
             writable_file(f'--{opt}', getattr(args, opt))

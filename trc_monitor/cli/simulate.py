@@ -35,6 +35,7 @@ from trc_monitor.storage.writer import STORAGES, write_recording
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``trc simulate`` to the ``trc`` sub-command parsers ``sub``."""
     p = sub.add_parser('simulate', help='full interaction model over a line: prediction table',
                        description=__doc__)
     p.add_argument('--line', required=True, help='a line of config/lines.yaml')
@@ -123,6 +124,7 @@ def write_bags(out: Path, *, line: Line, vehicle: Vehicle, speeds: list[float],
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``trc simulate``; 0 on success (bad input raises TrcError: ``error: ...``, exit 2)."""
     speeds = _numbers('--speeds-kmh', args.speeds_kmh, lo=0.0, hi=1000.0,
                       what='> 0 km/h (and below 1000)')
     if args.out:

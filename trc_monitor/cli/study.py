@@ -24,6 +24,7 @@ from trc_monitor.cli.progress import Progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``trc study`` to the ``trc`` sub-command parsers ``sub``."""
     p = sub.add_parser('study', help='parametric study of the interaction model (Dask)',
                        description=__doc__)
     p.add_argument('grid', help="study grid YAML (config/studies/ has the paper's)")
@@ -40,6 +41,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``trc study``; 0 on success (bad input raises TrcError: ``error: ...``, exit 2)."""
     grid = load_grid(args.grid)
     if args.seeds is not None:
         if args.seeds < 1:

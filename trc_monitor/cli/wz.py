@@ -21,6 +21,7 @@ NS = 1e9
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``trc wz`` to the ``trc`` sub-command parsers ``sub``."""
     p = sub.add_parser('wz', help='Sperling W_z of a CSV record (time s, acceleration m/s^2)',
                        description=__doc__)
     p.add_argument('file', help='CSV with a header; time in s, acceleration in m/s^2')
@@ -56,6 +57,7 @@ def check_args(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``trc wz``; 0 on success (bad input raises TrcError: ``error: ...``, exit 2)."""
     check_args(args)
     rec = read_accel_csv(args.file, time_column=args.time_col, accel_column=args.accel_col)
     if rec.t_ns.size < 2:

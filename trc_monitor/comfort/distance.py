@@ -318,12 +318,15 @@ class DistanceComfort:
         self.accumulator = SegmentAccumulator(intervals, settings)
 
     def push(self, t_ns: ArrayLike, x: ArrayLike) -> list[TraverseResult]:
+        """Accelerations ``x`` at stamps ``t_ns`` in; the traverses they complete out."""
         return self.accumulator.consume_grid(self.resampler.push(t_ns, x))
 
     def push_position(self, t_ns: ArrayLike, chainage_m: ArrayLike) -> list[TraverseResult]:
+        """Chainage fixes in; the traverses they complete out."""
         return self.accumulator.push_position(t_ns, chainage_m)
 
     def finish(self) -> list[TraverseResult]:
+        """End of data: the samples held and the traverses still open."""
         return self.accumulator.consume_grid(self.resampler.flush()) + self.accumulator.finish()
 
 

@@ -44,6 +44,7 @@ class GridSettings:
 
     @property
     def period_ns(self) -> float:
+        """The grid period [ns] (not rounded)."""
         return NS_PER_S / self.fs_hz
 
 

@@ -85,14 +85,17 @@ class WindowSettings:
 
     @property
     def window_n(self) -> int:
+        """Samples in one window."""
         return int(round(self.window_s * self.fs_hz))
 
     @property
     def hop_n(self) -> int:
+        """Samples between the starts of two windows."""
         return int(round(self.hop_s * self.fs_hz))
 
     @property
     def grid(self) -> GridSettings:
+        """The resampling grid these settings run on."""
         return GridSettings(fs_hz=self.fs_hz, max_gap_s=self.max_gap_s,
                             restart_gap_s=self.restart_gap_s, reorder_s=self.reorder_s)
 

@@ -38,6 +38,12 @@ LEVEL_NAMES = {lv: lv.name for lv in AlertLevel}
 
 @dataclass(frozen=True, kw_only=True)
 class AlertSettings:
+    """Limits, hysteresis and debounce of the alert rules (docs/monitor.md).
+
+    ``wz_*`` are Sperling W_z limits [1], ``deviation_*`` limits on measured / predicted - 1 per
+    segment, ``*_windows`` consecutive windows to raise or clear; the sensor checks are in m/s^2.
+    """
+
     wz_warn: float = 2.5
     wz_error: float = 4.5
     wz_hysteresis: float = 0.2
@@ -71,6 +77,11 @@ class AlertSettings:
 
 @dataclass(frozen=True, kw_only=True)
 class Alert:
+    """One change of an alert's state (the content of a ComfortAlert message).
+
+    ``value`` is what was compared with ``threshold``; ``active`` is false when it clears.
+    """
+
     t_ns: int
     level: AlertLevel
     reason: AlertReason

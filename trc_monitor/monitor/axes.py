@@ -45,6 +45,7 @@ class AxisMap:
 
     @property
     def lateral_enabled(self) -> bool:
+        """True when a lateral axis is mapped (not ``'none'``)."""
         return self.lateral.strip().lower() not in ('', 'none')
 
     def apply(self, acc: NDArray[np.float64]) -> tuple[NDArray[np.float64],

@@ -178,6 +178,32 @@ def check_param(name: str, value: Any) -> Any:
 
 @dataclass(frozen=True, kw_only=True)
 class MonitorConfig:
+    """Everything the monitor runs with, validated: :func:`build_config` makes it.
+
+    Attributes
+    ----------
+    settings : MonitorSettings
+        The core's settings (window, axes, position, alerts, timeouts, input ranges).
+    line : Line
+        The line the train runs on (its segments and chainage).
+    vehicle : Vehicle or None
+        The vehicle of the paper model or a refit; None for the other sources.
+    prediction_source : str
+        ``'paper_model'``, ``'refit'``, ``'table'`` or ``'none'``.
+    prediction_table, prediction_model : str
+        The table file and the refit.json, when that source is chosen.
+    imu_topic, odom_topic, prediction_topic : str
+        The input topics.
+    diagnostics_period_s : float
+        Period of ``/diagnostics`` [s].
+    imu_batch : int
+        Most IMU messages handed to the core in one call.
+    raw_imu : bool
+        Decode Imu messages from their CDR bytes.
+    executor : str
+        ``'events'`` or ``'single'``.
+    """
+
     settings: MonitorSettings
     line: Line
     vehicle: Vehicle | None

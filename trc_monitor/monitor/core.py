@@ -45,6 +45,12 @@ POSE_LIMIT_M = 1e7
 
 @dataclass(frozen=True, kw_only=True)
 class MonitorSettings:
+    """The core's settings, composed of the window, axes, position and alert settings.
+
+    Besides those: the input timeouts [s], the longest traverse [s] and the accepted input
+    ranges.
+    """
+
     window: WindowSettings                      # its direction is ignored: both are run
     axes: AxisMap = field(default_factory=AxisMap)
     position: PositionSettings = field(default_factory=PositionSettings)
@@ -93,22 +99,27 @@ class SegmentRecord:
 
     @property
     def deviation(self) -> float | None:
+        """Measured minus predicted W_z, or None without both."""
         t, p = self.traverse, self.prediction
         return None if t.wz is None or p is None else t.wz - p.wz
 
     @property
     def deviation_ratio(self) -> float | None:
+        """Measured / predicted W_z - 1, or None without both (or a zero prediction)."""
         t, p = self.traverse, self.prediction
         return None if t.wz is None or p is None or p.wz <= 0 else t.wz / p.wz - 1.0
 
 
 @dataclass
 class MonitorOutput:
+    """What one core call produced: windows, traverses and alerts, in stream order."""
+
     indices: list[IndexRecord] = field(default_factory=list)
     segments: list[SegmentRecord] = field(default_factory=list)
     alerts: list[Alert] = field(default_factory=list)
 
     def extend(self, other: MonitorOutput) -> None:
+        """Append ``other``'s records to these."""
         self.indices += other.indices
         self.segments += other.segments
         self.alerts += other.alerts
@@ -116,6 +127,11 @@ class MonitorOutput:
 
 @dataclass(frozen=True, kw_only=True)
 class DiagnosticReport:
+    """One ``/diagnostics`` status of one concern.
+
+    The concern (:data:`DIAGNOSTIC_TASKS`), its level, a message and key/value pairs.
+    """
+
     task: str                        # the concern: one of DIAGNOSTIC_TASKS
     level: DiagnosticLevel           # OK, WARN, ERROR, STALE (diagnostic_msgs)
     message: str
@@ -144,6 +160,26 @@ _ODOM_EVENTS = (('odometry_outlier_stamps', 'outlier stamps dropped'),
 
 
 class MonitorCore:
+    """The comfort monitor without ROS: samples in, windows, traverses and alerts out.
+
+    Parameters
+    ----------
+    settings : MonitorSettings
+        Window, axes, position, alert settings and timeouts.
+    line : Line
+        The line whose segments the traverses are cut on.
+    store : PredictionStore
+        Where predictions come from (paper model, refit, table, messages or none).
+
+    Notes
+    -----
+    Time comes in only as integer nanoseconds in the samples (and as ``now_ns`` for the
+    diagnostics): no clock is read, so live, replay and fleet give the same numbers for the same
+    data. Each push returns a :class:`MonitorOutput`; :meth:`finish` flushes what the stream
+    still holds. Bad samples (non-finite, out of range, late, outlier stamps) are dropped and
+    counted (:meth:`counters`), never passed on.
+    """
+
     def __init__(self, settings: MonitorSettings, line: Line, store: PredictionStore) -> None:
         self.settings, self.line, self.store = settings, line, store
         self._base = {'late': 0, 'duplicate': 0, 'restarts': 0, 'no_position': 0}

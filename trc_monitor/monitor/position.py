@@ -21,6 +21,12 @@ CHAINAGE_SOURCES = ('pose_x', 'speed')
 
 @dataclass(frozen=True, kw_only=True)
 class PositionSettings:
+    """Where chainage comes from, and from what origin and direction.
+
+    ``pose_x`` or integrated ``speed``, the chainage at zero [m], the direction (1 or -1) and how
+    long fixes are kept [s].
+    """
+
     source: str = 'pose_x'
     start_chainage_m: float = 0.0
     direction: int = 1
@@ -36,6 +42,8 @@ class PositionSettings:
 
 @dataclass(frozen=True)
 class Fix:
+    """One odometry fix: stamp [ns], chainage [m] and forward speed [m/s]."""
+
     t_ns: int
     chainage_m: float
     speed_mps: float

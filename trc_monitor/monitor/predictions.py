@@ -21,6 +21,11 @@ SOURCE_NAMES = {code: name for name, code in SOURCE_CODES.items()}
 
 @dataclass(frozen=True, kw_only=True)
 class Lookup:
+    """A predicted W_z for one segment at one speed.
+
+    Its source code, version and whether the speed lay outside the source's range.
+    """
+
     wz: float
     source: int
     version: str

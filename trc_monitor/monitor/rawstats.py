@@ -14,6 +14,11 @@ from numpy.typing import NDArray
 
 
 class RawStats:
+    """Running statistics of the raw vertical signal, for the sensor-fault rule.
+
+    Mean, standard deviation and non-finite count in ``bucket_s`` buckets kept for ``keep_s``.
+    """
+
     def __init__(self, *, bucket_s: float = 0.1, keep_s: float = 30.0) -> None:
         self._b = int(bucket_s * 1e9)
         self._keep = int(keep_s / bucket_s)
@@ -21,6 +26,7 @@ class RawStats:
 
     def add(self, t_ns: NDArray[np.int64], x: NDArray[np.float64], nonfinite_t_ns:
             NDArray[np.int64]) -> None:
+        """Count samples ``x`` at ``t_ns`` and the stamps of non-finite samples."""
         for ts, vals in ((t_ns, x), (nonfinite_t_ns, None)):
             if ts.size == 0:
                 continue

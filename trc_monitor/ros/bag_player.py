@@ -41,6 +41,8 @@ def message_class(msgtype: str) -> Any:
 
 
 class BagPlayer(Node):
+    """A node that publishes a bag's messages at their recorded pace, and ``/clock``."""
+
     def __init__(self, bag: Path, *, topics: tuple[str, ...], rate: float, loop: bool,
                  clock_hz: float, **kwargs: Any) -> None:
         super().__init__('trc_bag_player', **kwargs)
@@ -73,6 +75,7 @@ class BagPlayer(Node):
         self.published = 0
 
     def close(self) -> None:
+        """Close the bag reader."""
         self.reader.close()
 
     def wait_for_subscribers(self, stop: Any, *, timeout_s: float) -> bool:
@@ -85,6 +88,7 @@ class BagPlayer(Node):
         return False
 
     def publish_clock(self, bag_ns: int) -> None:
+        """Publish ``bag_ns`` on ``/clock``."""
         self.clock_pub.publish(Clock(clock=to_time(bag_ns)))
 
     def play_once(self, stop: Any) -> bool:

@@ -25,6 +25,8 @@ from trc_monitor.storage.playback import recording_typestore
 
 
 class BagRecorder(Node):
+    """A node that records topics into a new rosbag2 bag, with the QoS their publishers offer."""
+
     def __init__(self, out: Path, *, topics: tuple[str, ...], **kwargs: Any) -> None:
         super().__init__('trc_bag_recorder', **kwargs)
         from rosbags.rosbag2 import StoragePlugin, Writer
@@ -46,6 +48,7 @@ class BagRecorder(Node):
         self.create_timer(0.2, self.discover)
 
     def discover(self) -> None:
+        """Subscribe to the wanted topics that have appeared (with the QoS offered)."""
         for name, types in self.get_topic_names_and_types():
             if name not in self.topics:
                 continue
@@ -70,6 +73,7 @@ class BagRecorder(Node):
             self.subscribe(name, request_for(offered))
 
     def subscribe(self, name: str, qos: QoSProfile) -> None:
+        """Subscribe to topic ``name`` with ``qos`` (serialized messages)."""
         self.qos[name] = qos
         self.subs[name] = self.create_subscription(
             self.classes[name], name, lambda data, n=name: self.on_message(n, data), qos,
@@ -101,11 +105,13 @@ class BagRecorder(Node):
                                    'again to match it')
 
     def on_message(self, name: str, data: bytes) -> None:
+        """Write one serialized message of topic ``name`` at the receive time."""
         t = int(self.get_clock().now().nanoseconds)
         self.writer.write(self.conns[name], t, data)
         self.counts[name] += 1
 
     def close(self) -> None:
+        """Close the bag writer (writes metadata.yaml)."""
         self.writer.close()
 
 

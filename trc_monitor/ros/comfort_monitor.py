@@ -35,6 +35,7 @@ class ComfortMonitor(MonitorIO, Node):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The ``comfort_monitor`` executable: 0 after a signal, 2 on bad parameters."""
     args = sys.argv if argv is None else argv
     stop = init(args)
     try:

@@ -17,10 +17,12 @@ NO = msg_value(None)          # -1.0: unknown or not finite (trc_monitor.monitor
 
 
 def stamp_ns(t: Time) -> int:
+    """A ``builtin_interfaces/Time`` as integer nanoseconds."""
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
 
 
 def to_time(t_ns: int) -> Time:
+    """Integer nanoseconds as a ``builtin_interfaces/Time``."""
     return Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000))
 
 
@@ -39,6 +41,7 @@ def _valid(valid: bool, value: float | None) -> bool:
 
 
 def index_msg(r: IndexRecord, *, frame_id: str, line: str) -> ComfortIndex:
+    """One window record as a ComfortIndex message."""
     m = ComfortIndex()
     m.header.stamp = to_time(r.t_end_ns)
     m.header.frame_id = frame_id
@@ -65,6 +68,7 @@ def index_msg(r: IndexRecord, *, frame_id: str, line: str) -> ComfortIndex:
 
 
 def segment_msg(r: SegmentRecord, *, line: str) -> SegmentComfort:
+    """One traverse record as a SegmentComfort message."""
     t = r.traverse
     m = SegmentComfort()
     m.header.stamp = to_time(t.t_end_ns)
@@ -84,6 +88,7 @@ def segment_msg(r: SegmentRecord, *, line: str) -> SegmentComfort:
 
 
 def alert_msg(a: Alert, *, line: str) -> ComfortAlert:
+    """One alert as a ComfortAlert message."""
     m = ComfortAlert()
     m.header.stamp = to_time(a.t_ns)
     m.level, m.reason, m.active = a.level, a.reason, a.active

@@ -46,6 +46,7 @@ IN_PROCESS: dict[str, Callable[[], type]] = {'comfort_monitor': _monitor,
 
 
 def parse(argv: Sequence[str]) -> argparse.Namespace:
+    """The arguments of ``trc_launch``."""
     p = argparse.ArgumentParser(prog='trc_launch', description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('nodes', nargs='*', metavar='NODE',
@@ -85,6 +86,7 @@ def _ros_args(node: LaunchNode) -> list[str]:
 
 
 def run_processes(nodes: list[LaunchNode]) -> int:
+    """Start each node as its own process and wait; a signal or one exit stops them all."""
     try:
         commands = [[str(find_executable(n.executable)), *_ros_args(n)] for n in nodes]
     except TrcError as err:
@@ -112,6 +114,7 @@ def run_processes(nodes: list[LaunchNode]) -> int:
 
 
 def run_one_process(nodes: list[LaunchNode]) -> int:
+    """Start the nodes in this process on one executor and spin until a signal."""
     missing = [n.executable for n in nodes if n.executable not in IN_PROCESS]
     if missing:
         print(f'error: {missing[0]!r} cannot run in one process; use --processes',
@@ -144,6 +147,7 @@ def run_one_process(nodes: list[LaunchNode]) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The ``trc_launch`` executable: 0 after a signal, 2 on a bad launch file or node."""
     args = parse(sys.argv[1:] if argv is None else argv)
     overrides = {'params_file': args.params_file} if args.params_file else {}
     try:

@@ -44,6 +44,7 @@ class ManagedComfortMonitor(MonitorIO, LifecycleNode):
 
     # -- transitions ------------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Build the configuration, core and publishers; FAILURE on bad parameters."""
         try:
             self.build_monitor()
         except TrcError as err:
@@ -61,21 +62,25 @@ class ManagedComfortMonitor(MonitorIO, LifecycleNode):
         return super().on_configure(state)
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Subscribe to the inputs and start the diagnostics timer."""
         self._inputs = self.make_subscriptions()
         self._timer = self.create_timer(self.cfg.diagnostics_period_s, self.publish_diagnostics)
         self.active = True
         return super().on_activate(state)      # enables the lifecycle publishers
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop the inputs (the core keeps its state)."""
         self._stop_inputs()
         self.active = False
         return super().on_deactivate(state)
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Drop the core and the publishers."""
         self._drop()
         return super().on_cleanup(state)
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Publish what the stream held when active, then drop everything."""
         if state.label == 'active':
             self.shutdown()                    # the publishers are still enabled
         self._drop()
@@ -99,6 +104,7 @@ class ManagedComfortMonitor(MonitorIO, LifecycleNode):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The ``managed_comfort_monitor`` executable: 0 after a signal, 2 on bad parameters."""
     args = sys.argv if argv is None else argv
     stop = init(args)
     try:

@@ -141,6 +141,7 @@ class MonitorIO:
         return result
 
     def parameter_values(self) -> dict[str, Any]:
+        """The current value of every parameter of the table."""
         node: Any = self
         return {name: node.get_parameter(name).value for name in PARAMETERS}
 
@@ -194,10 +195,12 @@ class MonitorIO:
 
     # -- inputs -----------------------------------------------------------------------------
     def now_ns(self) -> int:
+        """The node clock's time [ns] (receipt times for the diagnostics only)."""
         node: Any = self
         return int(node.get_clock().now().nanoseconds)
 
     def on_imu(self, msg: Imu) -> None:
+        """An Imu message in (batched)."""
         a = msg.linear_acceleration
         self._add(convert.stamp_ns(msg.header.stamp), a.x, a.y, a.z, msg.header.frame_id)
 
@@ -210,6 +213,7 @@ class MonitorIO:
             self.flush_imu()
 
     def on_imu_raw(self, buf: bytes) -> None:
+        """An Imu message as CDR bytes in (batched); an undecodable one is counted."""
         try:
             t_ns, ax, ay, az, frame = decode_imu(buf)
         except TrcError as err:
@@ -220,6 +224,7 @@ class MonitorIO:
         self._add(t_ns, ax, ay, az, frame)
 
     def flush_imu(self) -> None:
+        """Hand the batched IMU samples to the core and publish what they complete."""
         if not self._batch_t:
             return
         t, a = np.array(self._batch_t, dtype=np.int64), np.array(self._batch_a)
@@ -230,6 +235,7 @@ class MonitorIO:
         self._due_ns = due if due is not None else 0
 
     def on_odom(self, msg: Odometry) -> None:
+        """An Odometry message in (after the IMU samples that arrived before it)."""
         self.flush_imu()    # keep the order in which the data arrived
         self.core.note_receipt('odom', self.now_ns())
         self.publish(self.core.push_odometry(convert.stamp_ns(msg.header.stamp),
@@ -237,6 +243,7 @@ class MonitorIO:
                                              pose_x_m=msg.pose.pose.position.x))
 
     def on_prediction(self, msg: SegmentPrediction) -> None:
+        """A SegmentPrediction of this line in: its curve goes into the store."""
         node: Any = self
         if msg.line and msg.line != self.cfg.line.name:
             return
@@ -254,6 +261,7 @@ class MonitorIO:
 
     # -- outputs ----------------------------------------------------------------------------
     def publish(self, out: MonitorOutput) -> None:
+        """Publish a core output: windows, traverses and alerts."""
         line = self.cfg.line.name
         for r in out.indices:
             self.pub_index.publish(convert.index_msg(r, frame_id=self._frame_id, line=line))
@@ -263,6 +271,7 @@ class MonitorIO:
             self.pub_alert.publish(convert.alert_msg(a, line=line))
 
     def publish_diagnostics(self) -> None:
+        """Publish the core's diagnostics (one status per concern) on ``/diagnostics``."""
         node: Any = self
         self.flush_imu()          # a stream that stops leaves no sample waiting in the batch
         now = self.now_ns()

@@ -36,6 +36,7 @@ def init(args: Sequence[str]) -> threading.Event:
 
 
 def make_executor(kind: str = 'events') -> Executor:
+    """``'events'``: an EventsExecutor; ``'single'``: a SingleThreadedExecutor."""
     if kind not in EXECUTORS:
         raise ValueError(f'{kind=} must be one of {EXECUTORS}')
     return EventsExecutor() if kind == 'events' else SingleThreadedExecutor()

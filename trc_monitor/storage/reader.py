@@ -46,6 +46,12 @@ IMU, ODOM = 0, 1
 
 @dataclass(frozen=True, kw_only=True)
 class BagInfo:
+    """What a bag holds.
+
+    Its storage (``'mcap'`` or ``'sqlite3'``), files, topics, custom metadata and notes on what
+    opening it met.
+    """
+
     path: Path
     storage: str                      # 'mcap' or 'sqlite3'
     files: tuple[Path, ...]
@@ -56,9 +62,11 @@ class BagInfo:
     notes: tuple[str, ...] = ()
 
     def topic(self, name: str) -> TopicInfo | None:
+        """The topic named ``name``, or None."""
         return next((t for t in self.topics if t.name == name), None)
 
     def listing(self) -> str:
+        """The topics as one line of text (name, type and count)."""
         return ', '.join(f'{t.name} ({t.msgtype}' + ('' if t.count is None else f', {t.count}')
                          + ')' for t in self.topics) or 'none'
 

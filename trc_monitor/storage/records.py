@@ -12,6 +12,8 @@ ODOM_TYPE = 'nav_msgs/msg/Odometry'
 
 @dataclass(frozen=True, kw_only=True)
 class TopicInfo:
+    """One topic of a bag: name, message type, serialization and message count when known."""
+
     name: str
     msgtype: str
     encoding: str = 'cdr'
@@ -35,6 +37,8 @@ class RawBlock:
 
 @dataclass(frozen=True, kw_only=True)
 class ImuArrays:
+    """A block of IMU messages: log and header stamps [ns] and the (n, 3) accelerations [m/s^2]."""
+
     log_ns: NDArray[np.int64]
     stamp_ns: NDArray[np.int64]
     accel_mps2: NDArray[np.float64]           # (n, 3) sensor axes
@@ -42,6 +46,9 @@ class ImuArrays:
 
 @dataclass(frozen=True, kw_only=True)
 class OdomArrays:
+    """A block of odometry messages: log and header stamps [ns], pose x [m], forward speed [m/s].
+    """
+
     log_ns: NDArray[np.int64]
     stamp_ns: NDArray[np.int64]
     pose_x_m: NDArray[np.float64]
@@ -62,12 +69,14 @@ class ReadReport:
 
     def problem(self, text: str, *, stopped_at: int | None = None,
                 skipped_chunks: int = 0) -> None:
+        """Note a problem met while reading (and where reading stopped, chunks skipped)."""
         self.problems.append(text)
         if stopped_at is not None:
             self.stopped_at = stopped_at
         self.skipped_chunks += skipped_chunks
 
     def count(self, table: dict[str, int], topic: str, n: int) -> None:
+        """Add ``n`` to ``topic``'s count in ``table``."""
         if n:
             table[topic] = table.get(topic, 0) + n
 

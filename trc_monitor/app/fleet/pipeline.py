@@ -59,6 +59,12 @@ def _plain_version() -> str:
 
 @dataclass(frozen=True, kw_only=True)
 class BagJob:
+    """One bag for a worker: its path, how to identify it, and the parameters over its own.
+
+    ``mapping`` and ``default_line`` identify it (:func:`~trc_monitor.app.fleet.sources.identify`);
+    ``params`` go over the bag's metadata; ``key`` is set when the driver has hashed the bag.
+    """
+
     path: str
     mapping: tuple[dict[str, str], ...] = ()
     default_line: str | None = None
@@ -68,6 +74,12 @@ class BagJob:
 
 @dataclass(frozen=True, kw_only=True)
 class BagOutput:
+    """What a worker made of one bag: its rows by column, or why it was skipped.
+
+    ``status`` is ``'done'`` or ``'skipped'`` (``reason`` says why); ``windows`` and ``traverses``
+    map the columns of :data:`WINDOW_COLUMNS` and :data:`TRAVERSE_COLUMNS` to their values.
+    """
+
     path: str
     key: str
     status: str                       # 'done' or 'skipped'
@@ -171,6 +183,12 @@ def write_output(dataset: Path, out: BagOutput) -> None:
 
 @dataclass
 class FleetSummary:
+    """What one ``trc fleet`` run did.
+
+    Bags seen, done before, done now, skipped (with why), messages read, earlier versions
+    replaced, and the wall time [s].
+    """
+
     bags: int = 0
     done_before: int = 0
     done_now: int = 0

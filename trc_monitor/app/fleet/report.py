@@ -37,6 +37,7 @@ def _day(t_ns: np.ndarray) -> np.ndarray:
 
 
 def heatmap(tr: Traverses, line: str, path: Path) -> Path:
+    """Draw measured / predicted W_z by day and chainage for one line into ``path`` (PNG)."""
     plt = _plt()
     days = _day(tr.t_ns)
     ud, uc = np.unique(days), np.unique(tr.chainage_m)
@@ -62,6 +63,7 @@ def heatmap(tr: Traverses, line: str, path: Path) -> Path:
 
 def trend_plot(tr: Traverses, eff: Effects, trends: list[SegmentTrend], line: str,
                path: Path) -> Path:
+    """Draw the adjusted ratio over time of the flagged segments (or the first) into ``path``."""
     plt = _plt()
     flagged = [t for t in trends if t.flagged] or trends[:1]
     fig, ax = plt.subplots(figsize=(8, 4), dpi=100)
@@ -84,6 +86,7 @@ def trend_plot(tr: Traverses, eff: Effects, trends: list[SegmentTrend], line: st
 
 
 def vehicle_plot(tr: Traverses, line: str, path: Path) -> Path:
+    """Draw the measured / predicted W_z per vehicle (box plots) into ``path`` (PNG)."""
     plt = _plt()
     vehs = sorted(set(tr.vehicle.tolist()))
     fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(vehs) + 2), 4), dpi=100)

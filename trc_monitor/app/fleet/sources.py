@@ -37,6 +37,8 @@ FIELDS = ('vehicle_id', 'run_id', 'line')
 
 @dataclass(frozen=True, kw_only=True)
 class BagIdentity:
+    """Which vehicle, run and line a bag belongs to, and where each came from."""
+
     vehicle_id: str
     run_id: str
     line: str
@@ -72,6 +74,13 @@ def expand_inputs(inputs: list[str]) -> list[Path]:
 
 
 def load_mapping(path: str | Path | None) -> list[dict[str, str]]:
+    """The bag glob -> identity entries of a mapping YAML (``[]`` when ``path`` is None).
+
+    Raises
+    ------
+    InputError
+        A file that is not a list of mappings each with a ``match`` key.
+    """
     if path is None:
         return []
     data = load_yaml(Path(path))

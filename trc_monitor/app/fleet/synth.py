@@ -32,6 +32,12 @@ HOUR_NS = 3_600 * 10**9
 
 @dataclass(frozen=True, kw_only=True)
 class FleetSpec:
+    """A synthetic fleet of ``trains`` x ``days`` recordings.
+
+    The spread between vehicles, per-segment degradation (rate per day), extra sensor noise
+    [m/s^2] and the random seed.
+    """
+
     trains: int
     days: int
     vehicle_spread: float = 0.10
@@ -46,6 +52,7 @@ class FleetSpec:
             raise InputError(f'vehicle_spread={self.vehicle_spread!r} must be in [0, 1)')
 
     def vehicle_factor(self, train: int) -> float:
+        """The comfort factor of train ``train`` (0-based): from 1 - spread to 1 + spread."""
         if self.trains == 1:
             return 1.0
         return 1.0 + self.vehicle_spread * (2 * train / (self.trains - 1) - 1)

@@ -37,6 +37,12 @@ DAY_NS = 86_400 * 10**9
 
 @dataclass(frozen=True, kw_only=True)
 class Traverses:
+    """The complete, valid, predicted traverses of a dataset as columns.
+
+    One entry each: line, segment, vehicle, time [ns], segment centre chainage [m], W_z and
+    measured / predicted.
+    """
+
     line: np.ndarray
     segment: np.ndarray
     vehicle: np.ndarray
@@ -92,6 +98,8 @@ def load_traverses(dataset: Path, *, line: str | None = None) -> Traverses:
 
 @dataclass(frozen=True, kw_only=True)
 class Effects:
+    """The fitted log-ratio model: overall ``mu``, and the effect of each segment and vehicle."""
+
     mu: float
     segment: dict[str, float]
     vehicle: dict[str, float]
@@ -117,6 +125,12 @@ def fit_effects(tr: Traverses) -> Effects:
 
 @dataclass(frozen=True, kw_only=True)
 class SegmentTrend:
+    """The trend of one segment over the fleet's days.
+
+    Level, latest value, Theil-Sen slope, rise, Mann-Kendall p-value and whether it is flagged
+    as degrading.
+    """
+
     segment: str
     chainage_m: float
     n: int
