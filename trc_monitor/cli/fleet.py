@@ -14,10 +14,15 @@ from pathlib import Path
 
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.outputs import writable_dir, writable_file
+from trc_monitor.base.resources import sample_bag
 from trc_monitor.cli.progress import Progress
+
+#: the sample recording ``trc fleet-synth`` resamples unless ``--base`` names another
+SAMPLE_BAG = 'isfahan_line1_50kmh'
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``trc fleet``, ``trc fleet-synth`` and ``trc fleet-report`` to the parsers ``sub``."""
     p = sub.add_parser('fleet', help='many bags into one Parquet dataset (Dask)',
                        description=__doc__)
     p.add_argument('inputs', nargs='+', help='bags, folders of bags, or globs')
@@ -70,6 +75,10 @@ def _degrade(text: str) -> dict[str, float]:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``trc fleet``, ``trc fleet-synth`` or ``trc fleet-report``; 0 on success.
+
+    Bad input raises TrcError (``trc`` prints ``error: ...`` and exits 2).
+    """
     if args.command == 'fleet-report':
         from trc_monitor.app.fleet.report import fleet_report
         if not 0 < args.alpha < 1 or args.min_rise < 0:
@@ -95,8 +104,7 @@ def run(args: argparse.Namespace) -> int:
         writable_dir('out', args.out)
         spec = FleetSpec(trains=args.trains, days=args.days, vehicle_spread=args.vehicle_spread,
                          degrade=_degrade(args.degrade), seed=args.seed)
-        base = args.base or str(Path(__file__).resolve().parents[2] / 'bags'
-                                / 'isfahan_line1_50kmh')
+        base = args.base or str(sample_bag(SAMPLE_BAG))
         paths = make_fleet(base, args.out, spec)
         print(f'wrote {len(paths)} bags into {args.out}')
         return 0

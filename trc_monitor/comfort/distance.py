@@ -15,6 +15,7 @@ it exceeds ``max_traverse_s`` (``'too_long'``, a standing train; memory stays bo
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -63,8 +64,15 @@ class TraverseSettings:
 
     @property
     def grid(self) -> GridSettings:
+        """The resampling grid these settings run on."""
         return GridSettings(fs_hz=self.fs_hz, max_gap_s=self.max_gap_s,
                             restart_gap_s=self.restart_gap_s, reorder_s=self.reorder_s)
+
+    @classmethod
+    def on_grid(cls, grid: GridSettings, **kwargs: Any) -> TraverseSettings:
+        """Traverse settings on ``grid`` (the window stream's), the other fields from kwargs."""
+        return cls(fs_hz=grid.fs_hz, max_gap_s=grid.max_gap_s, restart_gap_s=grid.restart_gap_s,
+                   reorder_s=grid.reorder_s, **kwargs)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -310,12 +318,15 @@ class DistanceComfort:
         self.accumulator = SegmentAccumulator(intervals, settings)
 
     def push(self, t_ns: ArrayLike, x: ArrayLike) -> list[TraverseResult]:
+        """Accelerations ``x`` at stamps ``t_ns`` in; the traverses they complete out."""
         return self.accumulator.consume_grid(self.resampler.push(t_ns, x))
 
     def push_position(self, t_ns: ArrayLike, chainage_m: ArrayLike) -> list[TraverseResult]:
+        """Chainage fixes in; the traverses they complete out."""
         return self.accumulator.push_position(t_ns, chainage_m)
 
     def finish(self) -> list[TraverseResult]:
+        """End of data: the samples held and the traverses still open."""
         return self.accumulator.consume_grid(self.resampler.flush()) + self.accumulator.finish()
 
 

@@ -17,8 +17,8 @@ from trc_monitor.base.enums import PredictionSource as S
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.resources import comfort_defaults
 from trc_monitor.base.validate import choice, positive
-from trc_monitor.catalog.lines import Line, get_line
-from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
+from trc_monitor.catalog.lines import DEFAULT_LINE, Line, get_line
+from trc_monitor.catalog.vehicles import DEFAULT_VEHICLE, Vehicle, get_vehicle
 from trc_monitor.comfort.rolling import WindowSettings
 from trc_monitor.monitor.alerts import AlertSettings
 from trc_monitor.monitor.axes import AxisMap
@@ -82,8 +82,8 @@ PARAMETERS: dict[str, Param] = {
     'imu_topic': _p('imu/data', 'sensor_msgs/Imu topic of the carbody accelerometer'),
     'odom_topic': _p('odom', 'nav_msgs/Odometry topic: twist.linear.x is the forward speed'),
     'prediction_topic': _p('trc/segment_prediction', 'SegmentPrediction input'),
-    'line': _p('isfahan_line1', 'line of config/lines.yaml the train runs on'),
-    'vehicle': _p('isfahan_metro', 'vehicle of config/vehicles.yaml (paper model)'),
+    'line': _p(DEFAULT_LINE, 'line of config/lines.yaml the train runs on'),
+    'vehicle': _p(DEFAULT_VEHICLE, 'vehicle of config/vehicles.yaml (paper model)'),
     'prediction_source': _p('paper_model', 'where predictions come from',
                             choices=PREDICTION_SOURCES),
     'prediction_table': _p('', 'prediction table file (with prediction_source table)'),
@@ -178,6 +178,32 @@ def check_param(name: str, value: Any) -> Any:
 
 @dataclass(frozen=True, kw_only=True)
 class MonitorConfig:
+    """Everything the monitor runs with, validated: :func:`build_config` makes it.
+
+    Attributes
+    ----------
+    settings : MonitorSettings
+        The core's settings (window, axes, position, alerts, timeouts, input ranges).
+    line : Line
+        The line the train runs on (its segments and chainage).
+    vehicle : Vehicle or None
+        The vehicle of the paper model or a refit; None for the other sources.
+    prediction_source : str
+        ``'paper_model'``, ``'refit'``, ``'table'`` or ``'none'``.
+    prediction_table, prediction_model : str
+        The table file and the refit.json, when that source is chosen.
+    imu_topic, odom_topic, prediction_topic : str
+        The input topics.
+    diagnostics_period_s : float
+        Period of ``/diagnostics`` [s].
+    imu_batch : int
+        Most IMU messages handed to the core in one call.
+    raw_imu : bool
+        Decode Imu messages from their CDR bytes.
+    executor : str
+        ``'events'`` or ``'single'``.
+    """
+
     settings: MonitorSettings
     line: Line
     vehicle: Vehicle | None

@@ -8,18 +8,19 @@ Diagnostics take the receiver's clock as an argument.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from trc_monitor.base.enums import DiagnosticLevel
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import positive
 from trc_monitor.catalog.lines import Line
 from trc_monitor.comfort.distance import SegmentAccumulator, TraverseResult, TraverseSettings
 from trc_monitor.comfort.resample import UniformResampler, as_stamps
 from trc_monitor.comfort.rolling import RollingComfort, WindowResult, WindowSettings
-from trc_monitor.monitor.alerts import OK, WARN, Alert, AlertEngine, AlertSettings
+from trc_monitor.monitor.alerts import Alert, AlertEngine, AlertSettings
 from trc_monitor.monitor.axes import AxisMap
 from trc_monitor.monitor.outputs import bounded
 from trc_monitor.monitor.position import PositionSettings, PositionTracker
@@ -27,7 +28,9 @@ from trc_monitor.monitor.predictions import SOURCE_NAMES, SOURCE_NONE, Lookup, P
 from trc_monitor.monitor.rawstats import RawStats
 from trc_monitor.monitor.stamps import imu_guard, odom_guard
 
-STALE = 3
+#: an input silent beyond its timeout (``diagnostic_msgs/DiagnosticStatus.STALE``)
+STALE = DiagnosticLevel.STALE
+OK, WARN = DiagnosticLevel.OK, DiagnosticLevel.WARN
 STANDARD_GRAVITY = 9.80665
 #: default accelerometer range: +-16 g, the largest full scale of common MEMS IMUs
 ACCEL_LIMIT_MPS2 = 16 * STANDARD_GRAVITY
@@ -42,6 +45,12 @@ POSE_LIMIT_M = 1e7
 
 @dataclass(frozen=True, kw_only=True)
 class MonitorSettings:
+    """The core's settings, composed of the window, axes, position and alert settings.
+
+    Besides those: the input timeouts [s], the longest traverse [s] and the accepted input
+    ranges.
+    """
+
     window: WindowSettings                      # its direction is ignored: both are run
     axes: AxisMap = field(default_factory=AxisMap)
     position: PositionSettings = field(default_factory=PositionSettings)
@@ -90,22 +99,27 @@ class SegmentRecord:
 
     @property
     def deviation(self) -> float | None:
+        """Measured minus predicted W_z, or None without both."""
         t, p = self.traverse, self.prediction
         return None if t.wz is None or p is None else t.wz - p.wz
 
     @property
     def deviation_ratio(self) -> float | None:
+        """Measured / predicted W_z - 1, or None without both (or a zero prediction)."""
         t, p = self.traverse, self.prediction
         return None if t.wz is None or p is None or p.wz <= 0 else t.wz / p.wz - 1.0
 
 
 @dataclass
 class MonitorOutput:
+    """What one core call produced: windows, traverses and alerts, in stream order."""
+
     indices: list[IndexRecord] = field(default_factory=list)
     segments: list[SegmentRecord] = field(default_factory=list)
     alerts: list[Alert] = field(default_factory=list)
 
     def extend(self, other: MonitorOutput) -> None:
+        """Append ``other``'s records to these."""
         self.indices += other.indices
         self.segments += other.segments
         self.alerts += other.alerts
@@ -113,8 +127,13 @@ class MonitorOutput:
 
 @dataclass(frozen=True, kw_only=True)
 class DiagnosticReport:
+    """One ``/diagnostics`` status of one concern.
+
+    The concern (:data:`DIAGNOSTIC_TASKS`), its level, a message and key/value pairs.
+    """
+
     task: str                        # the concern: one of DIAGNOSTIC_TASKS
-    level: int                       # 0 OK, 1 WARN, 2 ERROR, 3 STALE (diagnostic_msgs)
+    level: DiagnosticLevel           # OK, WARN, ERROR, STALE (diagnostic_msgs)
     message: str
     values: tuple[tuple[str, str], ...]
 
@@ -141,6 +160,26 @@ _ODOM_EVENTS = (('odometry_outlier_stamps', 'outlier stamps dropped'),
 
 
 class MonitorCore:
+    """The comfort monitor without ROS: samples in, windows, traverses and alerts out.
+
+    Parameters
+    ----------
+    settings : MonitorSettings
+        Window, axes, position, alert settings and timeouts.
+    line : Line
+        The line whose segments the traverses are cut on.
+    store : PredictionStore
+        Where predictions come from (paper model, refit, table, messages or none).
+
+    Notes
+    -----
+    Time comes in only as integer nanoseconds in the samples (and as ``now_ns`` for the
+    diagnostics): no clock is read, so live, replay and fleet give the same numbers for the same
+    data. Each push returns a :class:`MonitorOutput`; :meth:`finish` flushes what the stream
+    still holds. Bad samples (non-finite, out of range, late, outlier stamps) are dropped and
+    counted (:meth:`counters`), never passed on.
+    """
+
     def __init__(self, settings: MonitorSettings, line: Line, store: PredictionStore) -> None:
         self.settings, self.line, self.store = settings, line, store
         self._base = {'late': 0, 'duplicate': 0, 'restarts': 0, 'no_position': 0}
@@ -164,26 +203,34 @@ class MonitorCore:
         self._started_ns: int | None = None
         self._diag_prev: dict[str, int] = {}
 
+    def apply_dynamic_settings(self, settings: MonitorSettings) -> None:
+        """Take new settings at run time (the node's dynamic parameters).
+
+        Parameters
+        ----------
+        settings : MonitorSettings
+            The new settings. The alert rules take the new limits from the next window on (their
+            debounce state is kept); the timeouts count from the next diagnostics report. Window,
+            grid and position settings are read-only parameters, fixed when the core was made.
+        """
+        self.settings = settings
+        self.alerts.s = settings.alerts
+
     def _new_stream(self) -> None:
         """The IMU pipeline from nothing: at start and after a backward clock jump."""
         w = self.settings.window
-        vset = WindowSettings(fs_hz=w.fs_hz, window_s=w.window_s, hop_s=w.hop_s,
-                              direction='vertical', detrend=w.detrend, max_gap_s=w.max_gap_s,
-                              restart_gap_s=w.restart_gap_s, reorder_s=w.reorder_s)
+        vset = replace(w, direction='vertical')
         self._vres = UniformResampler(vset.grid)
         self._vroll = RollingComfort(vset)
         self._lres: UniformResampler | None = None
         self._lroll: RollingComfort | None = None
         if self.settings.axes.lateral_enabled:
-            lset = WindowSettings(fs_hz=w.fs_hz, window_s=w.window_s, hop_s=w.hop_s,
-                                  direction='lateral', detrend=w.detrend, max_gap_s=w.max_gap_s,
-                                  restart_gap_s=w.restart_gap_s, reorder_s=w.reorder_s)
+            lset = replace(w, direction='lateral')
             self._lres, self._lroll = UniformResampler(lset.grid), RollingComfort(lset)
         self._segacc = SegmentAccumulator(
             self.line.intervals(),
-            TraverseSettings(fs_hz=w.fs_hz, direction='vertical', detrend=w.detrend,
-                             max_traverse_s=self.settings.max_traverse_s, max_gap_s=w.max_gap_s,
-                             restart_gap_s=w.restart_gap_s, reorder_s=w.reorder_s))
+            TraverseSettings.on_grid(w.grid, direction='vertical', detrend=w.detrend,
+                                     max_traverse_s=self.settings.max_traverse_s))
         self._raw = RawStats()
 
     def _restart_stream(self, out: MonitorOutput) -> None:
@@ -411,7 +458,7 @@ class MonitorCore:
             values = ((f'{kind}_rate_hz', f'{rates[kind]:.1f}'),) + tuple(
                 (k, str(c[k])) for k in counted + tuple(k for k, _ in events))
             reports.append(DiagnosticReport(task=task, level=level, message=msg, values=values))
-        level = self.alerts.worst_level
+        level = DiagnosticLevel(self.alerts.worst_level)
         li = self.last_index
         if li is None:
             msg = 'no window computed yet'

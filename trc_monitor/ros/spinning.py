@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import FrameType
 
 import rclpy
@@ -36,16 +36,17 @@ def init(args: Sequence[str]) -> threading.Event:
 
 
 def make_executor(kind: str = 'events') -> Executor:
+    """``'events'``: an EventsExecutor; ``'single'``: a SingleThreadedExecutor."""
     if kind not in EXECUTORS:
         raise ValueError(f'{kind=} must be one of {EXECUTORS}')
     return EventsExecutor() if kind == 'events' else SingleThreadedExecutor()
 
 
 def spin_until_stopped(executor: Executor, stop: threading.Event, *,
-                       period_s: float = 0.1) -> None:
-    """Spin until ``stop`` is set (a signal) or rclpy shuts down."""
+                       period_s: float = 0.1, also: Callable[[], bool] | None = None) -> None:
+    """Spin until ``stop`` is set (a signal), ``also()`` is true, or rclpy shuts down."""
     try:
-        while rclpy.ok() and not stop.is_set():
+        while rclpy.ok() and not stop.is_set() and not (also is not None and also()):
             executor.spin_once(timeout_sec=period_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
