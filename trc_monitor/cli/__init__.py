@@ -1,29 +1,69 @@
-"""The ``trc`` command line. Each command is a function that returns an exit code."""
+"""The ``trc`` command line. Each command is a function that returns an exit code.
+
+A command imports only what it uses: the module of the command given is imported on dispatch,
+and the others appear in ``trc --help`` by name and help line only (:data:`COMMANDS`), so that
+``trc --help`` or ``trc catalog`` does not load scipy, numba, the bag reader or Dask.
+"""
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
+from types import ModuleType
 
 from trc_monitor import __version__
 from trc_monitor.base.errors import TrcError
-from trc_monitor.cli import bagtools, catalog, fleet, predict, replay, simulate, study, wz
-from trc_monitor.cli import calibrate as calibrate_cmd
 
-COMMANDS = {'wz': wz, 'catalog': catalog, 'predict': predict, 'simulate': simulate,
-            'replay': replay, 'play': bagtools, 'record': bagtools,
-            'study': study, 'fleet': fleet, 'fleet-synth': fleet,
-            'fleet-report': fleet, 'calibrate': calibrate_cmd}
+#: Command -> (its module in trc_monitor.cli, its help line in ``trc --help``). The help lines
+#: are those of the modules' own ``add_parser`` (test/test_cli_startup.py checks they agree).
+COMMANDS = {
+    'wz': ('wz', 'Sperling W_z of a CSV record (time s, acceleration m/s^2)'),
+    'catalog': ('catalog', 'list the vehicles, track systems and lines'),
+    'predict': ('predict', 'predicted W_z from the paper model (eq. 14-21)'),
+    'simulate': ('simulate', 'full interaction model over a line: prediction table'),
+    'replay': ('replay', 'a rosbag2 bag through the monitor: per-segment report'),
+    'play': ('bagtools', 'publish a bag into ROS at its recorded pace (+ /clock)'),
+    'record': ('bagtools', 'record topics into an MCAP bag'),
+    'study': ('study', 'parametric study of the interaction model (Dask)'),
+    'fleet': ('fleet', 'many bags into one Parquet dataset (Dask)'),
+    'fleet-synth': ('fleet', 'a synthetic fleet from a sample bag'),
+    'fleet-report': ('fleet', 'trends, degradation and vehicles of a dataset'),
+    'calibrate': ('calibrate', 'fit the interaction model to measured W_z (Dask)'),
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_module(command: str) -> ModuleType:
+    """The module of ``command`` (imported now, not before)."""
+    return importlib.import_module(f'trc_monitor.cli.{COMMANDS[command][0]}')
+
+
+def _parser(load: Iterable[str]) -> argparse.ArgumentParser:
+    """The parser with the full sub-parsers of the modules in ``load``, help stubs elsewhere."""
     parser = argparse.ArgumentParser(
         prog='trc', description='Train ride comfort on slab track: measure and predict.')
     parser.add_argument('--version', action='version', version=f'trc_monitor {__version__}')
     sub = parser.add_subparsers(dest='command', required=True)
-    for mod in dict.fromkeys(COMMANDS.values()):
-        mod.add_parser(sub)
+    wanted = set(load)
+    for name, (module, text) in COMMANDS.items():
+        if name in sub.choices:                  # added by its module with an earlier command
+            continue
+        if module in wanted:
+            command_module(name).add_parser(sub)
+        else:
+            sub.add_parser(name, help=text)
     return parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full parser, every command's module imported (``main`` builds only what it runs)."""
+    return _parser(module for module, _ in COMMANDS.values())
+
+
+def _command_word(words: Sequence[str]) -> str | None:
+    # the top-level parser has no option that takes a value: the first word is the command
+    first = next((w for w in words if not w.startswith('-')), None)
+    return first if first in COMMANDS else None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -33,10 +73,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if '--ros-args' in words:                  # rclpy's own arguments (play, record)
         cut = words.index('--ros-args')
         words, ros = words[:cut], words[cut:]
-    args = build_parser().parse_args(words)
+    command = _command_word(words)
+    args = _parser([COMMANDS[command][0]] if command else []).parse_args(words)
     args.ros_args = ros
     try:
-        return int(COMMANDS[args.command].run(args))
+        return int(command_module(args.command).run(args))
     except TrcError as err:
         text = ' '.join(str(err).split())        # one line, whatever the message holds
         print(f'error: {text}', file=sys.stderr)

@@ -1,0 +1,84 @@
+"""What a ``trc`` command loads at start-up (issue 18): only what it uses.
+
+Each check runs a fresh interpreter and reads ``sys.modules`` after the import or the command
+(no timing here: the start-up times are in benchmarks/bench_startup.py).
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from trc_monitor.cli import COMMANDS, build_parser
+
+#: heavy modules that no start-up path of the light commands may load
+HEAVY = ('scipy.fft', 'scipy.signal', 'numba', 'dask', 'distributed', 'pyarrow', 'rosbags',
+         'rclpy', 'matplotlib')
+
+
+def loaded_after(code: str) -> list[str]:
+    """The HEAVY modules in ``sys.modules`` after running ``code`` in a new interpreter."""
+    probe = (f'import sys, json\n{code}\n'
+             f'print(json.dumps([m for m in {list(HEAVY)!r} if m in sys.modules]))')
+    out = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                         check=True, timeout=120)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_import_of_the_cli_loads_no_heavy_module() -> None:
+    assert loaded_after('import trc_monitor.cli') == []
+
+
+@pytest.mark.parametrize('argv', [
+    ['--help'],
+    ['catalog'],
+    ['catalog', 'lines', '--json'],
+    ['predict', '--track', 'isfahan_fst', '--vehicle', 'isfahan_metro', '--speed-kmh', '50',
+     '--severity', 'low'],
+])
+def test_light_commands_load_no_heavy_module(argv: list[str]) -> None:
+    code = ('import contextlib, io\nfrom trc_monitor.cli import main\n'
+            'with contextlib.redirect_stdout(io.StringIO()):\n'
+            f'    try:\n        rc = main({argv!r})\n'
+            '    except SystemExit as e:\n        rc = e.code\n'
+            'assert rc == 0, rc')
+    assert loaded_after(code) == []
+
+
+def test_a_command_loads_its_own_module_only() -> None:
+    # `trc catalog` needs the catalogs, not the replay, simulation or fleet code
+    code = ('import contextlib, io\nfrom trc_monitor.cli import main\n'
+            "with contextlib.redirect_stdout(io.StringIO()):\n    main(['catalog'])\n"
+            "mods = sorted(m for m in sys.modules if m.startswith('trc_monitor.cli.'))\n"
+            'print(json.dumps(mods))')
+    out = subprocess.run([sys.executable, '-c', 'import sys, json\n' + code],
+                         capture_output=True, text=True, check=True, timeout=120)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == ['trc_monitor.cli.catalog']
+
+
+def _help_lines(parser: object) -> dict[str, str]:
+    sub = next(a for a in parser._actions if a.dest == 'command')  # type: ignore[attr-defined]
+    return {a.dest: a.help for a in sub._choices_actions}
+
+
+def test_the_help_table_matches_each_modules_own_parser() -> None:
+    # `trc --help` shows COMMANDS' lines without importing the modules: they must say what the
+    # modules' own add_parser says, for every command and in the same order
+    full = _help_lines(build_parser())
+    assert full == {name: text for name, (_, text) in COMMANDS.items()}
+    assert list(full) == list(COMMANDS)
+
+
+def test_help_lists_every_command_and_a_bad_command_is_an_argparse_error() -> None:
+    wide = {**os.environ, 'COLUMNS': '200'}           # one help line per command
+    out = subprocess.run([sys.executable, '-m', 'trc_monitor.cli', '--help'],
+                         capture_output=True, text=True, timeout=120, env=wide)
+    assert out.returncode == 0
+    for name, (_, text) in COMMANDS.items():
+        assert name in out.stdout and text in out.stdout
+    bad = subprocess.run([sys.executable, '-m', 'trc_monitor.cli', 'replya'],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "invalid choice: 'replya'" in bad.stderr
