@@ -17,7 +17,21 @@ inputs() {
 }
 want=$(inputs | sha256sum | cut -d' ' -f1)
 stamp="$VENV/.trc-bootstrap"
+
+# numba's compiled loops, cached (cache=True) so that no command compiles on first use; redone
+# when a compiled module changes (tools/warm_numba.py says where the cache lives)
+warm() {
+  local have
+  have=$(cat $(grep -rl --include='*.py' 'numba.njit' trc_monitor | sort) tools/warm_numba.py \
+    | sha256sum | cut -d' ' -f1)
+  [ -f "$VENV/.trc-numba" ] && [ "$(cat "$VENV/.trc-numba")" = "$have" ] && return 0
+  echo "bootstrap: compiling the numba loops into their cache" >&2
+  "$VENV/bin/python" tools/warm_numba.py >&2
+  echo "$have" >"$VENV/.trc-numba"
+}
+
 if [ -x "$VENV/bin/python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
+  warm
   echo "bootstrap: $VENV is up to date" >&2
   exit 0
 fi
@@ -41,4 +55,5 @@ if [ -f msg_defs/CMakeLists.txt ]; then
   rm -rf "$build"
 fi
 echo "$want" >"$stamp"
+warm
 echo "bootstrap: done" >&2
