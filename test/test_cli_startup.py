@@ -19,10 +19,10 @@ HEAVY = ('scipy.fft', 'scipy.signal', 'numba', 'dask', 'distributed', 'pyarrow',
          'rclpy', 'matplotlib')
 
 
-def loaded_after(code: str) -> list[str]:
-    """The HEAVY modules in ``sys.modules`` after running ``code`` in a new interpreter."""
+def loaded_after(code: str, heavy: tuple[str, ...] = HEAVY) -> list[str]:
+    """The ``heavy`` modules in ``sys.modules`` after running ``code`` in a new interpreter."""
     probe = (f'import sys, json\n{code}\n'
-             f'print(json.dumps([m for m in {list(HEAVY)!r} if m in sys.modules]))')
+             f'print(json.dumps([m for m in {list(heavy)!r} if m in sys.modules]))')
     out = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
                          check=True, timeout=120)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -45,7 +45,8 @@ def test_light_commands_load_no_heavy_module(argv: list[str]) -> None:
             f'    try:\n        rc = main({argv!r})\n'
             '    except SystemExit as e:\n        rc = e.code\n'
             'assert rc == 0, rc')
-    assert loaded_after(code) == []
+    # the catalogs and the paper model are plain Python: not even numpy
+    assert loaded_after(code, HEAVY + ('numpy',)) == []
 
 
 def test_a_command_loads_its_own_module_only() -> None:

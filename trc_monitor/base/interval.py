@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from trc_monitor.base.errors import InputError
-from trc_monitor.base.validate import finite_array
+from trc_monitor.base.validate import finite
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -24,8 +24,8 @@ class Interval:
     end_m: float
 
     def __post_init__(self) -> None:
-        finite_array('start_m', self.start_m)
-        finite_array('end_m', self.end_m)
+        finite('start_m', self.start_m)
+        finite('end_m', self.end_m)
         if not self.end_m > self.start_m:
             raise InputError(f'segment {self.segment_id!r}: end_m={self.end_m!r} must be > '
                              f'start_m={self.start_m!r}')

@@ -4,11 +4,13 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterable
-
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from typing import TYPE_CHECKING
 
 from trc_monitor.base.errors import InputError
+
+if TYPE_CHECKING:                    # numpy is imported where it is used: `trc catalog` needs none
+    import numpy as np
+    from numpy.typing import ArrayLike, NDArray
 
 
 def positive(name: str, value: float) -> float:
@@ -49,8 +51,20 @@ def choice(name: str, value: str, options: Iterable[str]) -> str:
     return value
 
 
+def finite(name: str, value: float) -> float:
+    """Return ``value`` as a float if it is a finite number, else raise :class:`InputError`."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as err:
+        raise InputError(f'{name}={value!r} must be a number') from err
+    if not math.isfinite(v):
+        raise InputError(f'{name}={value!r} is not finite')
+    return v
+
+
 def finite_array(name: str, x: ArrayLike) -> NDArray[np.float64]:
     """Return ``x`` as a float64 array; raise naming the first NaN or inf and its index."""
+    import numpy as np
     try:
         a = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as err:
