@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 import numpy as np
-import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 
 from trc_monitor.base.errors import InputError
@@ -144,7 +143,7 @@ def _interleaved_weights(n: int, fs: float, weightings: tuple[Weighting, ...]
 def _ramp(n: int) -> tuple[NDArray[np.float64], float, NDArray[np.float64]]:
     """Zero-mean ramp, its squared norm, and its rFFT as interleaved (re, im) floats."""
     r = np.arange(n, dtype=np.float64) - (n - 1) / 2.0
-    spec = scipy.fft.rfft(r).view(np.float64)
+    spec = np.fft.rfft(r).view(np.float64)
     for a in (r, spec):
         a.setflags(write=False)
     return r, float(r @ r), spec
@@ -163,7 +162,8 @@ def weighted_mean_squares(
     """
     choice('detrend', detrend_kind, DETRENDS)
     n = x.shape[-1]
-    spec = scipy.fft.rfft(x, axis=-1).view(np.float64)
+    # numpy's pocketfft: the same numbers as scipy.fft's here, without its 0.3 s import
+    spec = np.fft.rfft(x, axis=-1).view(np.float64)
     if detrend_kind == 'linear' and n > 1:
         r, rr, rspec = _ramp(n)
         slope = (x @ r) / rr
