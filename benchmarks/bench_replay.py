@@ -1,36 +1,56 @@
-"""Offline replay speed and memory: bag to per-segment report, fast path against rosbags.
+"""Offline replay speed and memory: bag to per-segment report, against two rosbags baselines.
 
-A synthetic recording of ``--messages`` Imu messages at 640 Hz (default 1 M, 26 min) and
-Odometry at 50 Hz is written with the real writer in both storages. The train laps the 1 km
-Tehran line at 10 m/s (pose x wraps every 1000 m), so the report holds some 375 traverses.
-In this one process it times, end to end (open the bag, read, decode, MonitorCore, report;
-the monitor configuration is loaded once beforehand, as a fleet worker does):
+A synthetic recording of ``--messages`` Imu messages at 640 Hz (default 1.2 M, 31 min) and
+Odometry at 50 Hz. The train laps the 1 km Tehran line at 10 m/s (pose x wraps every 1000 m).
+It is written five times:
 
-* ``rosbags``: the per-message loop: rosbags' AnyReader deserializes every message (the
-  baseline; ``--baseline-messages`` of them, default 300 k, scaled as a rate);
-* ``fast``: the bulk path (MCAP chunks / sqlite3 blocks, compiled fixed-layout decoders),
-  best of 3 runs;
+* by this project's writer (``trc_monitor.storage.writer``): MCAP (zstd chunks) and sqlite3;
+* by rosbags' own ``Writer``, as a user's bag would be: MCAP with uncompressed chunks, MCAP with
+  zstd chunks (``CompressionMode.STORAGE``) and sqlite3. The messages are serialized once by the
+  rosbags typestore and their stamp and values patched in place (checked against rosbags'
+  deserializer below).
 
-then the traced peak memory of fast replays of a quarter and of the whole recording.
-Results: messages per second, the ratio fast / rosbags, peak MB.
+Per bag it measures, all in this one run:
+
+* ``plain loop``: the loop a user writes first: ``AnyReader``, ``deserialize`` every Imu
+  message, read ``linear_acceleration`` into an array (``--baseline-messages`` of them, as a
+  rate). The second baseline of issue 18.
+* ``in process``: ``replay`` from opening the bag to the finished report (the configuration
+  loaded once, as a fleet worker does), best of ``--repeat``;
+* ``process``: ``trc replay BAG`` run as a subprocess, wall time from start to exit (imports
+  and start-up included), best of ``--repeat``; ``python -c pass`` is timed alongside;
+* ``page cache``: the bag's files read back into one buffer (they are in the page cache after
+  the runs): bytes per message and the read bandwidth, the rate at which reading alone would
+  limit a replay.
+
+Then the per-message rosbags decoder of ``replay`` (``--decoder rosbags``, the first baseline),
+and the traced peak memory of fast replays of a quarter and of the whole recording.
+``--quick`` runs 200 k messages, 50 k for the baselines, one repeat (a minute or so).
 """
 from __future__ import annotations
 
 import argparse
+import os
+import struct
+import subprocess
+import sys
 import tempfile
 import time
 import tracemalloc
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from trc_monitor.app.replay import ReplayResult, replay
 from trc_monitor.monitor.config import build_config, make_store
 from trc_monitor.storage.reader import open_bag
+from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE
 from trc_monitor.storage.writer import Recording, write_recording
 
 T0 = 1_777_622_400_000_000_000
 G = 9.80665
+LINE, VEHICLE = 'tehran_line1', 'tehran_metro'
 
 
 def recording(n: int) -> Recording:
@@ -44,7 +64,100 @@ def recording(n: int) -> Recording:
                      pose_x_m=(10.0 * to) % 1000.0, speed_mps=np.full(to.size, 10.0))
 
 
-CFG = build_config({'line': 'tehran_line1', 'vehicle': 'tehran_metro', 'start_chainage_m': 0.0})
+CFG = build_config({'line': LINE, 'vehicle': VEHICLE, 'start_chainage_m': 0.0})
+
+
+def _template(ts: Any, typ: str, msg: Any, marks: tuple[float, ...]) -> tuple[bytes, list[int]]:
+    """One serialized message and the byte offsets of the doubles that hold ``marks``."""
+    raw = bytes(ts.serialize_cdr(msg, typ))
+    offs = [raw.find(struct.pack('<d', m)) for m in marks]
+    if min(offs) < 0 or len(set(offs)) != len(offs):
+        raise RuntimeError(f'{typ}: template marks not found once each')
+    return raw, offs
+
+
+def _rows(template: bytes, stamp_ns: np.ndarray, offs: list[int],
+          values: list[np.ndarray]) -> np.ndarray:
+    """``len(stamp_ns)`` copies of a CDR template with the stamp and the doubles patched."""
+    n = stamp_ns.size
+    rows = np.tile(np.frombuffer(template, np.uint8), (n, 1))
+    rows[:, 4:8] = (stamp_ns // 1_000_000_000).astype('<i4').view(np.uint8).reshape(n, 4)
+    rows[:, 8:12] = (stamp_ns % 1_000_000_000).astype('<u4').view(np.uint8).reshape(n, 4)
+    for off, v in zip(offs, values):
+        rows[:, off:off + 8] = np.ascontiguousarray(v, '<f8').view(np.uint8).reshape(n, 8)
+    return rows
+
+
+def rosbags_bag(out: Path, rec: Recording, storage: str, zstd: bool = False) -> Path:
+    """``rec`` written by rosbags' own Writer (Kilted typestore, rosbag2 version 9)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+    from rosbags.typesys import Stores, get_typestore
+    ts = get_typestore(Stores.ROS2_KILTED)
+    t = ts.types
+    hdr = t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](sec=1, nanosec=2),
+                                   frame_id='imu_link')
+    vec, quat = t['geometry_msgs/msg/Vector3'], t['geometry_msgs/msg/Quaternion']
+    ident, zero = quat(x=0.0, y=0.0, z=0.0, w=1.0), vec(x=0.0, y=0.0, z=0.0)
+    m9 = np.r_[-1.0, np.zeros(8)]
+    imu, ioff = _template(ts, IMU_TYPE, t[IMU_TYPE](
+        header=hdr, orientation=ident, orientation_covariance=m9, angular_velocity=zero,
+        angular_velocity_covariance=m9, linear_acceleration=vec(x=11.5, y=12.5, z=13.5),
+        linear_acceleration_covariance=np.diag([1e-4] * 3).ravel()), (11.5, 12.5, 13.5))
+    ohdr = t['std_msgs/msg/Header'](stamp=hdr.stamp, frame_id='odom')
+    odom, ooff = _template(ts, ODOM_TYPE, t[ODOM_TYPE](
+        header=ohdr, child_frame_id='base_link',
+        pose=t['geometry_msgs/msg/PoseWithCovariance'](pose=t['geometry_msgs/msg/Pose'](
+            position=t['geometry_msgs/msg/Point'](x=21.5, y=0.0, z=0.0), orientation=ident),
+            covariance=np.zeros(36)),
+        twist=t['geometry_msgs/msg/TwistWithCovariance'](twist=t['geometry_msgs/msg/Twist'](
+            linear=vec(x=22.5, y=0.0, z=0.0), angular=zero), covariance=np.zeros(36))),
+        (21.5, 22.5))
+    irows = _rows(imu, rec.imu_stamp_ns, ioff, [rec.accel_mps2[:, k] for k in range(3)])
+    orows = _rows(odom, rec.odom_stamp_ns, ooff, [rec.pose_x_m, rec.speed_mps])
+    check = ts.deserialize_cdr(irows[-1].tobytes(), IMU_TYPE)
+    want = rec.accel_mps2[-1]
+    got = check.linear_acceleration
+    if (got.x, got.y, got.z) != tuple(want) or check.header.stamp.nanosec != int(
+            rec.imu_stamp_ns[-1] % 1_000_000_000):
+        raise RuntimeError('patched Imu template does not deserialize to its values')
+    stamps = np.concatenate([rec.imu_stamp_ns, rec.odom_stamp_ns])
+    order = np.argsort(stamps, kind='stable').tolist()
+    n_imu = rec.imu_stamp_ns.size
+    plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
+    writer = Writer(out, version=9, storage_plugin=plugin)
+    if zstd:
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    with writer:
+        ci = writer.add_connection('/imu/data', IMU_TYPE, typestore=ts)
+        co = writer.add_connection('/odom', ODOM_TYPE, typestore=ts)
+        ib, ob = irows.tobytes(), orows.tobytes()
+        il, ol = irows.shape[1], orows.shape[1]
+        st = stamps.tolist()
+        for j in order:
+            if j < n_imu:
+                writer.write(ci, st[j], ib[j * il:(j + 1) * il])
+            else:
+                i = j - n_imu
+                writer.write(co, st[j], ob[i * ol:(i + 1) * ol])
+    return out
+
+
+def plain_loop(bag: Path, limit: int) -> float:
+    """Imu msg/s of the plain rosbags loop (AnyReader, deserialize, linear_acceleration)."""
+    from rosbags.highlevel import AnyReader
+    t0 = time.perf_counter()
+    acc = np.empty((limit, 3))
+    n = 0
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/imu/data']
+        for conn, _, raw in reader.messages(connections=conns):
+            a = reader.deserialize(raw, conn.msgtype).linear_acceleration
+            acc[n] = (a.x, a.y, a.z)
+            n += 1
+            if n == limit:
+                break
+    return n / (time.perf_counter() - t0)
 
 
 def run(bag: Path, decoder: str, repeat: int = 1) -> tuple[ReplayResult, float]:
@@ -58,6 +171,37 @@ def run(bag: Path, decoder: str, repeat: int = 1) -> tuple[ReplayResult, float]:
     return res, best
 
 
+def trc_command() -> list[str]:
+    script = Path(sys.executable).with_name('trc')
+    return [str(script)] if script.exists() else [sys.executable, '-m', 'trc_monitor.cli']
+
+
+def process_s(argv: list[str], repeat: int) -> float:
+    """Best wall time of ``argv`` as a process, from start to exit."""
+    best = float('inf')
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def read_back(bag: Path) -> tuple[int, float]:
+    """Bytes of the bag's files and the best of 3 read rates (B/s) from the page cache."""
+    files = [f for f in bag.iterdir() if f.suffix in ('.mcap', '.db3')]
+    size = sum(f.stat().st_size for f in files)
+    buf = bytearray(16 << 20)
+    best = float('inf')
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for f in files:
+            with open(f, 'rb', buffering=0) as fh:
+                while fh.readinto(buf):
+                    pass
+        best = min(best, time.perf_counter() - t0)
+    return size, size / best
+
+
 def peak_mb(bag: Path) -> float:
     tracemalloc.start()
     run(bag, 'fast')
@@ -69,36 +213,60 @@ def peak_mb(bag: Path) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--messages', type=int, default=1_000_000)
+    ap.add_argument('--messages', type=int, default=1_200_000)
     ap.add_argument('--baseline-messages', type=int, default=300_000)
+    ap.add_argument('--repeat', type=int, default=3)
+    ap.add_argument('--quick', action='store_true',
+                    help='200 k messages, 50 k for the baselines, one repeat')
     a = ap.parse_args()
+    if a.quick:
+        a.messages, a.baseline_messages, a.repeat = 200_000, 50_000, 1
     with tempfile.TemporaryDirectory(prefix='trc-bench-') as tmp:
         d = Path(tmp)
         t0 = time.perf_counter()
-        for storage in ('mcap', 'sqlite3'):
-            write_recording(d / storage, recording(a.messages), storage=storage)
+        rec = recording(a.messages)
+        bags = {'project MCAP zstd': write_recording(d / 'p-mcap', rec, storage='mcap'),
+                'project sqlite3': write_recording(d / 'p-sqlite3', rec, storage='sqlite3'),
+                'rosbags MCAP': rosbags_bag(d / 'r-mcap', rec, 'mcap'),
+                'rosbags MCAP zstd': rosbags_bag(d / 'r-mcap-zstd', rec, 'mcap', zstd=True),
+                'rosbags sqlite3': rosbags_bag(d / 'r-sqlite3', rec, 'sqlite3')}
         write_recording(d / 'quarter', recording(a.messages // 4))
         write_recording(d / 'base', recording(a.baseline_messages))
-        print(f'wrote the bags in {time.perf_counter() - t0:.0f} s; '
-              f'MCAP {sum(f.stat().st_size for f in (d / "mcap").iterdir()) / 1e6:.0f} MB, '
-              f'sqlite3 {sum(f.stat().st_size for f in (d / "sqlite3").iterdir()) / 1e6:.0f} MB')
+        print(f'{a.messages} Imu + {rec.odom_stamp_ns.size} Odometry messages; wrote 5 bags in '
+              f'{time.perf_counter() - t0:.0f} s')
         run(d / 'quarter', 'fast')                        # numba cache load, outside timing
+        cmd = trc_command()
+        t_pass = process_s([sys.executable, '-c', 'pass'], a.repeat)
+        t_help = process_s(cmd + ['--help'], a.repeat)
+        print(f'python -c pass {t_pass:.3f} s; trc --help {t_help:.3f} s as processes')
+        env_n = os.cpu_count()
+        print(f'{env_n} cores; load average {os.getloadavg()[0]:.1f} at start')
+        results = {}
+        print('| bag | MB | B/msg | plain loop msg/s | in process msg/s | process s | '
+              'process msg/s | process / plain loop | page-cache GB/s | read-limit msg/s |')
+        print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+        for name, bag in bags.items():
+            plain = plain_loop(bag, min(a.baseline_messages, a.messages))
+            res, tf = run(bag, 'fast', repeat=a.repeat)
+            n = res.report.messages['/imu/data']
+            results[name] = res
+            tp = process_s(cmd + ['replay', str(bag), '--line', LINE, '--vehicle', VEHICLE],
+                           a.repeat)
+            size, bw = read_back(bag)
+            per_msg = size / (n + rec.odom_stamp_ns.size)
+            print(f'| {name} | {size / 1e6:.0f} | {per_msg:.0f} | {plain:,.0f} | '
+                  f'{n / tf:,.0f} | {tp:.2f} | {n / tp:,.0f} | {n / tp / plain:.1f}x | '
+                  f'{bw / 1e9:.1f} | {n * bw / size:,.0f} |', flush=True)
+        ref = [(s.traverse.segment_id, s.traverse.wz) for s in
+               results['project MCAP zstd'].segments]
+        same = all([(s.traverse.segment_id, s.traverse.wz) for s in r.segments] == ref
+                   for r in results.values())
+        print(f'{len(ref)} traverses; the five reports identical: {same}')
         base, tb = run(d / 'base', 'rosbags')
         nb = base.report.messages['/imu/data']
-        rate_b = nb / tb
-        print(f'rosbags per-message loop (MCAP): {nb} Imu in {tb:.2f} s = {rate_b:,.0f} msg/s')
-        results = {}
-        for storage in ('mcap', 'sqlite3'):
-            res, tf = run(d / storage, 'fast', repeat=3)
-            n = res.report.messages['/imu/data']
-            results[storage] = res
-            print(f'fast ({storage}): {n} Imu in {tf:.2f} s = {n / tf:,.0f} msg/s = '
-                  f'{n / tf / rate_b:.1f}x the rosbags loop; {len(res.segments)} traverses, '
-                  f'{len(res.indices)} windows')
-        same = [(s.traverse.segment_id, s.traverse.wz) for s in results['mcap'].segments] == [
-            (s.traverse.segment_id, s.traverse.wz) for s in results['sqlite3'].segments]
-        print(f'MCAP and sqlite3 reports identical: {same}')
-        q, f = peak_mb(d / 'quarter'), peak_mb(d / 'mcap')
+        print(f'replay --decoder rosbags (project MCAP): {nb} Imu in {tb:.2f} s = '
+              f'{nb / tb:,.0f} msg/s')
+        q, f = peak_mb(d / 'quarter'), peak_mb(bags['project MCAP zstd'])
         print(f'traced peak memory of fast replay: {q:.1f} MB ({a.messages // 4} msg), '
               f'{f:.1f} MB ({a.messages} msg)')
     return 0
