@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import sqlite3
 import stat
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -319,26 +320,41 @@ def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
     while a is not None and a <= hi:
         args = [a, min(a + SQLITE_ROWS, _ID_MAX), *want]
         try:
-            rows = con.execute(f'SELECT topic_id, timestamp, length(data) FROM messages '
-                               f'WHERE {where} ORDER BY id', args).fetchall()
-            if not rows:        # sparse ids: go on from the next row there is
+            # one pass over the block's rows: the (topic, timestamp, length) triples as one
+            # text and the bytes as one blob, so no Python object is made per row
+            text, data = con.execute(
+                "SELECT group_concat(CAST(topic_id AS INTEGER) || ',' || timestamp || ',' || "
+                "length(data), ','), CAST(group_concat(data, '') AS BLOB) FROM "
+                f'(SELECT topic_id, timestamp, data FROM messages WHERE {where} ORDER BY id)',
+                args).fetchone()
+            if text is None:        # sparse ids: go on from the next row there is
                 (a,) = con.execute('SELECT MIN(id) FROM messages WHERE id >= ?',
                                    (min(a + SQLITE_ROWS, _ID_MAX),)).fetchone()
                 continue
-            (data,) = con.execute(f"SELECT CAST(group_concat(data, '') AS BLOB) FROM "
-                                  f'(SELECT data FROM messages WHERE {where} ORDER BY id)',
-                                  args).fetchone()
         except sqlite3.DatabaseError as err:
             report.problem(f'{f.name}: unreadable from row id {a} ({err}); read up to there',
                            stopped_at=a)
             return
-        meta = np.array(rows, np.int64)
-        if int(meta[:, 2].sum()) != len(data):
+        meta = _triples(text)
+        if meta is None or int(meta[:, 2].sum()) != len(data):
             report.problem(f'{f.name}: rows from id {a} do not add up; read up to there',
                            stopped_at=a)
             return
         a = a + SQLITE_ROWS if a < _ID_MAX - SQLITE_ROWS else None
         yield _block(meta[:, 0], meta[:, 1], meta[:, 2], data, want)
+
+
+def _triples(text: str) -> Any:
+    """``'t,s,n,t,s,n,...'`` as an (m, 3) int64 array, or None if it is not just integers."""
+    with warnings.catch_warnings():    # at a non-integer numpy raises (older ones warn, stop)
+        warnings.simplefilter('ignore', DeprecationWarning)
+        try:
+            values = np.fromstring(text, np.int64, sep=',')
+        except ValueError:
+            return None
+    if values.size != text.count(',') + 1 or values.size % 3:
+        return None
+    return values.reshape(-1, 3)
 
 
 def _sqlite_sorted(con: sqlite3.Connection, f: Path, want: dict[int, int],
