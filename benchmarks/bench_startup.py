@@ -16,6 +16,11 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the fixed cost of any compiled path: numba's import, its CPU target set up on the first
+#: cached function, and that function loaded from the cache (no compiling)
+LOAD_ONE = ('import numpy as np\nfrom trc_monitor.storage.cdr import decode_imu_bulk\n'
+            'decode_imu_bulk(np.zeros(400, np.uint8), np.zeros(1, np.int64), '
+            'np.full(1, 400, np.int64))')
 
 
 def trc() -> list[str]:
@@ -41,6 +46,8 @@ def main() -> int:
     cases = {
         'python -c pass (baseline)': [py, '-c', 'pass'],
         'python -c "import numpy"': [py, '-c', 'import numpy'],
+        'python -c "import numba"': [py, '-c', 'import numba'],
+        'numba imported + one cached loop loaded and run': [py, '-c', LOAD_ONE],
         'python -c "import trc_monitor.cli"': [py, '-c', 'import trc_monitor.cli'],
         'trc --help': trc() + ['--help'],
         'trc catalog': trc() + ['catalog'],
