@@ -49,6 +49,8 @@ def main() -> int:
         'python -c "import numba"': [py, '-c', 'import numba'],
         'numba imported + one cached loop loaded and run': [py, '-c', LOAD_ONE],
         'python -c "import trc_monitor.cli"': [py, '-c', 'import trc_monitor.cli'],
+        'every command module imported (what each command loaded before issue 18)': [
+            py, '-c', 'from trc_monitor.cli import build_parser; build_parser()'],
         'trc --help': trc() + ['--help'],
         'trc catalog': trc() + ['catalog'],
         'trc predict --track isfahan_fst ...': trc() + [
