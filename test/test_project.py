@@ -74,21 +74,18 @@ def test_config_found_from_checkout_and_from_an_install_prefix(tmp_path, monkeyp
     assert share in config_dirs()
 
 
-def _setup_data_files():
-    """The data_files setup.py declares (setuptools.setup replaced by a recorder)."""
+def _setup_data_files(monkeypatch):
+    """The data_files setup.py declares: it runs against a stand-in for setuptools that
+    records the arguments of ``setup()``."""
     import runpy
-
-    import setuptools
+    import types
     seen = {}
-    real = setuptools.setup
-    setuptools.setup = lambda **kw: seen.update(kw)
-    cwd = os.getcwd()
-    try:
-        os.chdir(ROOT)
-        runpy.run_path(str(ROOT / 'setup.py'))
-    finally:
-        setuptools.setup = real
-        os.chdir(cwd)
+    stub = types.ModuleType('setuptools')
+    stub.setup = lambda **kw: seen.update(kw)
+    stub.find_packages = lambda **kw: []
+    monkeypatch.setitem(sys.modules, 'setuptools', stub)
+    monkeypatch.chdir(ROOT)
+    runpy.run_path(str(ROOT / 'setup.py'))
     return seen['data_files']
 
 
@@ -98,7 +95,7 @@ def test_sample_bags_found_from_checkout_and_from_an_install_prefix(tmp_path, mo
     import trc_monitor.base.resources as res
     assert res.sample_bag('isfahan_line1_50kmh') == ROOT / 'bags' / 'isfahan_line1_50kmh'
     installed = {}
-    for dest, files in _setup_data_files():
+    for dest, files in _setup_data_files(monkeypatch):
         for f in files:
             installed[f] = dest
     shipped = [p for p in (ROOT / 'bags').rglob('*') if p.is_file()]
