@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from trc_monitor.base.enums import Decoder
 from trc_monitor.base.errors import BagError, InputError
 from trc_monitor.base.resources import load_yaml
 from trc_monitor.monitor.alerts import Alert
@@ -51,7 +52,7 @@ class ReplayResult:
     line: str
     imu_topic: str
     odom_topic: str
-    decoder: str
+    decoder: Decoder
     report: ReadReport
     indices: list[IndexRecord] = field(default_factory=list)
     segments: list[SegmentRecord] = field(default_factory=list)
@@ -130,7 +131,7 @@ def slices(blocks: Iterator[tuple[ImuArrays, OdomArrays]], slice_ns: int
 
 
 def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_topic: str,
-           odom_topic: str, decoder: str = 'fast', slice_s: float = 8.0,
+           odom_topic: str, decoder: Decoder = 'fast', slice_s: float = 8.0,
            keep_indices: bool = True) -> ReplayResult:
     """Run the monitor core over a bag; the per-window, per-segment and alert records."""
     if not 0 < slice_s <= MAX_SLICE_S:
@@ -263,7 +264,7 @@ def bag_settings(info: BagInfo, *, defaults: Mapping[str, Any] | None = None,
 
 def replay_bag(bag: str | Path | BagInfo, *, defaults: Mapping[str, Any] | None = None,
                params: Mapping[str, Any] | None = None, params_path: str | None = None,
-               overrides: Mapping[str, Any] | None = None, decoder: str = 'fast',
+               overrides: Mapping[str, Any] | None = None, decoder: Decoder = 'fast',
                keep_indices: bool = True) -> BagReplay:
     """Replay a bag the way ``trc replay``, the fleet pipeline and calibration all do.
 

@@ -51,6 +51,22 @@ class PredictionSource(_Labelled):
 #: The prediction sources as strings (the labels of :class:`PredictionSource`).
 PredictionSourceName = Literal['none', 'paper_model', 'table', 'simulation', 'refit']
 
+# String options: each tuple of allowed values elsewhere is ``typing.get_args`` of one of these.
+#: a signed sensor axis (``vertical_axis``)
+Axis = Literal['+x', '-x', '+y', '-y', '+z', '-z']
+#: a signed sensor axis or ``'none'`` (``lateral_axis``)
+LateralAxis = Literal['+x', '-x', '+y', '-y', '+z', '-z', 'none']
+#: the direction of a Sperling / EN 12299 weighting
+Direction = Literal['vertical', 'lateral']
+#: how a window is detrended before its spectrum
+Detrend = Literal['linear', 'constant']
+#: how a bag's messages are decoded (``trc replay --decoder``)
+Decoder = Literal['fast', 'rosbags']
+#: where chainage comes from (``chainage_source``)
+ChainageSource = Literal['pose_x', 'speed']
+#: the rclpy executor a node spins on (``executor``)
+ExecutorKind = Literal['events', 'single']
+
 
 class AlertLevel(_Labelled):
     """Severity of a comfort alert (``ComfortAlert.OK/WARN/ERROR``)."""

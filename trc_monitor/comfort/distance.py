@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trc_monitor.base.enums import Detrend, Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.interval import Interval
 from trc_monitor.base.validate import choice, finite_array, positive
@@ -43,8 +44,8 @@ class TraverseSettings:
     """Grid and limits of a per-distance computation."""
 
     fs_hz: float
-    direction: str = 'vertical'
-    detrend: str = 'linear'
+    direction: Direction = 'vertical'
+    detrend: Detrend = 'linear'
     min_traverse_s: float = MIN_WINDOW_S
     max_traverse_s: float = 600.0
     max_gap_s: float = 0.05

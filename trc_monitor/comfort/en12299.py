@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trc_monitor.base.enums import Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice, finite_array, positive
 from trc_monitor.comfort.filters import WeightingFilter, weight
@@ -45,7 +46,7 @@ def block_samples(fs: float, block_s: float = BLOCK_S) -> int:
     return n
 
 
-def comfort_cc(x: ArrayLike, fs: float, *, axis: int = -1, direction: str = 'vertical',
+def comfort_cc(x: ArrayLike, fs: float, *, axis: int = -1, direction: Direction = 'vertical',
                block_s: float = BLOCK_S, initial: str = 'steady') -> NDArray[np.float64]:
     """EN 12299 continuous comfort C_c: RMS of the weighted acceleration per 5 s block.
 

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
+from trc_monitor.base.enums import Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice, finite_array, positive
 from trc_monitor.comfort.en12299 import BLOCK_S, block_samples
@@ -41,7 +42,7 @@ class RecordIndices:
     """ISO 2631-1 a_w, MTVV, VDV, crest factor and the basic-method flag (whole record)."""
 
 
-def record_indices(x: ArrayLike, fs: float, *, direction: str = 'vertical',
+def record_indices(x: ArrayLike, fs: float, *, direction: Direction = 'vertical',
                    block_s: float = BLOCK_S, tau_s: float = 1.0,
                    running: str = 'linear') -> RecordIndices:
     """EN 12299 C_c blocks, ISO 2631-1 evaluation and time-filtered W_z of one 1-D record.

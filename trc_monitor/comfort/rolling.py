@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trc_monitor.base.enums import Detrend, Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice, positive
 from trc_monitor.comfort.resample import (
@@ -43,7 +44,7 @@ from trc_monitor.comfort.weighting import DIRECTIONS
 _BLOCK = 256  # windows per FFT call in batch: bounds the memory of one call
 
 
-def direction_weightings(direction: str) -> tuple[Weighting, ...]:
+def direction_weightings(direction: Direction) -> tuple[Weighting, ...]:
     """(Sperling, EN 12299 C_c, ISO 2631-1 a_w) weightings of one direction."""
     choice('direction', direction, DIRECTIONS)
     cc, iso = ('Wb', 'Wk') if direction == 'vertical' else ('Wd', 'Wd')
@@ -58,8 +59,8 @@ class WindowSettings:
     fs_hz: float
     window_s: float = 5.0
     hop_s: float = 1.0
-    direction: str = 'vertical'
-    detrend: str = 'linear'
+    direction: Direction = 'vertical'
+    detrend: Detrend = 'linear'
     max_gap_s: float = 0.05
     restart_gap_s: float = 10.0
     reorder_s: float = 0.05

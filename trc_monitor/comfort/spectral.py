@@ -14,18 +14,19 @@ from __future__ import annotations
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast, get_args
 
 import numpy as np
 import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 
+from trc_monitor.base.enums import Detrend, Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import band as check_band
 from trc_monitor.base.validate import choice, finite_array, positive
 from trc_monitor.comfort.weighting import iso_weighting, sperling_b
 
-DETRENDS = ('linear', 'constant')
+DETRENDS: tuple[Detrend, ...] = get_args(Detrend)
 SPERLING_BAND_HZ = (0.5, 30.0)
 #: bytes of weight matrices and ramps kept per cached function: the rolling windows (one n,
 #: 25-51 kB at 5 s and 640 Hz) hit it every hop; traverses have a new n nearly every time and
@@ -96,7 +97,7 @@ class Weighting:
         """The weighting magnitude at ``f_hz``, zero outside the band."""
         choice('kind', self.kind, ('sperling', 'iso', 'flat'))
         if self.kind == 'sperling':
-            w = sperling_b(f_hz, direction=self.curve)
+            w = sperling_b(f_hz, direction=cast(Direction, self.curve))  # checked there
         elif self.kind == 'iso':
             w = iso_weighting(f_hz, curve=self.curve)
         else:
@@ -107,7 +108,7 @@ class Weighting:
         return w
 
 
-def sperling_weighting(direction: str = 'vertical') -> Weighting:
+def sperling_weighting(direction: Direction = 'vertical') -> Weighting:
     """The paper's weighting: Sperling's B(f) in 0.5-30 Hz."""
     return Weighting(kind='sperling', curve=direction, band_hz=SPERLING_BAND_HZ)
 

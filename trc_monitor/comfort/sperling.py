@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trc_monitor.base.enums import Detrend, Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import at_least, choice, finite_array, positive
 from trc_monitor.comfort.spectral import (
@@ -52,8 +53,8 @@ def sperling_wz(
     fs: float,
     *,
     axis: int = -1,
-    direction: str = 'vertical',
-    detrend: str = 'linear',
+    direction: Direction = 'vertical',
+    detrend: Detrend = 'linear',
     min_window_s: float = MIN_WINDOW_S,
 ) -> NDArray[np.float64] | float:
     """Sperling ride index of uniformly sampled carbody acceleration.
@@ -90,7 +91,8 @@ def sperling_wz(
     return wz_from_rms(np.sqrt(ms[..., 0]))
 
 
-def classical_wz_sine(peak_cm_s2: float, f_hz: float, *, direction: str = 'vertical') -> float:
+def classical_wz_sine(peak_cm_s2: float, f_hz: float, *,
+                      direction: Direction = 'vertical') -> float:
     """Sperling's classical form for one sinusoid, ``0.896 (b^3 F(f) / f)^0.1``.
 
     ``b`` is the peak in cm/s^2. F(f) (Garg & Dukkipati): vertical ``0.325 f^2`` (0.5-5.9 Hz),

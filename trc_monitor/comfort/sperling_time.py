@@ -18,6 +18,7 @@ import numpy as np
 import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 
+from trc_monitor.base.enums import Detrend, Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice, finite_array
 from trc_monitor.comfort.filters import weight
@@ -34,7 +35,7 @@ from trc_monitor.comfort.weighting import DIRECTIONS
 COMBINATION_EXPONENT = 10.0
 
 
-def sperling_wz_time(x: ArrayLike, fs: float, *, axis: int = -1, direction: str = 'vertical',
+def sperling_wz_time(x: ArrayLike, fs: float, *, axis: int = -1, direction: Direction = 'vertical',
                      window_s: float | None = None) -> NDArray[np.float64] | float:
     """W_z (eq. 7) of the acceleration weighted in time by B(f).
 
@@ -64,8 +65,8 @@ def sperling_wz_time(x: ArrayLike, fs: float, *, axis: int = -1, direction: str 
     return wz_from_rms(np.sqrt(np.mean(b * b, axis=-1)))
 
 
-def wz_components(x: ArrayLike, fs: float, *, axis: int = -1, direction: str = 'vertical',
-                  detrend: str = 'linear') -> NDArray[np.float64] | float:
+def wz_components(x: ArrayLike, fs: float, *, axis: int = -1, direction: Direction = 'vertical',
+                  detrend: Detrend = 'linear') -> NDArray[np.float64] | float:
     """Sperling's classical per-component combination over the rFFT bins of one window.
 
     ``W_z = (sum_i W_z,i^10)^(1/10)``, ``W_z,i = 4.42 (B(f_i) A_i / sqrt 2)^0.3`` with ``A_i``

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trc_monitor.base.enums import Detrend
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice, finite_array
 from trc_monitor.comfort.spectral import Weighting, weighted_rms
@@ -62,7 +63,7 @@ def nmv_class(nmv: float) -> str:
 
 
 def iso2631_aw(x: ArrayLike, fs: float, *, axis: int = -1, curve: str = 'Wk',
-               detrend: str = 'linear') -> float | NDArray[np.float64]:
+               detrend: Detrend = 'linear') -> float | NDArray[np.float64]:
     """ISO 2631-1 frequency-weighted RMS ``a_w`` in m/s^2 (Wk vertical, Wd lateral)."""
     choice('curve', curve, ('Wk', 'Wd', 'Wb'))
     return weighted_rms(x, fs, axis=axis, weighting=Weighting(kind='iso', curve=curve),

@@ -15,16 +15,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import get_args
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trc_monitor.base.enums import Direction
 from trc_monitor.base.validate import choice
 
-DIRECTIONS = ('vertical', 'lateral')
+DIRECTIONS: tuple[Direction, ...] = get_args(Direction)
 
 
-def sperling_b(f_hz: ArrayLike, *, direction: str = 'vertical') -> NDArray[np.float64]:
+def sperling_b(f_hz: ArrayLike, *, direction: Direction = 'vertical') -> NDArray[np.float64]:
     """Sperling's frequency weighting B(f).
 
     ``B_v(f) = 0.588 sqrt((1.911 f^2 + (0.25 f^2)^2)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from trc_monitor.base.enums import Axis, LateralAxis
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import non_negative
 
@@ -30,8 +31,8 @@ def parse_axis(name: str, spec: str) -> tuple[int, float]:
 class AxisMap:
     """Which signed sensor axis is track-vertical (up) and which is lateral (or none)."""
 
-    vertical: str = '+z'
-    lateral: str = '+y'          # '' or 'none' disables the lateral index
+    vertical: Axis = '+z'
+    lateral: LateralAxis = '+y'          # '' or 'none' disables the lateral index
     gravity_mps2: float = STANDARD_GRAVITY_MPS2
 
     def __post_init__(self) -> None:

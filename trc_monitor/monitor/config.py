@@ -11,8 +11,9 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast, get_args
 
+from trc_monitor.base.enums import Axis, ExecutorKind, LateralAxis
 from trc_monitor.base.enums import PredictionSource as S
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.resources import comfort_defaults
@@ -29,12 +30,12 @@ from trc_monitor.monitor.core import (
     SPEED_LIMIT_MPS,
     MonitorSettings,
 )
-from trc_monitor.monitor.position import PositionSettings
+from trc_monitor.monitor.position import CHAINAGE_SOURCES, PositionSettings
 from trc_monitor.monitor.predictions import PredictionStore
 from trc_monitor.prediction.table import read_prediction_table
 
 PREDICTION_SOURCES = tuple(s.label for s in (S.PAPER_MODEL, S.REFIT, S.TABLE, S.NONE))
-AXIS_CHOICES = ('+x', '-x', '+y', '-y', '+z', '-z')
+AXIS_CHOICES: tuple[Axis, ...] = get_args(Axis)
 Number = int | float
 
 
@@ -90,7 +91,7 @@ PARAMETERS: dict[str, Param] = {
     'prediction_model': _p('', 'refit.json of trc study (with prediction_source refit)'),
     'vertical_axis': _p('+z', 'signed sensor axis pointing up', choices=AXIS_CHOICES),
     'lateral_axis': _p('+y', 'signed sensor axis pointing left, or none',
-                       choices=AXIS_CHOICES + ('none',)),
+                       choices=get_args(LateralAxis)),
     'gravity_mps2': _p(9.80665, 'gravity removed from the vertical axis [m/s^2]; 0: the '
                        'sensor removes it', low=0.0, high=10.0),
     'accel_limit_mps2': _p(ACCEL_LIMIT_MPS2, 'a sample with |a| beyond this on any axis is '
@@ -109,7 +110,7 @@ PARAMETERS: dict[str, Param] = {
     'reorder_s': _p(0.005, 'how long samples are held for reordering [s] (latency)',
                     low=0.0, high=1.0),
     'chainage_source': _p('pose_x', 'pose_x or speed (integrated twist)',
-                          choices=('pose_x', 'speed')),
+                          choices=CHAINAGE_SOURCES),
     'start_chainage_m': _p(math.nan, 'chainage at pose x = 0 [m]; NaN: the line start',
                            low=-1e7, high=1e7, nan_ok=True),
     'chainage_direction': _p(1, '1 when chainage grows with pose x / travel, -1 otherwise',
@@ -123,7 +124,7 @@ PARAMETERS: dict[str, Param] = {
                     low=1, high=10000),
     'raw_imu': _p(True, 'decode Imu from its CDR bytes (cheaper than message objects)'),
     'executor': _p('events', 'events (EventsExecutor) or single (SingleThreadedExecutor)',
-                   choices=('events', 'single')),
+                   choices=get_args(ExecutorKind)),
     'wz_warn': _p(2.5, 'W_z WARN limit (paper: moderately comfortable below 2.5)', True,
                   low=0.01, high=10.0),
     'wz_error': _p(4.5, 'W_z ERROR limit (Sperling: 4.5 not acceptable)', True,
@@ -216,7 +217,7 @@ class MonitorConfig:
     diagnostics_period_s: float
     imu_batch: int
     raw_imu: bool
-    executor: str
+    executor: ExecutorKind
 
 
 def _int(name: str, v: Any, minimum: int) -> int:
@@ -288,7 +289,7 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
         prediction_topic=_topic('prediction_topic', p['prediction_topic']),
         diagnostics_period_s=positive('diagnostics_period_s', p['diagnostics_period_s']),
         imu_batch=_int('imu_batch', p['imu_batch'], 1), raw_imu=_bool('raw_imu', p['raw_imu']),
-        executor=choice('executor', p['executor'], ('events', 'single')))
+        executor=cast(ExecutorKind, choice('executor', p['executor'], get_args(ExecutorKind))))
 
 
 def make_store(cfg: MonitorConfig) -> PredictionStore:

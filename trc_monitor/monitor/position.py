@@ -9,14 +9,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import get_args
 
 import numpy as np
 from numpy.typing import NDArray
 
+from trc_monitor.base.enums import ChainageSource
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice
 
-CHAINAGE_SOURCES = ('pose_x', 'speed')
+CHAINAGE_SOURCES: tuple[ChainageSource, ...] = get_args(ChainageSource)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -27,7 +29,7 @@ class PositionSettings:
     long fixes are kept [s].
     """
 
-    source: str = 'pose_x'
+    source: ChainageSource = 'pose_x'
     start_chainage_m: float = 0.0
     direction: int = 1
     history_s: float = 30.0      # fixes kept for window speed and chainage look-ups

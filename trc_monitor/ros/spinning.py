@@ -13,13 +13,16 @@ import signal
 import threading
 from collections.abc import Callable, Sequence
 from types import FrameType
+from typing import get_args
 
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
-EXECUTORS = ('events', 'single')
+from trc_monitor.base.enums import ExecutorKind
+
+EXECUTORS: tuple[ExecutorKind, ...] = get_args(ExecutorKind)
 
 
 def init(args: Sequence[str]) -> threading.Event:
@@ -35,7 +38,7 @@ def init(args: Sequence[str]) -> threading.Event:
     return stop
 
 
-def make_executor(kind: str = 'events') -> Executor:
+def make_executor(kind: ExecutorKind = 'events') -> Executor:
     """``'events'``: an EventsExecutor; ``'single'``: a SingleThreadedExecutor."""
     if kind not in EXECUTORS:
         raise ValueError(f'{kind=} must be one of {EXECUTORS}')

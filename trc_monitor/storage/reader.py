@@ -20,10 +20,11 @@ import stat
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 
+from trc_monitor.base.enums import Decoder
 from trc_monitor.base.errors import BagError, InputError
 from trc_monitor.base.resources import load_yaml
 from trc_monitor.base.validate import choice
@@ -38,7 +39,7 @@ from trc_monitor.storage.records import (
     TopicInfo,
 )
 
-DECODERS = ('fast', 'rosbags')
+DECODERS: tuple[Decoder, ...] = get_args(Decoder)
 SQLITE_ROWS = 65536
 _ID_MAX = (1 << 63) - 1       # sqlite3's largest integer
 IMU, ODOM = 0, 1
@@ -447,7 +448,7 @@ def _arrays(rows: tuple[list[Any], list[Any]]) -> tuple[ImuArrays, OdomArrays]:
                        speed_mps=o[:, 3].astype(np.float64)))
 
 
-def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: str = 'fast',
+def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: Decoder = 'fast',
                  report: ReadReport) -> Iterator[tuple[ImuArrays, OdomArrays]]:
     """Decoded IMU and odometry, block by block in file order; problems go to ``report``."""
     choice('decoder', decoder, DECODERS)
