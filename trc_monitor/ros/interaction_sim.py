@@ -1,9 +1,10 @@
 """interaction_sim: the offline interaction model as a node, publishing SegmentPrediction.
 
 It computes the prediction table of ``line`` x ``vehicle`` x ``speeds_kmh`` with the full model
-(or reads ``table``, a file written by ``trc simulate``), publishes one SegmentPrediction per
-segment on ``prediction_topic`` with TRANSIENT_LOCAL durability, and keeps spinning, so a
-comfort_monitor started later still receives them.
+(:func:`trc_monitor.app.simulate.simulate_table`, in a worker thread so that the executor and
+every node on it keep running meanwhile) or reads ``table``, a file written by ``trc simulate``.
+It then publishes one SegmentPrediction per segment on ``prediction_topic`` with TRANSIENT_LOCAL
+durability, and keeps spinning, so a comfort_monitor started later still receives them.
 """
 from __future__ import annotations
 
