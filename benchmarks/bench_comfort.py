@@ -16,6 +16,7 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
+from trc_monitor.comfort.resample import GridSettings
 from trc_monitor.comfort.rolling import RollingComfort, WindowSettings, rolling_comfort
 from trc_monitor.comfort.weighting import sperling_b
 
@@ -61,7 +62,7 @@ def main() -> None:
     ap.add_argument('--repeat', type=int, default=3, help='best of N runs (default 3)')
     args = ap.parse_args()
     t, x = make_hour(args.seconds)
-    s = WindowSettings(fs_hz=FS)
+    s = WindowSettings(grid=GridSettings(fs_hz=FS))
     n = t.size
 
     def stream(step: int):

@@ -114,6 +114,7 @@ def role_feed(rate_hz: float, seconds: float, log: str) -> int:
 def role_memory(minutes: float) -> int:
     from trc_monitor.catalog.lines import get_line
     from trc_monitor.catalog.vehicles import get_vehicle
+    from trc_monitor.comfort.resample import GridSettings
     from trc_monitor.comfort.rolling import WindowSettings
     from trc_monitor.monitor.core import MonitorCore, MonitorSettings
     from trc_monitor.monitor.position import PositionSettings
@@ -121,7 +122,9 @@ def role_memory(minutes: float) -> int:
     line = get_line('tehran_line1')
     store = PredictionStore(line)
     store.use_paper_model(get_vehicle('tehran_metro'))
-    core = MonitorCore(MonitorSettings(window=WindowSettings(fs_hz=640.0, reorder_s=0.005),
+    core = MonitorCore(MonitorSettings(window=WindowSettings(grid=GridSettings(fs_hz=640.0,
+                                                                               reorder_s=0.005)
+                                                             ),
                                        position=PositionSettings(start_chainage_m=0.0)),
                        line, store)
     rng = np.random.default_rng(1)

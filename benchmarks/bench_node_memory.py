@@ -167,6 +167,7 @@ def role_core(variant: str, minutes: float) -> int:
             setattr(sp, name, functools.lru_cache(maxsize=size)(getattr(sp, name).__wrapped__))
     from trc_monitor.catalog.lines import get_line
     from trc_monitor.catalog.vehicles import get_vehicle
+    from trc_monitor.comfort.resample import GridSettings
     from trc_monitor.comfort.rolling import WindowSettings
     from trc_monitor.monitor.core import MonitorCore, MonitorSettings
     from trc_monitor.monitor.position import PositionSettings
@@ -174,7 +175,9 @@ def role_core(variant: str, minutes: float) -> int:
     line = get_line('isfahan_line1')
     store = PredictionStore(line)
     store.use_paper_model(get_vehicle('isfahan_metro'))
-    core = MonitorCore(MonitorSettings(window=WindowSettings(fs_hz=640.0, reorder_s=0.005),
+    core = MonitorCore(MonitorSettings(window=WindowSettings(grid=GridSettings(fs_hz=640.0,
+                                                                               reorder_s=0.005)
+                                                             ),
                                        position=PositionSettings(start_chainage_m=line.start_m)),
                        line, store)
     rng, noise = np.random.default_rng(0), np.random.default_rng(1)

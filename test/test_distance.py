@@ -9,6 +9,7 @@ from trc_monitor.comfort.distance import (
     TraverseSettings,
     segment_comfort,
 )
+from trc_monitor.comfort.resample import GridSettings
 from trc_monitor.comfort.sperling import sperling_wz
 
 FS = 640.0
@@ -30,7 +31,7 @@ SEGMENTS = [Interval(segment_id=f'S{i + 1:02d}', start_m=100.0 + 40 * i, end_m=1
 
 def test_each_traverse_is_the_wz_of_its_own_samples():
     t, x, pt, ch = run(10.0, 40.0)
-    res = segment_comfort(t, x, pt, ch, SEGMENTS, TraverseSettings(fs_hz=FS))
+    res = segment_comfort(t, x, pt, ch, SEGMENTS, TraverseSettings(grid=GridSettings(fs_hz=FS)))
     assert [r.segment_id for r in res] == [s.segment_id for s in SEGMENTS]
     for r in res[1:-1]:
         assert r.complete and r.valid
@@ -42,7 +43,7 @@ def test_each_traverse_is_the_wz_of_its_own_samples():
 
 def test_stream_equals_batch_with_interleaved_fixes():
     t, x, pt, ch = run(8.0, 45.0, seed=3)
-    s = TraverseSettings(fs_hz=FS)
+    s = TraverseSettings(grid=GridSettings(fs_hz=FS))
     batch = segment_comfort(t, x, pt, ch, SEGMENTS, s)
     dc = DistanceComfort(SEGMENTS, s)
     out = []
@@ -62,11 +63,11 @@ def test_stream_equals_batch_with_interleaved_fixes():
 
 def test_running_backwards_and_too_fast():
     t, x, pt, ch = run(-20.0, 10.0, start_m=499.0)   # 40 m in 2 s: just the minimum
-    res = segment_comfort(t, x, pt, ch, SEGMENTS, TraverseSettings(fs_hz=FS))
+    res = segment_comfort(t, x, pt, ch, SEGMENTS, TraverseSettings(grid=GridSettings(fs_hz=FS)))
     assert [r.segment_id for r in res] == ['S10', 'S09', 'S08', 'S07', 'S06', 'S05']
     assert all(r.entry_chainage_m > r.exit_chainage_m for r in res)
     t, x, pt, ch = run(30.0, 10.0)                    # 40 m in 1.33 s < 2 s
-    res = segment_comfort(t, x, pt, ch, SEGMENTS, TraverseSettings(fs_hz=FS))
+    res = segment_comfort(t, x, pt, ch, SEGMENTS, TraverseSettings(grid=GridSettings(fs_hz=FS)))
     assert {r.reason for r in res if r.complete} == {'too_short'}
     assert all(r.wz is None for r in res if not r.valid)
 
@@ -74,14 +75,14 @@ def test_running_backwards_and_too_fast():
 def test_a_standing_train_is_bounded():
     t, x, pt, _ = run(0.0, 30.0)
     ch = np.full(pt.size, 120.0)
-    res = segment_comfort(t, x, pt, ch, SEGMENTS, TraverseSettings(fs_hz=FS,
+    res = segment_comfort(t, x, pt, ch, SEGMENTS, TraverseSettings(grid=GridSettings(fs_hz=FS),
                                                                    max_traverse_s=10.0))
     assert len(res) == 1 and res[0].reason == 'too_long' and res[0].n_samples == 6400
 
 
 def test_samples_without_position_are_counted():
     t, x, pt, ch = run(10.0, 20.0)
-    s = TraverseSettings(fs_hz=FS)
+    s = TraverseSettings(grid=GridSettings(fs_hz=FS))
     dc = DistanceComfort(SEGMENTS, s)
     for k in range(20):                 # odometry starts only at 5 s
         sel = (pt >= k * 1e9) & (pt < (k + 1) * 1e9) & (pt >= 5e9)
@@ -97,6 +98,8 @@ def test_overlapping_or_empty_segments_are_refused():
     with pytest.raises(InputError, match="'A' and 'B' overlap"):
         segment_comfort([0], [0.0], [0], [0.0], [
             Interval(segment_id='A', start_m=0, end_m=50),
-            Interval(segment_id='B', start_m=40, end_m=80)], TraverseSettings(fs_hz=FS))
+            Interval(segment_id='B', start_m=40, end_m=80)], TraverseSettings(grid=GridSettings(
+                                                                                                fs_hz=FS)
+                                                                              ))
     with pytest.raises(InputError, match='end_m=10'):
         Interval(segment_id='C', start_m=10, end_m=10)

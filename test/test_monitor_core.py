@@ -9,6 +9,7 @@ from trc_monitor.base.errors import InputError
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.comfort.distance import TraverseSettings, segment_comfort
+from trc_monitor.comfort.resample import GridSettings
 from trc_monitor.comfort.rolling import WindowSettings, rolling_comfort
 from trc_monitor.monitor.alerts import (
     ERROR,
@@ -35,7 +36,8 @@ def make_core(alerts=None, axes=None, window_s=5.0, hop_s=1.0, source='paper'):
     if source == 'paper':
         store.use_paper_model(get_vehicle('tehran_metro'))
     settings = MonitorSettings(
-        window=WindowSettings(fs_hz=FS, window_s=window_s, hop_s=hop_s, reorder_s=0.005),
+        window=WindowSettings(grid=GridSettings(fs_hz=FS, reorder_s=0.005),
+                              window_s=window_s, hop_s=hop_s),
         axes=axes or AxisMap(), position=PositionSettings(start_chainage_m=0.0),
         alerts=alerts or AlertSettings())
     return MonitorCore(settings, line, store)
@@ -73,12 +75,15 @@ def run20():
 
 def test_windows_equal_the_offline_core(run20):
     t, acc, _, out = run20
-    ref = rolling_comfort(t, acc[:, 2] - G, WindowSettings(fs_hz=FS, reorder_s=0.005))
+    ref = rolling_comfort(t, acc[:, 2] - G, WindowSettings(grid=GridSettings(fs_hz=FS,
+                                                                             reorder_s=0.005)
+                                                           ))
     got = np.array([r.vertical.wz for r in out.indices])
     assert len(out.indices) == len(ref) == 16
     np.testing.assert_allclose(got, ref.wz, rtol=1e-12)
-    lat = rolling_comfort(t, acc[:, 1], WindowSettings(fs_hz=FS, direction='lateral',
-                                                       reorder_s=0.005))
+    lat = rolling_comfort(t, acc[:, 1], WindowSettings(grid=GridSettings(fs_hz=FS,
+                                                                         reorder_s=0.005),
+                                                       direction='lateral'))
     np.testing.assert_allclose([r.lateral.wz for r in out.indices], lat.wz, rtol=1e-12)
 
 
@@ -103,7 +108,7 @@ def test_segment_transitions_and_traverse_values(run20):
     complete = [s for s in out.segments if s.traverse.complete]
     assert [s.traverse.segment_id for s in complete] == [f'S{i:02d}' for i in range(2, 8)]
     ref = segment_comfort(t, acc[:, 2] - G, ot, ox, get_line(LINE).intervals(),
-                          TraverseSettings(fs_hz=FS, reorder_s=0.005))
+                          TraverseSettings(grid=GridSettings(fs_hz=FS, reorder_s=0.005)))
     ref_wz = {r.segment_id: r.wz for r in ref if r.complete}
     for s in complete:
         assert s.traverse.wz == pytest.approx(ref_wz[s.traverse.segment_id], rel=1e-12)

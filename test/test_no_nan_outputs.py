@@ -17,6 +17,7 @@ from trc_monitor.app.report import window_row
 from trc_monitor.base.errors import InputError
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.cli import main
+from trc_monitor.comfort.resample import GridSettings
 from trc_monitor.comfort.rolling import WindowSettings
 from trc_monitor.monitor.alerts import AlertEngine, AlertSettings
 from trc_monitor.monitor.core import (
@@ -56,7 +57,9 @@ def bag(tmp_path_factory):
 
 def core_run(rec):
     line = get_line('tehran_line1')
-    core = MonitorCore(MonitorSettings(window=WindowSettings(fs_hz=640.0, reorder_s=0.005),
+    core = MonitorCore(MonitorSettings(window=WindowSettings(grid=GridSettings(fs_hz=640.0,
+                                                                               reorder_s=0.005)
+                                                             ),
                                        position=PositionSettings(start_chainage_m=0.0)),
                        line, PredictionStore(line))
     out = MonitorOutput()
@@ -78,9 +81,10 @@ def test_huge_values_are_dropped_and_counted_like_nan():
 
 def test_the_limit_is_a_bounded_parameter():
     with pytest.raises(InputError, match='accel_limit_mps2=1000000.0 must be <= 1961.33'):
-        MonitorSettings(window=WindowSettings(fs_hz=640.0), accel_limit_mps2=1e6)
+        MonitorSettings(window=WindowSettings(grid=GridSettings(fs_hz=640.0)
+                                              ), accel_limit_mps2=1e6)
     with pytest.raises(InputError, match='speed_limit_mps=-1 must be > 0'):
-        MonitorSettings(window=WindowSettings(fs_hz=640.0), speed_limit_mps=-1)
+        MonitorSettings(window=WindowSettings(grid=GridSettings(fs_hz=640.0)), speed_limit_mps=-1)
 
 
 def test_replay_json_is_standard_and_csv_has_no_nan(bag, tmp_path, capsys):

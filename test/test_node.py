@@ -10,6 +10,7 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 
+from trc_monitor.comfort.resample import GridSettings  # noqa: E402
 from trc_monitor.comfort.rolling import WindowSettings, rolling_comfort  # noqa: E402
 from trc_monitor.monitor.config import build_config  # noqa: E402
 from trc_monitor.ros.comfort_monitor import ComfortMonitor  # noqa: E402
@@ -69,7 +70,9 @@ def test_node_numbers_are_the_core_numbers(node):
         node.on_imu(imu_msg(t[i], acc[i]))
     node.shutdown()
     got = node.pub_index.msgs
-    ref = rolling_comfort(t, acc[:, 2] - G, WindowSettings(fs_hz=FS, reorder_s=0.005))
+    ref = rolling_comfort(t, acc[:, 2] - G, WindowSettings(grid=GridSettings(fs_hz=FS,
+                                                                             reorder_s=0.005)
+                                                           ))
     assert len(got) == len(ref) == 6
     np.testing.assert_allclose([m.wz_vertical for m in got], ref.wz, rtol=1e-12)
     m = got[2]                                 # window [2 s, 7 s): 105 m at the end, S03

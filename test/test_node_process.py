@@ -26,6 +26,7 @@ from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort  # n
 
 from trc_monitor.catalog.lines import get_line  # noqa: E402
 from trc_monitor.catalog.vehicles import get_vehicle  # noqa: E402
+from trc_monitor.comfort.resample import GridSettings  # noqa: E402
 from trc_monitor.comfort.rolling import WindowSettings  # noqa: E402
 from trc_monitor.monitor.alerts import AlertSettings  # noqa: E402
 from trc_monitor.monitor.core import MonitorCore, MonitorOutput, MonitorSettings  # noqa: E402
@@ -46,7 +47,8 @@ def offline():
     store = PredictionStore(line)
     store.use_paper_model(get_vehicle('tehran_metro'))
     core = MonitorCore(MonitorSettings(
-        window=WindowSettings(fs_hz=FS, window_s=2.0, hop_s=0.5, reorder_s=0.005),
+        window=WindowSettings(grid=GridSettings(fs_hz=FS, reorder_s=0.005),
+                              window_s=2.0, hop_s=0.5),
         position=PositionSettings(start_chainage_m=0.0),
         alerts=AlertSettings(raise_windows=2, clear_windows=2)), line, store)
     t, acc = imu_samples(SECONDS, rough_until_s=ROUGH)

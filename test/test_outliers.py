@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from ros_data import FS, ODOM_HZ, imu_samples
 
 from trc_monitor.catalog.lines import get_line
+from trc_monitor.comfort.resample import GridSettings
 from trc_monitor.comfort.rolling import WindowSettings
 from trc_monitor.monitor.core import MonitorCore, MonitorOutput, MonitorSettings
 from trc_monitor.monitor.position import PositionSettings
@@ -28,8 +29,8 @@ def n_windows(n_samples):
 
 def make_core():
     line = get_line('tehran_line1')
-    s = MonitorSettings(window=WindowSettings(fs_hz=FS, window_s=WINDOW_S, hop_s=HOP_S,
-                                              reorder_s=0.005),
+    s = MonitorSettings(window=WindowSettings(grid=GridSettings(fs_hz=FS, reorder_s=0.005),
+                                              window_s=WINDOW_S, hop_s=HOP_S),
                         position=PositionSettings(start_chainage_m=0.0))
     return MonitorCore(s, line, PredictionStore(line))
 

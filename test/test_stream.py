@@ -59,7 +59,7 @@ def test_resampling_equals_linear_interpolation():
 
 def test_windows_match_the_slow_reference():
     t, x = record(12.0, jitter_ns=0)
-    s = WindowSettings(fs_hz=FS)
+    s = WindowSettings(grid=GridSettings(fs_hz=FS))
     got = [w.wz for w in rolling_comfort(t, x, s).records()]
     ref = windows_reference(t / 1e9, x, FS, 5.0, 1.0)
     np.testing.assert_allclose(got, ref, rtol=1e-9)
@@ -70,14 +70,14 @@ def test_windows_match_the_slow_reference():
        seed=st.integers(0, 1000))
 def test_stream_equals_batch_for_any_chunking(sizes, seed):
     t, x = record(9.0, seed=seed)
-    s = WindowSettings(fs_hz=FS)
+    s = WindowSettings(grid=GridSettings(fs_hz=FS))
     out, _ = stream(s, t, x, sizes)
     assert_same(rolling_comfort(t, x, s).records(), out)
 
 
 def test_out_of_order_within_the_reorder_window_is_put_back():
     t, x = record(10.0, seed=7)
-    s = WindowSettings(fs_hz=FS, reorder_s=0.05)
+    s = WindowSettings(grid=GridSettings(fs_hz=FS, reorder_s=0.05))
     perm = np.arange(t.size)
     rng = np.random.default_rng(1)
     for a in range(0, t.size - 16, 16):   # shuffle inside blocks of 16 samples (25 ms)
@@ -89,7 +89,7 @@ def test_out_of_order_within_the_reorder_window_is_put_back():
 
 def test_late_and_duplicate_samples_are_counted_not_lost_silently():
     t, x = record(8.0)
-    s = WindowSettings(fs_hz=FS, reorder_s=0.0)
+    s = WindowSettings(grid=GridSettings(fs_hz=FS, reorder_s=0.0))
     rc = RollingComfort(s)
     rc.push(t[:1000], x[:1000])
     rc.push(t[500:501], x[500:501])      # late: older than what was used
@@ -101,7 +101,7 @@ def test_late_and_duplicate_samples_are_counted_not_lost_silently():
 def test_a_gap_longer_than_the_limit_invalidates_exactly_the_windows_that_contain_it():
     t, x = record(20.0, jitter_ns=0)
     hole = (t > 8.2e9) & (t < 8.4e9)    # 0.2 s missing > max_gap_s = 0.05 s
-    series = rolling_comfort(t[~hole], x[~hole], WindowSettings(fs_hz=FS))
+    series = rolling_comfort(t[~hole], x[~hole], WindowSettings(grid=GridSettings(fs_hz=FS)))
     for w in series.records():
         overlaps = w.t_start_ns < 8.4e9 and w.t_end_ns > 8.2e9
         assert w.valid == (not overlaps)
@@ -112,7 +112,7 @@ def test_a_gap_longer_than_the_limit_invalidates_exactly_the_windows_that_contai
 def test_a_long_hole_restarts_the_grid_and_is_reported():
     t, x = record(30.0, jitter_ns=0)
     hole = (t > 10e9) & (t < 22e9)      # 12 s > restart_gap_s = 10 s
-    s = WindowSettings(fs_hz=FS)
+    s = WindowSettings(grid=GridSettings(fs_hz=FS))
     series = rolling_comfort(t[~hole], x[~hole], s)
     gaps = [w for w in series.records() if not w.valid]
     assert len(gaps) == 1 and gaps[0].reason == 'gap'
@@ -123,7 +123,7 @@ def test_a_long_hole_restarts_the_grid_and_is_reported():
 
 
 def test_memory_stays_bounded_over_an_hour():
-    s = WindowSettings(fs_hz=FS)
+    s = WindowSettings(grid=GridSettings(fs_hz=FS))
     rc = RollingComfort(s)
     rng = np.random.default_rng(2)
     n = 0
@@ -145,8 +145,10 @@ def test_memory_stays_bounded_over_an_hour():
     ({'direction': 'yaw'}, "direction='yaw'"),
 ])
 def test_bad_settings_name_the_value(kwargs, match):
+    grid = {'fs_hz': FS} | {k: v for k, v in kwargs.items() if k in ('fs_hz', 'max_gap_s')}
+    rest = {k: v for k, v in kwargs.items() if k not in grid}
     with pytest.raises(InputError, match=match):
-        WindowSettings(**({'fs_hz': FS} | kwargs))
+        WindowSettings(grid=GridSettings(**grid), **rest)
 
 
 def test_float_stamps_are_refused():
@@ -156,7 +158,7 @@ def test_float_stamps_are_refused():
 
 def test_next_window_end_is_the_stamp_that_completes_a_window():
     from trc_monitor.comfort.rolling import RollingComfort, WindowSettings
-    s = WindowSettings(fs_hz=640.0, window_s=5.0, hop_s=1.0, reorder_s=0.0)
+    s = WindowSettings(grid=GridSettings(fs_hz=640.0, reorder_s=0.0), window_s=5.0, hop_s=1.0)
     rc = RollingComfort(s)
     assert rc.next_window_end_ns() is None
     t = 10**9 + np.arange(640 * 7) * 1_562_500          # exact 640 Hz stamps

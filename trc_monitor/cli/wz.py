@@ -12,7 +12,7 @@ from trc_monitor.base.errors import InputError
 from trc_monitor.base.limits import WZ_FS_HZ, WZ_MAX_GRID_SAMPLES, WZ_WINDOW_S
 from trc_monitor.base.resources import comfort_defaults
 from trc_monitor.base.validate import within
-from trc_monitor.comfort.resample import resample_uniform
+from trc_monitor.comfort.resample import GridSettings, resample_uniform
 from trc_monitor.comfort.rolling import WindowSettings, rolling_comfort_grid
 from trc_monitor.comfort.sperling import MIN_FS_HZ, check_rate_and_length, sperling_wz
 from trc_monitor.storage.csv_accel import read_accel_csv
@@ -81,9 +81,10 @@ def run(args: argparse.Namespace) -> int:
     if conf['hop_s'] * fs < 1.0:
         raise InputError(f'--hop-s {conf["hop_s"]!r} s is shorter than one grid step '
                          f'(1/fs = {1 / fs:g} s)')
-    settings = WindowSettings(fs_hz=fs, direction=args.axis, window_s=conf['window_s'],
-                              hop_s=conf['hop_s'], max_gap_s=conf['max_gap_s'],
-                              restart_gap_s=conf['restart_gap_s'], reorder_s=conf['reorder_s'])
+    settings = WindowSettings(grid=GridSettings(fs_hz=fs, max_gap_s=conf['max_gap_s'],
+                                                restart_gap_s=conf['restart_gap_s'],
+                                                reorder_s=conf['reorder_s']),
+                              direction=args.axis, window_s=conf['window_s'], hop_s=conf['hop_s'])
     pieces = resample_uniform(rec.t_ns, rec.accel_mps2, settings.grid)
     n_grid = sum(c.values.size for c in pieces)
     check_rate_and_length(fs, n_grid, min_window_s=settings.window_s)

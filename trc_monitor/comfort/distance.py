@@ -15,7 +15,6 @@ it exceeds ``max_traverse_s`` (``'too_long'``, a standing train; memory stays bo
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -43,16 +42,15 @@ OUTSIDE = -1   # a known position outside every interval
 class TraverseSettings:
     """Grid and limits of a per-distance computation."""
 
-    fs_hz: float
+    grid: GridSettings
     direction: Direction = 'vertical'
     detrend: Detrend = 'linear'
     min_traverse_s: float = MIN_WINDOW_S
     max_traverse_s: float = 600.0
-    max_gap_s: float = 0.05
-    restart_gap_s: float = 10.0
-    reorder_s: float = 0.05
 
     def __post_init__(self) -> None:
+        if not isinstance(self.grid, GridSettings):
+            raise InputError(f'grid={self.grid!r} must be GridSettings')
         choice('direction', self.direction, DIRECTIONS)
         choice('detrend', self.detrend, DETRENDS)
         if positive('min_traverse_s', self.min_traverse_s) < MIN_WINDOW_S:
@@ -61,19 +59,11 @@ class TraverseSettings:
         if positive('max_traverse_s', self.max_traverse_s) < self.min_traverse_s:
             raise InputError(f'max_traverse_s={self.max_traverse_s!r} must be >= '
                              f'min_traverse_s={self.min_traverse_s!r}')
-        _ = self.grid  # validates the rate and gap settings
 
     @property
-    def grid(self) -> GridSettings:
-        """The resampling grid these settings run on."""
-        return GridSettings(fs_hz=self.fs_hz, max_gap_s=self.max_gap_s,
-                            restart_gap_s=self.restart_gap_s, reorder_s=self.reorder_s)
-
-    @classmethod
-    def on_grid(cls, grid: GridSettings, **kwargs: Any) -> TraverseSettings:
-        """Traverse settings on ``grid`` (the window stream's), the other fields from kwargs."""
-        return cls(fs_hz=grid.fs_hz, max_gap_s=grid.max_gap_s, restart_gap_s=grid.restart_gap_s,
-                   reorder_s=grid.reorder_s, **kwargs)
+    def fs_hz(self) -> float:
+        """The grid rate [Hz]."""
+        return self.grid.fs_hz
 
 
 @dataclass(frozen=True, kw_only=True)

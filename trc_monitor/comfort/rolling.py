@@ -54,19 +54,18 @@ def direction_weightings(direction: Direction) -> tuple[Weighting, ...]:
 
 @dataclass(frozen=True, kw_only=True)
 class WindowSettings:
-    """Window, hop and grid of a rolling computation."""
+    """Window and hop of a rolling computation on a resampling grid (composed, not copied)."""
 
-    fs_hz: float
+    grid: GridSettings
     window_s: float = 5.0
     hop_s: float = 1.0
     direction: Direction = 'vertical'
     detrend: Detrend = 'linear'
-    max_gap_s: float = 0.05
-    restart_gap_s: float = 10.0
-    reorder_s: float = 0.05
 
     def __post_init__(self) -> None:
-        fs = positive('fs_hz', self.fs_hz)
+        if not isinstance(self.grid, GridSettings):
+            raise InputError(f'grid={self.grid!r} must be GridSettings')
+        fs = self.fs_hz
         if fs < MIN_FS_HZ:
             raise InputError(f'fs_hz={self.fs_hz!r} must be >= {MIN_FS_HZ:g} Hz')
         positive('window_s', self.window_s)
@@ -82,7 +81,11 @@ class WindowSettings:
             raise InputError(f'hop_s={self.hop_s!r} must be <= window_s={self.window_s!r}')
         choice('direction', self.direction, DIRECTIONS)
         choice('detrend', self.detrend, DETRENDS)
-        _ = self.grid  # validates the gap settings
+
+    @property
+    def fs_hz(self) -> float:
+        """The grid rate [Hz]."""
+        return self.grid.fs_hz
 
     @property
     def window_n(self) -> int:
@@ -94,11 +97,6 @@ class WindowSettings:
         """Samples between the starts of two windows."""
         return int(round(self.hop_s * self.fs_hz))
 
-    @property
-    def grid(self) -> GridSettings:
-        """The resampling grid these settings run on."""
-        return GridSettings(fs_hz=self.fs_hz, max_gap_s=self.max_gap_s,
-                            restart_gap_s=self.restart_gap_s, reorder_s=self.reorder_s)
 
 
 @dataclass(frozen=True, kw_only=True)

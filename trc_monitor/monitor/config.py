@@ -20,6 +20,7 @@ from trc_monitor.base.resources import comfort_defaults
 from trc_monitor.base.validate import choice, positive
 from trc_monitor.catalog.lines import DEFAULT_LINE, Line, get_line
 from trc_monitor.catalog.vehicles import DEFAULT_VEHICLE, Vehicle, get_vehicle
+from trc_monitor.comfort.resample import GridSettings
 from trc_monitor.comfort.rolling import WindowSettings
 from trc_monitor.monitor.alerts import AlertSettings
 from trc_monitor.monitor.axes import AxisMap
@@ -249,9 +250,10 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
     for key in ('window_s', 'hop_s', 'max_gap_s', 'restart_gap_s'):
         if p[key] is not None:
             conf[key] = p[key]
-    window = WindowSettings(fs_hz=p['grid_rate_hz'], window_s=conf['window_s'],
-                            hop_s=conf['hop_s'], max_gap_s=conf['max_gap_s'],
-                            restart_gap_s=conf['restart_gap_s'], reorder_s=p['reorder_s'])
+    window = WindowSettings(grid=GridSettings(fs_hz=p['grid_rate_hz'], max_gap_s=conf['max_gap_s'],
+                                              restart_gap_s=conf['restart_gap_s'],
+                                              reorder_s=p['reorder_s']),
+                            window_s=conf['window_s'], hop_s=conf['hop_s'])
     auto = int(round(window.window_s / window.hop_s)) + 1
     raise_w = _int('raise_windows', p['raise_windows'], 0) or auto
     clear_w = _int('clear_windows', p['clear_windows'], 0) or raise_w

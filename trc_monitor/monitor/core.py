@@ -187,7 +187,7 @@ class MonitorCore:
         self._pos = PositionTracker(settings.position)
         self._rejected_base = 0
         w = settings.window
-        self._imu_guard = imu_guard(w.fs_hz, w.reorder_s)
+        self._imu_guard = imu_guard(w.fs_hz, w.grid.reorder_s)
         self._odom_guard = odom_guard(settings.odom_timeout_s)
         self.alerts = AlertEngine(settings.alerts, line=line.name)
         self.nonfinite = 0
@@ -229,8 +229,8 @@ class MonitorCore:
             self._lres, self._lroll = UniformResampler(lset.grid), RollingComfort(lset)
         self._segacc = SegmentAccumulator(
             self.line.intervals(),
-            TraverseSettings.on_grid(w.grid, direction='vertical', detrend=w.detrend,
-                                     max_traverse_s=self.settings.max_traverse_s))
+            TraverseSettings(grid=w.grid, direction='vertical', detrend=w.detrend,
+                             max_traverse_s=self.settings.max_traverse_s))
         self._raw = RawStats()
 
     def _restart_stream(self, out: MonitorOutput) -> None:
@@ -287,7 +287,7 @@ class MonitorCore:
         end = self._vroll.next_window_end_ns()
         if end is None:
             return None
-        return end + int(round(self.settings.window.reorder_s * 1e9))
+        return end + int(round(self.settings.window.grid.reorder_s * 1e9))
 
     def push_odometry(self, t_ns: int, *, speed_mps: float, pose_x_m: float) -> MonitorOutput:
         """One odometry sample: forward speed (m/s, twist.linear.x) and pose x (m)."""
