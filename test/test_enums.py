@@ -54,6 +54,11 @@ def test_refit_has_a_code_of_its_own(msgs):
     assert len({int(m) for m in PredictionSource}) == len(PredictionSource)
 
 
+def test_baseline_has_a_code_of_its_own(msgs):
+    assert msgs.ComfortIndex.SOURCE_BASELINE == PredictionSource.BASELINE == 5
+    assert msgs.SegmentPrediction.SOURCE_BASELINE == 5
+
+
 def test_alert_levels_and_reasons_match_comfort_alert(msgs):
     levels = {n: v for n, v in _constants(msgs.ComfortAlert).items()
               if not n.startswith('REASON_')}
@@ -67,7 +72,7 @@ def test_diagnostic_levels_match_diagnostic_status(diag):
 
 def test_labels_are_what_files_spell():
     assert [m.label for m in PredictionSource] == ['none', 'paper_model', 'table', 'simulation',
-                                                   'refit']
+                                                   'refit', 'baseline']
     assert PredictionSource.from_label('refit') is PredictionSource.REFIT
     assert SOURCES == ('paper_model', 'table', 'simulation')
     with pytest.raises(ValueError, match="label='paper'"):

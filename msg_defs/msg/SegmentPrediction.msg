@@ -5,6 +5,7 @@ uint8 SOURCE_PAPER_MODEL=1
 uint8 SOURCE_TABLE=2
 uint8 SOURCE_SIMULATION=3
 uint8 SOURCE_REFIT=4                    # a trc study refit of the paper model (refit.json)
+uint8 SOURCE_BASELINE=5                 # a segment's fleet normal (trc fleet-baseline)
 
 std_msgs/Header header
 uint8 source                            # SOURCE_*

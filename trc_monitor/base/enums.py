@@ -31,6 +31,7 @@ class PredictionSource(_Labelled):
     TABLE = 2
     SIMULATION = 3
     REFIT = 4
+    BASELINE = 5
 
     @classmethod
     def from_label(cls, label: str) -> PredictionSource:
@@ -49,7 +50,8 @@ class PredictionSource(_Labelled):
 
 
 #: The prediction sources as strings (the labels of :class:`PredictionSource`).
-PredictionSourceName = Literal['none', 'paper_model', 'table', 'simulation', 'refit']
+PredictionSourceName = Literal['none', 'paper_model', 'table', 'simulation', 'refit',
+                               'baseline']
 
 
 class AlertLevel(_Labelled):

@@ -8,12 +8,14 @@ from collections.abc import Sequence
 from trc_monitor import __version__
 from trc_monitor.base.errors import TrcError
 from trc_monitor.cli import bagtools, catalog, fleet, predict, replay, simulate, study, wz
+from trc_monitor.cli import baseline as baseline_cmd
 from trc_monitor.cli import calibrate as calibrate_cmd
 
 COMMANDS = {'wz': wz, 'catalog': catalog, 'predict': predict, 'simulate': simulate,
             'replay': replay, 'play': bagtools, 'record': bagtools,
             'study': study, 'fleet': fleet, 'fleet-synth': fleet,
-            'fleet-report': fleet, 'calibrate': calibrate_cmd}
+            'fleet-report': fleet, 'fleet-baseline': baseline_cmd,
+            'calibrate': calibrate_cmd}
 
 
 def build_parser() -> argparse.ArgumentParser:

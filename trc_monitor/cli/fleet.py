@@ -29,6 +29,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='an existing Dask scheduler')
     p.add_argument('--workers', type=int, default=None, help='local workers (the cores)')
     p.add_argument('--max-bags', type=int, default=None, help='stop after this many new bags')
+    p.add_argument('--baseline', default=None, metavar='BASELINE.json',
+                   help='compare with this fleet baseline first (trc fleet-baseline)')
+    p.add_argument('--fallback', default='paper_model', metavar='SOURCES',
+                   help="with --baseline: the sources after it ('paper_model')")
     p.add_argument('--json', action='store_true', help='print a JSON summary')
     p.set_defaults(command='fleet')
     s = sub.add_parser('fleet-synth', help='a synthetic fleet from a sample bag',
@@ -110,10 +114,17 @@ def run(args: argparse.Namespace) -> int:
     bags = expand_inputs(args.inputs)
     if not bags:
         raise InputError('no bags in ' + ' '.join(args.inputs))
+    params = {}
+    if args.baseline:
+        from trc_monitor.prediction.baseline import read_baseline
+        read_baseline(args.baseline)          # a bad file is one error here, not N skips
+        params = {'prediction_source': 'baseline', 'prediction_baseline': args.baseline,
+                  'prediction_fallback': args.fallback}
     bar = Progress('fleet')
     try:
         s = run_fleet(bags, Path(args.out), mapping=load_mapping(args.mapping),
-                      default_line=args.line, scheduler=args.scheduler, workers=args.workers,
+                      default_line=args.line, params=params, scheduler=args.scheduler,
+                      workers=args.workers,
                       max_bags=args.max_bags, progress=bar)
     finally:
         bar.close()

@@ -40,6 +40,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--params', metavar='YAML', help="comfort_monitor's ROS parameter file")
     p.add_argument('--prediction-table', metavar='TABLE', help='use this prediction table '
                    '(from trc simulate) instead of the paper model')
+    p.add_argument('--baseline', metavar='BASELINE.json', help='use this fleet baseline '
+                   '(from trc fleet-baseline) first; the segments it lacks from '
+                   '--fallback')
+    p.add_argument('--fallback', metavar='SOURCES', default=None,
+                   help="with --baseline: the sources after it (default 'paper_model'; "
+                   "e.g. 'table,paper_model')")
     p.add_argument('--vertical-axis', help='signed sensor axis pointing up (+x ... -z)')
     p.add_argument('--lateral-axis', help="signed sensor axis pointing left, or 'none'")
     p.add_argument('--decoder', choices=DECODERS, default='fast',
@@ -96,6 +102,12 @@ def run(args: argparse.Namespace) -> int:
             values[name] = getattr(args, opt)
     if args.prediction_table:
         values.update(prediction_source='table', prediction_table=args.prediction_table)
+    if args.baseline:
+        values.update(prediction_source='baseline', prediction_baseline=args.baseline)
+        values['prediction_fallback'] = (args.fallback if args.fallback is not None
+                                         else values.get('prediction_fallback') or 'paper_model')
+    elif args.fallback is not None:
+        values['prediction_fallback'] = args.fallback
     # a topic named here or in --params is checked; otherwise the one of its type is used
     imu = choose_topic(info, args.imu_topic or values.get('imu_topic'), IMU_TYPE, 'IMU')
     odom = choose_topic(info, args.odom_topic or values.get('odom_topic'), ODOM_TYPE,

@@ -19,6 +19,7 @@ Defaults and why (docs/monitor.md has the whole argument):
 """
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -41,6 +42,11 @@ class AlertSettings:
     deviation_warn: float = 0.20
     deviation_error: float = 0.40
     deviation_hysteresis: float = 0.05
+    #: against a source with a spread (a fleet baseline): z = ln(measured / predicted) / spread
+    deviation_z_warn: float = 3.0
+    deviation_z_error: float = 5.0
+    deviation_z_hysteresis: float = 0.5
+    deviation_min_ratio: float = 0.05
     gravity_tolerance_mps2: float = 2.0
     flatline_std_mps2: float = 1e-3
     fault_windows: int = 2
@@ -56,6 +62,12 @@ class AlertSettings:
             raise InputError(f'deviation_error={self.deviation_error!r} must be > '
                              f'deviation_warn={self.deviation_warn!r}')
         at_least('deviation_hysteresis', self.deviation_hysteresis, 0.0)
+        positive('deviation_z_warn', self.deviation_z_warn)
+        if positive('deviation_z_error', self.deviation_z_error) <= self.deviation_z_warn:
+            raise InputError(f'deviation_z_error={self.deviation_z_error!r} must be > '
+                             f'deviation_z_warn={self.deviation_z_warn!r}')
+        at_least('deviation_z_hysteresis', self.deviation_z_hysteresis, 0.0)
+        at_least('deviation_min_ratio', self.deviation_min_ratio, 0.0)
         positive('gravity_tolerance_mps2', self.gravity_tolerance_mps2)
         positive('flatline_std_mps2', self.flatline_std_mps2)
         for name in ('raise_windows', 'clear_windows', 'fault_windows', 'data_loss_windows'):
@@ -158,27 +170,46 @@ class AlertEngine:
         return out
 
     def traverse(self, *, t_ns: int, segment_id: str, wz_measured: float,
-                 wz_predicted: float) -> list[Alert]:
-        """One complete, valid traverse with a prediction."""
+                 wz_predicted: float, spread: float | None = None) -> list[Alert]:
+        """One complete, valid traverse with a prediction.
+
+        Without ``spread`` the rule is in percent: ``measured / predicted - 1`` against
+        ``deviation_warn/error``. With ``spread`` (sigma of ln W_z, a fleet baseline's) it is in
+        units of the spread: ``z = ln(measured / predicted) / spread`` against
+        ``deviation_z_warn/error``, and only while the ratio is also at least
+        ``deviation_min_ratio`` above 1 (a segment with a tiny spread does not alert on a
+        negligible rise).
+        """
         s = self.s
         ratio = wz_measured / wz_predicted - 1.0
-        raw = _grade(ratio, s.deviation_warn, s.deviation_error)
-        hold = _grade(ratio, s.deviation_warn - s.deviation_hysteresis,
-                      s.deviation_error - s.deviation_hysteresis)
+        zmode = spread is not None and spread > 0 and wz_measured > 0
+        if zmode:
+            assert spread is not None
+            z = math.log(wz_measured / wz_predicted) / spread
+            x = z if ratio >= s.deviation_min_ratio else -math.inf
+            warn, err, hyst = s.deviation_z_warn, s.deviation_z_error, s.deviation_z_hysteresis
+        else:
+            z = x = ratio
+            warn, err, hyst = s.deviation_warn, s.deviation_error, s.deviation_hysteresis
+        raw = _grade(x, warn, err)
+        hold = _grade(x, warn - hyst, err - hyst)
         cur = self._segments.get(segment_id, OK)
         new = raw if raw > cur else hold if hold < cur else cur
         if new == cur:
             return []
         self._segments[segment_id] = new
-        limit = s.deviation_error if new == ERROR else s.deviation_warn
+        limit = err if new == ERROR else warn
+        how = (f' ({bounded(z, 1)} spreads)' if zmode else '')
         text = (f'segment {segment_id}: measured W_z {bounded(wz_measured, 2)} is '
                 f'{bounded(100 * ratio, 0)} % above the predicted {bounded(wz_predicted, 2)}'
-                if new else f'segment {segment_id}: measured W_z {bounded(wz_measured, 2)} back '
-                f'within {100 * s.deviation_warn:.0f} % of the predicted '
-                f'{bounded(wz_predicted, 2)}')
+                + how if new else
+                f'segment {segment_id}: measured W_z {bounded(wz_measured, 2)} back '
+                + (f'within {warn:g} spreads' if zmode else f'within {100 * warn:.0f} %')
+                + f' of the predicted {bounded(wz_predicted, 2)}')
         return [self._emit(Alert(t_ns=t_ns, level=new, reason=REASON_ABOVE_PREDICTION,
                                  active=bool(new), segment_id=segment_id, text=text,
-                                 value=ratio, threshold=limit, wz_predicted=wz_predicted))]
+                                 value=z if zmode else ratio, threshold=limit,
+                                 wz_predicted=wz_predicted))]
 
     @property
     def worst_level(self) -> int:

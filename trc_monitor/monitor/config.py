@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from trc_monitor.base.enums import PredictionSource as S
-from trc_monitor.base.errors import InputError
+from trc_monitor.base.errors import CatalogError, InputError
 from trc_monitor.base.resources import comfort_defaults
 from trc_monitor.base.validate import choice, positive
 from trc_monitor.catalog.lines import Line, get_line
@@ -31,9 +31,12 @@ from trc_monitor.monitor.core import (
 )
 from trc_monitor.monitor.position import PositionSettings
 from trc_monitor.monitor.predictions import PredictionStore
+from trc_monitor.prediction.baseline import read_baseline
+from trc_monitor.prediction.refit import load_refit
 from trc_monitor.prediction.table import read_prediction_table
 
-PREDICTION_SOURCES = tuple(s.label for s in (S.PAPER_MODEL, S.REFIT, S.TABLE, S.NONE))
+PREDICTION_SOURCES = tuple(s.label for s in (S.PAPER_MODEL, S.REFIT, S.TABLE, S.BASELINE,
+                                              S.NONE))
 AXIS_CHOICES = ('+x', '-x', '+y', '-y', '+z', '-z')
 Number = int | float
 
@@ -88,6 +91,12 @@ PARAMETERS: dict[str, Param] = {
                             choices=PREDICTION_SOURCES),
     'prediction_table': _p('', 'prediction table file (with prediction_source table)'),
     'prediction_model': _p('', 'refit.json of trc study (with prediction_source refit)'),
+    'prediction_baseline': _p('', 'baseline.json of trc fleet-baseline (with baseline in the '
+                              'chain)'),
+    'prediction_fallback': _p('', 'comma-separated sources that answer the segments the '
+                              'prediction_source does not, in order, e.g. table,paper_model'),
+    'vehicle_id': _p('', 'this train, for its vehicle effect in a baseline (unknown or empty: '
+                     'the fleet average)'),
     'vertical_axis': _p('+z', 'signed sensor axis pointing up', choices=AXIS_CHOICES),
     'lateral_axis': _p('+y', 'signed sensor axis pointing left, or none',
                        choices=AXIS_CHOICES + ('none',)),
@@ -140,6 +149,14 @@ PARAMETERS: dict[str, Param] = {
                           low=0.01, high=10.0),
     'deviation_hysteresis': _p(0.05, 'deviation below the margin - this clears', True,
                                low=0.0, high=1.0),
+    'deviation_z_warn': _p(3.0, 'ln(measured / predicted) / spread that warns, against a '
+                           'baseline', True, low=0.5, high=100.0),
+    'deviation_z_error': _p(5.0, 'ln(measured / predicted) / spread that is an error, against '
+                            'a baseline', True, low=0.5, high=100.0),
+    'deviation_z_hysteresis': _p(0.5, 'z below the limit - this clears', True,
+                                 low=0.0, high=10.0),
+    'deviation_min_ratio': _p(0.05, 'against a baseline, also measured / predicted - 1 at '
+                              'least this to alert', True, low=0.0, high=10.0),
     'gravity_tolerance_mps2': _p(2.0, 'vertical mean off zero that is a sensor fault [m/s^2]',
                                  True, low=0.01, high=20.0),
     'flatline_std_mps2': _p(1e-3, 'vertical std below this is a stuck sensor [m/s^2]', True,
@@ -184,6 +201,10 @@ class MonitorConfig:
     prediction_source: str
     prediction_table: str
     prediction_model: str
+    prediction_baseline: str
+    #: the sources in the order they are asked (prediction_source, then prediction_fallback)
+    prediction_chain: tuple[str, ...]
+    vehicle_id: str
     imu_topic: str
     odom_topic: str
     prediction_topic: str
@@ -232,6 +253,9 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
         wz_warn=p['wz_warn'], wz_error=p['wz_error'], wz_hysteresis=p['wz_hysteresis'],
         raise_windows=raise_w, clear_windows=clear_w, deviation_warn=p['deviation_warn'],
         deviation_error=p['deviation_error'], deviation_hysteresis=p['deviation_hysteresis'],
+        deviation_z_warn=p['deviation_z_warn'], deviation_z_error=p['deviation_z_error'],
+        deviation_z_hysteresis=p['deviation_z_hysteresis'],
+        deviation_min_ratio=p['deviation_min_ratio'],
         gravity_tolerance_mps2=p['gravity_tolerance_mps2'],
         flatline_std_mps2=p['flatline_std_mps2'])
     line = get_line(p['line'])
@@ -249,14 +273,20 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
                                accel_limit_mps2=p['accel_limit_mps2'],
                                speed_limit_mps=p['speed_limit_mps'])
     source = choice('prediction_source', p['prediction_source'], PREDICTION_SOURCES)
-    if source == 'table' and not p['prediction_table']:
-        raise InputError("prediction_source='table' needs prediction_table, a file")
-    if source == 'refit' and not p['prediction_model']:
-        raise InputError("prediction_source='refit' needs prediction_model, a refit.json")
-    vehicle = get_vehicle(p['vehicle']) if source in ('paper_model', 'refit') else None
+    chain = prediction_chain(source, p['prediction_fallback'])
+    if 'table' in chain and not p['prediction_table']:
+        raise InputError("prediction source 'table' needs prediction_table, a file")
+    if 'refit' in chain and not p['prediction_model']:
+        raise InputError("prediction source 'refit' needs prediction_model, a refit.json")
+    if 'baseline' in chain and not p['prediction_baseline']:
+        raise InputError("prediction source 'baseline' needs prediction_baseline, a "
+                         'baseline.json of trc fleet-baseline')
+    vehicle = (get_vehicle(p['vehicle']) if {'paper_model', 'refit'} & set(chain) else None)
     return MonitorConfig(
         settings=settings, line=line, vehicle=vehicle, prediction_source=source,
         prediction_table=p['prediction_table'], prediction_model=p['prediction_model'],
+        prediction_baseline=p['prediction_baseline'], prediction_chain=chain,
+        vehicle_id=p['vehicle_id'],
         imu_topic=_topic('imu_topic', p['imu_topic']),
         odom_topic=_topic('odom_topic', p['odom_topic']),
         prediction_topic=_topic('prediction_topic', p['prediction_topic']),
@@ -265,15 +295,52 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
         executor=choice('executor', p['executor'], ('events', 'single')))
 
 
-def make_store(cfg: MonitorConfig) -> PredictionStore:
-    """The prediction store ``cfg`` asks for: the paper model, a table, or none."""
+def prediction_chain(source: str, fallback: str) -> tuple[str, ...]:
+    """``prediction_source`` then the comma-separated ``prediction_fallback``, checked: known
+    sources, none twice, not both paper_model and refit (they answer every segment), and
+    'none' only alone."""
+    rest = tuple(w.strip() for w in fallback.split(',') if w.strip())
+    chain = (source,) + rest
+    for w in rest:
+        if w not in PREDICTION_SOURCES or w == 'none':
+            raise InputError(f'prediction_fallback={fallback!r}: {w!r} must be one of '
+                             + ', '.join(repr(c) for c in PREDICTION_SOURCES if c != 'none'))
+    if source == 'none' and rest:
+        raise InputError(f"prediction_source='none' takes no prediction_fallback ({fallback!r})")
+    if len(set(chain)) != len(chain):
+        raise InputError(f'prediction_fallback={fallback!r} repeats a source of the chain '
+                         f'{",".join(chain)}')
+    if {'paper_model', 'refit'} <= set(chain):
+        raise InputError(f'the chain {",".join(chain)} names both paper_model and refit: they '
+                         'answer every segment, keep one')
+    return chain if source != 'none' else ()
+
+
+def make_store(cfg: MonitorConfig, *, problems: list[str] | None = None) -> PredictionStore:
+    """The prediction store ``cfg`` asks for: its chain of sources, applied last-first so the
+    first one answers wherever it can.
+
+    ``problems``: when given, a baseline that cannot be used (another line, a newer schema, a
+    bad spread, an empty segment) is appended to it as one message and the rest of the chain
+    answers (the node keeps running); without it the error is raised.
+    """
     store = PredictionStore(cfg.line)
-    if cfg.prediction_source == 'paper_model' and cfg.vehicle is not None:
-        store.use_paper_model(cfg.vehicle)
-    elif cfg.prediction_source == 'refit' and cfg.vehicle is not None:
-        from trc_monitor.prediction.refit import load_refit
-        m = load_refit(cfg.prediction_model)
-        store.use_paper_model(cfg.vehicle, model=m.predict, version=m.version, source=S.REFIT)
-    elif cfg.prediction_source == 'table':
-        store.load_table(read_prediction_table(cfg.prediction_table))
+    for source in reversed(cfg.prediction_chain):
+        if source == 'paper_model' and cfg.vehicle is not None:
+            store.use_paper_model(cfg.vehicle)
+        elif source == 'refit' and cfg.vehicle is not None:
+            m = load_refit(cfg.prediction_model)
+            store.use_paper_model(cfg.vehicle, model=m.predict, version=m.version,
+                                  source=S.REFIT)
+        elif source == 'table':
+            store.load_table(read_prediction_table(cfg.prediction_table))
+        elif source == 'baseline':
+            try:
+                base = read_baseline(cfg.prediction_baseline, line=cfg.line.name)
+            except CatalogError as err:
+                if problems is None:
+                    raise
+                problems.append(f'baseline not used, the fallback answers: {err}')
+                continue
+            store.load_baseline(base, vehicle_id=cfg.vehicle_id)
     return store

@@ -345,7 +345,8 @@ class MonitorCore:
             out.segments.append(rec)
             if t.valid and t.complete and t.wz is not None and pred is not None and pred.wz > 0:
                 out.alerts += self.alerts.traverse(t_ns=t.t_end_ns, segment_id=t.segment_id,
-                                                   wz_measured=t.wz, wz_predicted=pred.wz)
+                                                   wz_measured=t.wz, wz_predicted=pred.wz,
+                                                   spread=pred.spread)
 
     def counters(self) -> dict[str, int]:
         """What was counted instead of used: the sample and message tallies."""

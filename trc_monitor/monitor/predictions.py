@@ -1,20 +1,29 @@
 """What the monitor compares against: one prediction source per segment, the last one wins.
 
-Sources: the paper model (computed at the current speed), a prediction table file, or
-``SegmentPrediction`` messages from the offline node. Each look-up says where its number came from.
+Sources: the paper model (computed at the current speed), a prediction table file, a fleet
+baseline (:mod:`trc_monitor.prediction.baseline`), or ``SegmentPrediction`` messages from the
+offline node. A fallback chain is the sources applied last-first: the first source of the chain
+is applied last, so it wins wherever it has an answer and the others answer the rest. Each
+look-up says where its number came from, and a baseline's also its spread.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from trc_monitor.base.enums import PredictionSource
 from trc_monitor.catalog.lines import Line
 from trc_monitor.catalog.vehicles import Vehicle
+from trc_monitor.prediction.baseline import Baseline, SegmentBaseline
 from trc_monitor.prediction.cases import Model, predict_case
 from trc_monitor.prediction.model import MODEL_VERSION, predict
 from trc_monitor.prediction.table import PredictionTable, SpeedCurve
 
-SOURCE_NONE, SOURCE_PAPER_MODEL, SOURCE_TABLE, SOURCE_SIMULATION, SOURCE_REFIT = PredictionSource
+SOURCE_NONE, SOURCE_PAPER_MODEL, SOURCE_TABLE, SOURCE_SIMULATION, SOURCE_REFIT = tuple(
+    PredictionSource)[:5]
+SOURCE_BASELINE = PredictionSource.BASELINE
 SOURCE_CODES: dict[str, int] = {s.label: s for s in PredictionSource if s is not SOURCE_NONE}
 SOURCE_NAMES = {code: name for name, code in SOURCE_CODES.items()}
 
@@ -25,6 +34,8 @@ class Lookup:
     source: int
     version: str
     extrapolated: bool
+    #: spread of ln W_z [1] (a baseline's robust residual sigma); None: the source has none
+    spread: float | None = None
 
 
 @dataclass(frozen=True)
@@ -33,6 +44,13 @@ class _Curve:
     source: int
     version: str
     extrapolated: bool
+
+
+@dataclass(frozen=True)
+class _Normal:
+    seg: SegmentBaseline
+    vehicle_effect: float
+    version: str
 
 
 class PredictionStore:
@@ -44,7 +62,7 @@ class PredictionStore:
         self._model: Model = predict
         self._version = MODEL_VERSION
         self._source: int = SOURCE_PAPER_MODEL
-        self._curves: dict[str, _Curve] = {}
+        self._curves: dict[str, _Curve | _Normal] = {}
         self._paper_cache: dict[tuple[str, float], Lookup] = {}
 
     @property
@@ -74,6 +92,17 @@ class PredictionStore:
         self._curves[segment_id] = _Curve(curve, source, version, extrapolated)
         return True
 
+    def load_baseline(self, baseline: Baseline, *, vehicle_id: str = '') -> list[str]:
+        """Apply a fleet baseline (its segments only; ``baseline.fallback`` ones keep the source
+        below); ``vehicle_id``: the train, for its vehicle effect (unknown: the fleet average).
+        Returns the segment ids it holds that the line does not have."""
+        ids = {s.segment_id for s in self.line.segments}
+        effect = baseline.vehicles.get(vehicle_id, 0.0)
+        for seg_id, seg in baseline.segments.items():
+            if seg_id in ids:
+                self._curves[seg_id] = _Normal(seg, effect, baseline.version)
+        return [s for s in baseline.segments if s not in ids]
+
     def load_table(self, table: PredictionTable) -> list[str]:
         """Apply a table; return the segment ids it holds that the line does not have."""
         code = SOURCE_CODES.get(table.source, SOURCE_TABLE)
@@ -87,10 +116,23 @@ class PredictionStore:
         if not segment_id or speed_mps is None:
             return None
         c = self._curves.get(segment_id)
-        if c is not None:
+        if type(c) is _Normal:
+            if not speed_mps > 0:
+                return None
+            b = c.seg
+            wz = math.exp(b.ln_wz_ref + c.vehicle_effect
+                          + b.speed_exponent * math.log(speed_mps / b.speed_ref_mps))
+            return Lookup(wz=wz, source=SOURCE_BASELINE, version=c.version,
+                          extrapolated=not b.speed_min_mps <= speed_mps <= b.speed_max_mps,
+                          spread=b.spread)
+        if type(c) is _Curve:
             wz, out = c.curve.at(speed_mps)
+            spread = None
+            if c.source == SOURCE_BASELINE and wz > 0:   # a baseline sent as SegmentPrediction
+                std = float(np.interp(speed_mps, c.curve.speed_mps, c.curve.wz_std))
+                spread = math.log1p(std / wz) if std > 0 else None
             return Lookup(wz=wz, source=c.source, version=c.version,
-                          extrapolated=out or c.extrapolated)
+                          extrapolated=out or c.extrapolated, spread=spread)
         if self._paper is None or speed_mps <= 0:
             return None
         key = (segment_id, round(speed_mps, 6))

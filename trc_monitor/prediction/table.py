@@ -28,7 +28,8 @@ from trc_monitor.base.units import kmh_to_mps
 FORMAT = 'trc_monitor/prediction-table/1'
 #: What a table may name as its source: the labels of PAPER_MODEL, TABLE and SIMULATION.
 SOURCES = tuple(s.label for s in PredictionSource if s not in (PredictionSource.NONE,
-                                                             PredictionSource.REFIT))
+                                                             PredictionSource.REFIT,
+                                                             PredictionSource.BASELINE))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -163,7 +163,11 @@ class MonitorIO:
     def build_monitor(self) -> None:
         """Configuration, prediction store and core from the parameters (raises TrcError)."""
         cfg = build_config(self.parameter_values())
-        store = make_store(cfg)
+        problems: list[str] = []
+        store = make_store(cfg, problems=problems)
+        for text in problems:               # a bad baseline: one error, the fallback answers
+            node: Any = self
+            node.get_logger().error(text)
         self.cfg, self.store = cfg, store
         self.core = MonitorCore(cfg.settings, cfg.line, store)
         self._frame_id = ''

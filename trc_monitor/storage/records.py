@@ -80,4 +80,5 @@ CUSTOM_PARAMETERS: dict[str, tuple[str, type]] = {
     'trc_monitor.lateral_axis': ('lateral_axis', str),
     'trc_monitor.start_chainage_m': ('start_chainage_m', float),
     'trc_monitor.chainage_direction': ('chainage_direction', int),
+    'trc_monitor.vehicle_id': ('vehicle_id', str),
 }

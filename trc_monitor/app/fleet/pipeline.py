@@ -103,6 +103,7 @@ def process_bag(job: BagJob) -> BagOutput:
         values = bag_values(info)
         values.update(job.params)
         values['line'] = ident.line
+        values.setdefault('vehicle_id', ident.vehicle_id)   # its effect in a baseline
         imu = choose_topic(info, values.get('imu_topic'), IMU_TYPE, 'IMU')
         odom = choose_topic(info, values.get('odom_topic'), ODOM_TYPE, 'odometry')
         values.update(imu_topic=imu, odom_topic=odom)
