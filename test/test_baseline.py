@@ -71,7 +71,7 @@ def write_dataset(path, *, n_per_seg=200, segs=('S01', 'S02', 'S03'), outliers=0
 
 def test_group_median_is_numpys_median():
     rng = np.random.default_rng(0)
-    codes = rng.integers(0, 5, 101)
+    codes = np.sort(rng.integers(0, 5, 101))
     vals = rng.normal(size=101)
     got = _group_median(codes, vals, 6)
     for c in range(5):

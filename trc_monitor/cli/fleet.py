@@ -46,6 +46,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='vehicle factors spread over 1 +- this (0.10)')
     s.add_argument('--degrade', default='', metavar='SEG:RATE[,SEG:RATE]',
                    help='segments whose vertical acceleration grows by RATE per day')
+    s.add_argument('--step', default='', metavar='SEG:DAY:SIZE[,...]',
+                   help='segments whose vertical acceleration steps up by SIZE from DAY on')
     s.add_argument('--seed', type=int, default=0)
     s.set_defaults(command='fleet-synth')
     r = sub.add_parser('fleet-report', help='trends, degradation and vehicles of a dataset',
@@ -70,6 +72,19 @@ def _degrade(text: str) -> dict[str, float]:
             out[sid] = float(rate)
         except ValueError as err:
             raise InputError(f'--degrade: {part!r} is not SEG:RATE') from err
+    return out
+
+
+def _step(text: str) -> dict[str, tuple[int, float]]:
+    out = {}
+    for part in filter(None, text.split(',')):
+        bits = part.split(':')
+        try:
+            if len(bits) != 3:
+                raise ValueError(part)
+            out[bits[0]] = (int(bits[1]), float(bits[2]))
+        except ValueError as err:
+            raise InputError(f'--step: {part!r} is not SEG:DAY:SIZE') from err
     return out
 
 
@@ -98,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
         from trc_monitor.app.fleet.synth import FleetSpec, make_fleet
         writable_dir('out', args.out)
         spec = FleetSpec(trains=args.trains, days=args.days, vehicle_spread=args.vehicle_spread,
-                         degrade=_degrade(args.degrade), seed=args.seed)
+                         degrade=_degrade(args.degrade), step=_step(args.step),
+                         seed=args.seed)
         base = args.base or str(Path(__file__).resolve().parents[2] / 'bags'
                                 / 'isfahan_line1_50kmh')
         paths = make_fleet(base, args.out, spec)

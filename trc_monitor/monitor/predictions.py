@@ -123,7 +123,7 @@ class PredictionStore:
             wz = math.exp(b.ln_wz_ref + c.vehicle_effect
                           + b.speed_exponent * math.log(speed_mps / b.speed_ref_mps))
             return Lookup(wz=wz, source=SOURCE_BASELINE, version=c.version,
-                          extrapolated=not b.speed_min_mps <= speed_mps <= b.speed_max_mps,
+                          extrapolated=b.extrapolated(speed_mps),
                           spread=b.spread)
         if type(c) is _Curve:
             wz, out = c.curve.at(speed_mps)

@@ -10,10 +10,10 @@ not see: the fleet's average train), ``sigma_s`` the robust (MAD-based) spread o
 in natural-log units, so a deviation of ``z`` spreads is a ratio of ``exp(z sigma_s)``. The fit
 itself is :mod:`trc_monitor.app.fleet.baseline`; this module reads, validates and answers.
 
-A speed outside ``[speed_min_mps, speed_max_mps]`` seen by the fit is an extrapolation and is
-flagged like the paper model's. Segments the fit left out (too few traverses, flagged by the
-degradation rule) are listed in ``fallback`` with the reason; the monitor answers them from the
-next source of its chain.
+A speed outside ``[speed_min_mps, speed_max_mps]`` seen by the fit (widened by 1 %) is an
+extrapolation and is flagged like the paper model's. Segments the fit left out (too few
+traverses, flagged by the degradation rule) are listed in ``fallback`` with the reason; the
+monitor answers them from the next source of its chain.
 """
 from __future__ import annotations
 
@@ -29,6 +29,8 @@ from trc_monitor.base.resources import JSON_MAX_BYTES, read_bounded_text
 BASELINE_FORMAT = 'trc_monitor/baseline'
 #: the schema this code writes and the newest it reads
 SCHEMA_VERSION = 1
+#: relative margin on the speed range seen before a speed counts as extrapolated
+SPEED_MARGIN = 0.01
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -50,8 +52,10 @@ class SegmentBaseline:
                 + vehicle_effect)
 
     def extrapolated(self, speed_mps: float) -> bool:
-        """Whether ``speed_mps`` lies outside the speeds the fit saw."""
-        return not self.speed_min_mps <= speed_mps <= self.speed_max_mps
+        """Whether ``speed_mps`` lies outside the speeds the fit saw (widened by
+        ``SPEED_MARGIN`` either side: a traverse's mean speed is itself rounded)."""
+        return not (self.speed_min_mps * (1 - SPEED_MARGIN) <= speed_mps
+                    <= self.speed_max_mps * (1 + SPEED_MARGIN))
 
 
 @dataclass(frozen=True, kw_only=True)

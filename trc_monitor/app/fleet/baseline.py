@@ -67,17 +67,10 @@ class FitInput:
 
 
 def _group_median(codes: np.ndarray, values: np.ndarray, n_groups: int) -> np.ndarray:
-    """The median of ``values`` within each code (NaN for an empty group)."""
-    order = np.lexsort((values, codes))
-    c, v = codes[order], values[order]
-    counts = np.bincount(c, minlength=n_groups)
-    starts = np.r_[0, np.cumsum(counts)[:-1]]
-    out = np.full(n_groups, np.nan)
-    ok = counts > 0
-    lo = starts[ok] + (counts[ok] - 1) // 2
-    hi = starts[ok] + counts[ok] // 2
-    out[ok] = 0.5 * (v[lo] + v[hi])
-    return out
+    """The median of ``values`` within each code (NaN for an empty group); ``codes`` sorted."""
+    bounds = np.searchsorted(codes, np.arange(n_groups + 1))
+    return np.array([np.median(values[a:b]) if b > a else np.nan
+                     for a, b in zip(bounds[:-1], bounds[1:])])
 
 
 def fit_segments(x: FitInput, *, robust: bool = True, iterations: int = ITERATIONS
@@ -88,7 +81,8 @@ def fit_segments(x: FitInput, *, robust: bool = True, iterations: int = ITERATIO
     ``spread``, ``n``, ``speed_min_mps``, ``speed_max_mps``) and ``vehicles``: id -> effect.
     """
     ns, nv = x.segments.size, x.vehicles.size
-    s, v, lv, y = x.seg, x.veh, x.ln_v, x.ln_wz
+    order = np.argsort(x.seg, kind='stable')         # segments contiguous: medians by slice
+    s, v, lv, y = x.seg[order], x.veh[order], x.ln_v[order], x.ln_wz[order]
     n = np.bincount(s, minlength=ns)
     ref = _group_median(s, lv, ns)
     dx = lv - ref[s]
@@ -132,6 +126,18 @@ def fit_segments(x: FitInput, *, robust: bool = True, iterations: int = ITERATIO
     return {'ln_wz_ref': a, 'speed_ref_mps': np.exp(ref), 'speed_exponent': b,
             'spread': spread, 'n': n, 'speed_min_mps': np.exp(lo), 'speed_max_mps': np.exp(hi),
             'vehicles': {str(k): float(e) for k, e in zip(x.vehicles, veff)}}
+
+
+def _codes(col: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(sorted names, int code per row) of a string column, by pyarrow's dictionary encoding
+    (a million strings are never compared in Python or sorted as objects)."""
+    import pyarrow.compute as pc
+    enc = pc.dictionary_encode(pc.fill_null(col, '')).combine_chunks()
+    names = np.array(enc.dictionary.to_pylist(), dtype=str)
+    order = np.argsort(names)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    return names[order], rank[enc.indices.to_numpy(zero_copy_only=False)]
 
 
 def _ns(day: str | None, name: str) -> int | None:
@@ -178,7 +184,7 @@ def fit_baseline(dataset: Path, *, line: str, since: str | None = None,
     if t.num_rows == 0:
         raise InputError(f'{dataset}: no complete, valid traverse of line {line!r}'
                          + (f' from {since}' if since else '') + (f' to {until}' if until else ''))
-    seg_all = t['segment_id'].to_numpy(zero_copy_only=False).astype(str)
+    seg_names, seg_code = _codes(t['segment_id'])
     fallback: dict[str, str] = {}
     use = np.ones(t.num_rows, dtype=bool)
     if exclude_flagged:
@@ -194,21 +200,20 @@ def fit_baseline(dataset: Path, *, line: str, since: str | None = None,
                 if st.flagged:
                     fallback[st.segment] = (f'flagged by the degradation rule '
                                             f'({st.slope_pct_per_day:+.2f} %/day)')
-                    use &= seg_all != st.segment
-    segs, si = np.unique(seg_all, return_inverse=True)
-    counts = np.bincount(si[use], minlength=segs.size)
-    for name, c in zip(segs, counts):
+                    use &= seg_code != int(np.searchsorted(seg_names, st.segment))
+    counts = np.bincount(seg_code[use], minlength=seg_names.size)
+    for k, (name, c) in enumerate(zip(seg_names, counts)):
         if str(name) not in fallback and c < min_traverses:
             fallback[str(name)] = f'{c} traverses, fewer than {min_traverses}'
-            use &= seg_all != name
+            use &= seg_code != k
     if not use.any():
         raise InputError(f'{dataset}: no segment of line {line!r} has {min_traverses} usable '
                          'traverses: ' + '; '.join(f'{k}: {v}' for k, v in fallback.items()))
-    veh_all = t['vehicle_id'].to_numpy(zero_copy_only=False).astype(str)[use]
-    seg_u = seg_all[use]
-    usegs, s_code = np.unique(seg_u, return_inverse=True)
-    uveh, v_code = np.unique(veh_all, return_inverse=True)
-    x = FitInput(segments=usegs, vehicles=uveh, seg=s_code, veh=v_code,
+    veh_names, veh_code = _codes(t['vehicle_id'])
+    kept, s_code = np.unique(seg_code[use], return_inverse=True)
+    usegs = seg_names[kept]
+    vkept, v_code = np.unique(veh_code[use], return_inverse=True)
+    x = FitInput(segments=usegs, vehicles=veh_names[vkept], seg=s_code, veh=v_code,
                  ln_v=np.log(t['speed_mean_mps'].to_numpy()[use]),
                  ln_wz=np.log(t['wz_measured'].to_numpy()[use]))
     f = fit_segments(x, robust=robust)
@@ -221,12 +226,13 @@ def fit_baseline(dataset: Path, *, line: str, since: str | None = None,
             n=int(f['n'][i]), speed_min_mps=float(f['speed_min_mps'][i]),
             speed_max_mps=float(f['speed_max_mps'][i]))
     ts = t['t_start_ns'].to_numpy()[use]
-    bags = t['bag'].to_numpy(zero_copy_only=False)[use]
-    pv = sorted(set(t['prediction_version'].to_numpy(zero_copy_only=False)[use].tolist()))
+    bag_names, bag_code = _codes(t['bag'])
+    pv_names, pv_code = _codes(t['prediction_version'])
+    pv = sorted(str(p) for p in pv_names[np.unique(pv_code[use])])
     first, last = _date(int(ts.min())), _date(int(ts.max()))
     prov = {'dataset': str(dataset), 'first_date': first, 'last_date': last,
             'since': since, 'until': until, 'exclude_flagged': exclude_flagged,
-            'min_traverses': min_traverses, 'n_bags': int(np.unique(bags).size),
+            'min_traverses': min_traverses, 'n_bags': int(np.unique(bag_code[use]).size),
             'n_traverses': int(use.sum()), 'pipeline_version': PIPELINE_VERSION,
             'prediction_model_version': MODEL_VERSION,
             'dataset_prediction_versions': [str(p) for p in pv],

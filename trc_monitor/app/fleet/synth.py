@@ -6,6 +6,7 @@ Every (train, day) recording is the base bag's IMU and odometry with:
   (``vehicle_spread``: trains spread evenly over +-spread around 1), a vehicle effect;
 - inside each degrading segment, an extra factor ``1 + rate x day`` (a track that worsens by
   ``rate`` per day);
+- inside each stepped segment, a factor ``1 + step`` from its first day on (a sudden fault);
 - fresh white noise of ``noise_mps2`` on every axis, seeded per recording;
 - its stamps moved to ``day`` days and ``train`` hours after the base start.
 
@@ -36,6 +37,7 @@ class FleetSpec:
     days: int
     vehicle_spread: float = 0.10
     degrade: dict[str, float] = field(default_factory=dict)   # segment id -> rate per day
+    step: dict[str, tuple[int, float]] = field(default_factory=dict)  # id -> (day, step)
     noise_mps2: float = 0.01
     seed: int = 0
 
@@ -68,6 +70,11 @@ def make_fleet(base: str | Path, out: str | Path, spec: FleetSpec) -> list[Path]
     for sid in spec.degrade:
         if sid not in seg_of:
             raise InputError(f'--degrade: {sid!r} is not a segment of {line.name}')
+    for sid, (_, size) in spec.step.items():
+        if sid not in seg_of:
+            raise InputError(f'--step: {sid!r} is not a segment of {line.name}')
+        if not -1 < size < 100:
+            raise InputError(f'--step: {sid}: {size=!r} must be in (-1, 100)')
     mean = acc[:, axis].mean()
     out_dir = Path(out)
     paths = []
@@ -78,6 +85,10 @@ def make_fleet(base: str | Path, out: str | Path, spec: FleetSpec) -> list[Path]
             for sid, rate in spec.degrade.items():
                 a, b = seg_of[sid]
                 factor[(chain >= a) & (chain < b)] *= 1.0 + rate * day
+            for sid, (first, size) in spec.step.items():
+                if day >= first:
+                    a, b = seg_of[sid]
+                    factor[(chain >= a) & (chain < b)] *= 1.0 + size
             a2 = acc.copy()
             a2[:, axis] = mean + factor * (acc[:, axis] - mean)
             a2 += rng.normal(0.0, spec.noise_mps2, a2.shape)
