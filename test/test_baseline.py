@@ -21,6 +21,7 @@ from trc_monitor.monitor.predictions import SOURCE_BASELINE, SOURCE_PAPER_MODEL,
 from trc_monitor.prediction.baseline import (
     SCHEMA_VERSION,
     baseline_from_dict,
+    baseline_table,
     baseline_to_dict,
     read_baseline,
 )
@@ -224,3 +225,16 @@ def test_cli_fleet_baseline_writes_a_file_the_monitor_reads(tmp_path, capsys):
                  '--until', 'x']) == 2
     err = capsys.readouterr().err
     assert err.startswith('error: ') and "until='x'" in err and 'Traceback' not in err
+
+
+def test_a_baseline_as_speed_curves_keeps_its_level_and_spread():
+    # what interaction_sim publishes as SegmentPrediction, back in the monitor's store
+    b = baseline_from_dict(_doc())
+    store = PredictionStore(get_line(LINE))
+    store.load_table(baseline_table(b, vehicle_id='train00'))
+    hit = store.lookup('S01', 12.0)
+    assert hit.source == SOURCE_BASELINE
+    # 12 m/s sits between grid speeds: linear interpolation of a power 1 curve is exact
+    assert hit.wz == pytest.approx(1.5 * math.exp(0.1), rel=1e-9)
+    assert hit.spread == pytest.approx(0.05, rel=1e-9)
+    assert not hit.extrapolated and store.lookup('S01', 19.0).extrapolated

@@ -25,6 +25,7 @@ from typing import Any
 
 from trc_monitor.base.errors import CatalogError
 from trc_monitor.base.resources import JSON_MAX_BYTES, read_bounded_text
+from trc_monitor.prediction.table import PredictionTable, SpeedCurve
 
 BASELINE_FORMAT = 'trc_monitor/baseline'
 #: the schema this code writes and the newest it reads
@@ -77,6 +78,28 @@ class Baseline:
             return None
         wz = math.exp(seg.ln_wz(speed_mps, self.vehicles.get(vehicle_id, 0.0)))
         return wz, seg.spread, seg.extrapolated(speed_mps)
+
+
+def baseline_table(b: Baseline, *, vehicle_id: str = '', points: int = 9) -> PredictionTable:
+    """The baseline as speed curves, for ``SegmentPrediction`` messages (``interaction_sim``).
+
+    Each fitted segment gets ``points`` speeds spaced evenly in ln V over the speed range seen
+    (widened by ``SPEED_MARGIN``; one speed when the range is a point), ``wz_mean`` the
+    baseline there and ``wz_std = wz_mean (exp(spread) - 1)``, from which the monitor recovers
+    ``spread = ln(1 + wz_std / wz_mean)``; ``seeds`` holds the count of traverses.
+    """
+    eff = b.vehicles.get(vehicle_id, 0.0)
+    curves = {}
+    for sid, seg in b.segments.items():
+        lo, hi = seg.speed_min_mps * (1 - SPEED_MARGIN), seg.speed_max_mps * (1 + SPEED_MARGIN)
+        n = points if hi > lo else 1
+        speeds = [lo * (hi / lo) ** (k / max(n - 1, 1)) for k in range(n)]
+        wz = [math.exp(seg.ln_wz(v, eff)) for v in speeds]
+        curves[sid] = SpeedCurve(speed_mps=tuple(speeds), wz_mean=tuple(wz),
+                                 wz_std=tuple(w * math.expm1(seg.spread) for w in wz),
+                                 seeds=(seg.n,) * n)
+    return PredictionTable(source='baseline', model_version=b.version, line=b.line,
+                           vehicle=vehicle_id, curves=curves)
 
 
 def baseline_to_dict(b: Baseline) -> dict[str, Any]:

@@ -1,7 +1,9 @@
 """interaction_sim: the offline interaction model as a node, publishing SegmentPrediction.
 
 It computes the prediction table of ``line`` x ``vehicle`` x ``speeds_kmh`` with the full model
-(or reads ``table``, a file written by ``trc simulate``), publishes one SegmentPrediction per
+(or reads ``table``, a file written by ``trc simulate``, or ``baseline``, a file of ``trc
+fleet-baseline``: its curves for ``vehicle_id``, with source ``SOURCE_BASELINE`` and the spread
+in ``wz_std``), publishes one SegmentPrediction per
 segment on ``prediction_topic`` with TRANSIENT_LOCAL durability, and keeps spinning, so a
 comfort_monitor started later still receives them.
 """
@@ -19,6 +21,7 @@ from trc_monitor.base.errors import InputError, TrcError
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.monitor.predictions import SOURCE_CODES, SOURCE_TABLE
+from trc_monitor.prediction.baseline import baseline_table, read_baseline
 from trc_monitor.prediction.table import (
     FORMAT,
     PredictionTable,
@@ -35,6 +38,8 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'speeds_kmh': ([30.0, 50.0], 'speeds to simulate [km/h]'),
     'seeds': (3, 'random profiles per segment x speed'),
     'table': ('', 'publish this prediction table instead of simulating'),
+    'baseline': ('', 'publish this fleet baseline (trc fleet-baseline) instead of simulating'),
+    'vehicle_id': ('', 'with baseline: the train whose vehicle effect is applied'),
     'prediction_topic': ('trc/segment_prediction', 'SegmentPrediction output'),
 }
 
@@ -65,7 +70,10 @@ class InteractionSim(Node):
                                                                       read_only=True))
         p = {n: self.get_parameter(n).value for n in PARAMETERS}
         self.pub = self.create_publisher(SegmentPrediction, p['prediction_topic'], LATCHED_QOS)
-        if p['table']:
+        if p['baseline']:
+            table = baseline_table(read_baseline(p['baseline'], line=p['line']),
+                                   vehicle_id=p['vehicle_id'])
+        elif p['table']:
             table = read_prediction_table(p['table'])
         else:
             seeds = int(p['seeds'])
