@@ -39,7 +39,7 @@ def truth(seg_index):
 
 
 def write_dataset(path, *, n_per_seg=200, segs=('S01', 'S02', 'S03'), outliers=0, days=10,
-                  seed=1, short=None):
+                  seed=1, short=None, trend=None):
     import pyarrow as pa
     import pyarrow.parquet as pq
     rng = np.random.default_rng(seed)
@@ -56,6 +56,8 @@ def write_dataset(path, *, n_per_seg=200, segs=('S01', 'S02', 'S03'), outliers=0
             if i < outliers:
                 ln += math.log(3.0)          # a few bad runs: three times the normal
             day = i % days
+            if trend and seg in trend:
+                ln += trend[seg] * day               # a segment wearing by this per day
             for key, val in (('bag', f'bag{day}-{veh}'), ('line', LINE), ('vehicle_id', veh),
                              ('run_id', f'd{day}'), ('segment_id', seg),
                              ('chainage_start_m', 100.0 * k), ('chainage_end_m', 100.0 * k + 90),
@@ -114,6 +116,18 @@ def test_too_few_traverses_fall_back_and_say_so(tmp_path):
     assert b.fallback == {'S03': '12 traverses, fewer than 20'}
     with pytest.raises(InputError, match='S01: 200 traverses, fewer than 300'):
         fit_baseline(tmp_path, line=LINE, min_traverses=300)
+
+
+def test_exclude_flagged_leaves_a_degrading_segment_to_the_fallback(tmp_path):
+    ds = write_dataset(tmp_path, trend={'S02': 0.03})          # +3 % W_z per day
+    assert 'S02' in fit_baseline(ds, line=LINE).segments
+    b = fit_baseline(ds, line=LINE, exclude_flagged=True)
+    assert set(b.segments) == {'S01', 'S03'}
+    why = b.fallback['S02']
+    assert why.startswith('flagged by the degradation rule (+') and why.endswith(' %/day)')
+    # the rule sees the ratio to a constant prediction, so the speed scatter (b x 0.2 in ln)
+    # is its noise: its Theil-Sen slope is +3 %/day within a few standard errors (0.6 %/day)
+    assert 1.0 < float(why.split('(')[1].split(' ')[0]) < 5.0
 
 
 def test_period_options_pick_the_days(tmp_path):
@@ -238,3 +252,16 @@ def test_a_baseline_as_speed_curves_keeps_its_level_and_spread():
     assert hit.wz == pytest.approx(1.5 * math.exp(0.1), rel=1e-9)
     assert hit.spread == pytest.approx(0.05, rel=1e-9)
     assert not hit.extrapolated and store.lookup('S01', 19.0).extrapolated
+
+
+def test_fleet_report_draws_the_evaluation_bars(tmp_path):
+    from trc_monitor.app.fleet.report import fleet_report
+    ds = write_dataset(tmp_path / 'ds', n_per_seg=30)
+    ev = {'results': {'baseline': {'healthy': 100, 'false_alarms_per_1000': 0.0,
+                                   'worn_first_alert': 7, 'step_first_alert': 1},
+                      'paper model': {'healthy': 100, 'false_alarms_per_1000': 300.0,
+                                      'worn_first_alert': None, 'step_first_alert': 2}}}
+    fleet_report(ds, tmp_path / 'r.html', evaluation=ev)
+    text = (tmp_path / 'r.html').read_text()
+    assert '<td>paper model</td><td>100</td><td>300</td><td>none</td><td>2</td>' in text
+    assert (tmp_path / 'r_baseline_evaluation.png').stat().st_size > 1000

@@ -271,3 +271,34 @@ def test_managed_node_shutdown_from_active_publishes_what_the_stream_held(ros):
         assert not n.active and not n.configured
     finally:
         n.destroy_node()
+
+
+def test_a_bad_baseline_leaves_the_node_on_its_fallback_and_a_message_brings_one(ros, tmp_path):
+    import json
+
+    from trc_monitor_msgs.msg import SegmentPrediction
+    f = tmp_path / 'baseline.json'
+    f.write_text(json.dumps({
+        'format': 'trc_monitor/baseline', 'schema_version': 1, 'line': 'isfahan_line1',
+        'segments': [{'segment_id': 'S02', 'ln_wz_ref': 0.0, 'speed_ref_mps': 12.0,
+                      'speed_exponent': 1.0, 'spread': 0.05, 'n': 40, 'speed_min_mps': 8.0,
+                      'speed_max_mps': 18.0}]}), encoding='utf-8')
+    n = ComfortMonitor(parameter_overrides=[
+        Parameter('line', value='tehran_line1'), Parameter('vehicle', value='tehran_metro'),
+        Parameter('prediction_source', value='baseline'),
+        Parameter('prediction_baseline', value=str(f)),
+        Parameter('prediction_fallback', value='paper_model')])
+    try:                                     # a baseline of another line: the paper model answers
+        assert n.store.lookup('S02', 15.0).source == SegmentPrediction.SOURCE_PAPER_MODEL
+        m = SegmentPrediction()
+        m.source, m.model_version, m.line, m.segment_id = (SegmentPrediction.SOURCE_BASELINE,
+                                                           'baseline x', 'tehran_line1', 'S02')
+        # wz_std = wz (exp(spread) - 1): the spread 0.05 comes back from the message
+        m.speed_mps, m.wz_mean = [10.0, 20.0], [1.0, 2.0]
+        m.wz_std, m.seeds = [math.expm1(0.05), 2 * math.expm1(0.05)], [40, 40]
+        n.on_prediction(m)
+        hit = n.store.lookup('S02', 15.0)
+        assert hit.source == SegmentPrediction.SOURCE_BASELINE
+        assert hit.wz == 1.5 and hit.spread == pytest.approx(0.05)
+    finally:
+        n.destroy_node()

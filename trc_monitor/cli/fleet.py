@@ -60,6 +60,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='fleet-wide false-alarm probability of the trend test (0.05)')
     r.add_argument('--min-rise', type=float, default=0.02,
                    help='smallest rise of W_z over the span that is flagged (0.02)')
+    r.add_argument('--evaluation', default=None, metavar='JSON',
+                   help='add the bar chart of benchmarks/bench_baseline_eval.py --json')
     r.add_argument('--json', action='store_true', help='print the results as JSON')
     r.set_defaults(command='fleet-report')
 
@@ -95,8 +97,18 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f'--alpha {args.alpha!r} must be in (0, 1) and --min-rise '
                              f'{args.min_rise!r} >= 0')
         writable_file('--out', args.out)
+        evaluation = None
+        if args.evaluation:
+            try:
+                evaluation = json.loads(Path(args.evaluation).read_text(encoding='utf-8'))
+                names = list(evaluation['results'])
+                for n in names:
+                    float(evaluation['results'][n]['false_alarms_per_1000'])
+            except (OSError, ValueError, KeyError, TypeError) as err:
+                raise InputError(f'--evaluation {args.evaluation!r}: not a '
+                                 f'bench_baseline_eval.py result: {err!r}') from err
         res = fleet_report(Path(args.dataset), Path(args.out), line=args.line,
-                           alpha=args.alpha, min_rise=args.min_rise)
+                           alpha=args.alpha, min_rise=args.min_rise, evaluation=evaluation)
         if args.json:
             print(json.dumps(res, indent=1))
         else:

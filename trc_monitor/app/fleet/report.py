@@ -2,7 +2,9 @@
 
 For each line it draws a heat map of W_z over chainage and date, the trend of every flagged
 segment, and the ratio distribution per vehicle. It lists the vehicle factors and the ranked
-segments (:mod:`trc_monitor.app.fleet.trends`).
+segments (:mod:`trc_monitor.app.fleet.trends`). With ``evaluation`` (the ``--json`` of
+``benchmarks/bench_baseline_eval.py``) it adds a bar chart of the alert references compared on
+held-out traverses: false alarms per 1000 healthy traverses and traverses to the first alert.
 """
 from __future__ import annotations
 
@@ -97,6 +99,32 @@ def vehicle_plot(tr: Traverses, line: str, path: Path) -> Path:
     return path
 
 
+def evaluation_plot(doc: dict[str, Any], path: Path) -> Path:
+    """Bars per alert reference: false alarms / 1000 healthy traverses, traverses to the first
+    alert of the worn and the stepped segment (a missing bar: no alert in the traverses seen)."""
+    plt = _plt()
+    res = doc['results']
+    names = list(res)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), dpi=100)
+    x = np.arange(len(names))
+    axes[0].bar(x, [res[n]['false_alarms_per_1000'] for n in names], color='tab:red')
+    axes[0].set_ylabel('false alarms / 1000 healthy traverses')
+    for k, (key, label) in enumerate((('worn_first_alert', 'degrading'),
+                                      ('step_first_alert', 'step'))):
+        axes[1].bar(x + (k - 0.5) * 0.4, [res[n][key] or 0 for n in names], width=0.4,
+                    label=label)
+    axes[1].set_ylabel('traverses to the first alert (0: none)')
+    axes[1].legend()
+    for ax in axes:
+        ax.set_xticks(x, names)
+        ax.grid(alpha=0.3, axis='y')
+    fig.suptitle('alert references on held-out traverses')
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def _table(head: list[str], rows: list[list[Any]]) -> str:
     out = ['<table><tr>' + ''.join(f'<th>{html.escape(h)}</th>' for h in head) + '</tr>']
     for r in rows:
@@ -105,7 +133,8 @@ def _table(head: list[str], rows: list[list[Any]]) -> str:
 
 
 def fleet_report(dataset: Path, out_html: Path, *, line: str | None = None,
-                 alpha: float = 0.05, min_rise: float = 0.02) -> dict[str, Any]:
+                 alpha: float = 0.05, min_rise: float = 0.02,
+                 evaluation: dict[str, Any] | None = None) -> dict[str, Any]:
     """Write the report and its figures beside ``out_html``; returns the per-line results."""
     lines = [line] if line else sorted(set(
         traverse_table(dataset, ['line'])['line'].to_pylist()))
@@ -145,5 +174,17 @@ def fleet_report(dataset: Path, out_html: Path, *, line: str | None = None,
                                     sorted(result[ln]['vehicles'].items())]))
         for p in imgs:
             parts.append(f'<img src="{html.escape(p.name)}">')
+    if evaluation is not None:
+        img = evaluation_plot(evaluation, Path(f'{stem}_baseline_evaluation.png'))
+        parts.append('<h2>Alert references on held-out traverses</h2>'
+                     '<p>benchmarks/bench_baseline_eval.py: a baseline fitted on the first days '
+                     'against the paper model and a simulation table on the later days.</p>'
+                     + _table(['reference', 'healthy traverses', 'false alarms / 1000',
+                               'degrading: to first alert', 'step: to first alert'],
+                              [[n, r['healthy'], f"{r['false_alarms_per_1000']:.0f}",
+                                r['worn_first_alert'] or 'none',
+                                r['step_first_alert'] or 'none']
+                               for n, r in evaluation['results'].items()])
+                     + f'<img src="{html.escape(img.name)}">')
     out_html.write_text('\n'.join(parts) + '\n', encoding='utf-8')
     return result
