@@ -84,7 +84,9 @@ def test_group_median_is_numpys_median():
 
 def test_fit_recovers_level_exponent_vehicles_and_spread(tmp_path):
     b = fit_baseline(write_dataset(tmp_path), line=LINE)
-    assert set(b.segments) == {'S01', 'S02', 'S03'} and b.fallback == {}
+    assert set(b.segments) == {'S01', 'S02', 'S03'}
+    # the line's other segments have no traverse in the data: listed, so they say so
+    assert b.fallback == {f'S{k:02d}': 'no complete, valid traverse' for k in range(4, 11)}
     for k, sid in enumerate(('S01', 'S02', 'S03')):
         s = b.segments[sid]
         a, e = truth(k)
@@ -113,7 +115,7 @@ def test_a_few_bad_runs_do_not_move_the_robust_fit(tmp_path):
 def test_too_few_traverses_fall_back_and_say_so(tmp_path):
     b = fit_baseline(write_dataset(tmp_path, short={'S03': 12}), line=LINE, min_traverses=20)
     assert set(b.segments) == {'S01', 'S02'}
-    assert b.fallback == {'S03': '12 traverses, fewer than 20'}
+    assert b.fallback['S03'] == '12 traverses, fewer than 20'
     with pytest.raises(InputError, match='S01: 200 traverses, fewer than 300'):
         fit_baseline(tmp_path, line=LINE, min_traverses=300)
 

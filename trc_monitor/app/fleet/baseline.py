@@ -42,7 +42,8 @@ from trc_monitor.app.fleet.trends import (
     segment_trends,
     traverse_table,
 )
-from trc_monitor.base.errors import InputError
+from trc_monitor.base.errors import InputError, TrcError
+from trc_monitor.catalog.lines import get_line
 from trc_monitor.prediction.baseline import SCHEMA_VERSION, Baseline, SegmentBaseline
 from trc_monitor.prediction.model import MODEL_VERSION
 
@@ -206,6 +207,13 @@ def fit_baseline(dataset: Path, *, line: str, since: str | None = None,
         if str(name) not in fallback and c < min_traverses:
             fallback[str(name)] = f'{c} traverses, fewer than {min_traverses}'
             use &= seg_code != k
+    try:
+        known = [sg.segment_id for sg in get_line(line).segments]
+    except TrcError:
+        known = []                               # a line of another catalog: its ids only
+    for sid in known:
+        if sid not in seg_names:
+            fallback[sid] = 'no complete, valid traverse'
     if not use.any():
         raise InputError(f'{dataset}: no segment of line {line!r} has {min_traverses} usable '
                          'traverses: ' + '; '.join(f'{k}: {v}' for k, v in fallback.items()))
