@@ -1,12 +1,13 @@
 """Held-out evaluation of the fleet baseline as the alert reference (docs/fleet.md).
 
 A synthetic fleet (``trc fleet-synth``: ``--trains`` trains with vehicle factors over 1 +- 0.10,
-fresh noise per run, ``--days`` days) from the sample bag, with segment ``S04`` degrading by
-``--rate`` per day and segment ``S08`` stepping up by ``--step`` from day ``--step-day`` (both
-on the vertical dynamic acceleration, which W_z follows as about its 0.3 power), goes through
-``run_fleet`` (the paper model as the prediction, which only names the traverses). The
-baseline is fitted on the first ``--fit-days`` days; every later traverse is then judged, with
-the monitor's own per-segment rule (``AlertEngine.traverse``, the default thresholds), against:
+fresh noise per run, ``--days`` days) from each of the sample bags ``--bases`` (30 and 50 km/h),
+with segment ``S04`` degrading by ``--rate`` per day and segment ``S08`` stepping up by ``--step``
+from day ``--step-day`` (both on the vertical dynamic acceleration, which W_z follows as about its
+0.3 power), goes through ``run_fleet`` (the paper model as the prediction, which only names the
+traverses). The baseline is fitted on the first ``--fit-days`` days; every later traverse is then
+judged, with the monitor's own per-segment rule (``AlertEngine.traverse``, default thresholds),
+against:
 
 - the baseline (z-score rule, its spread), the train's vehicle effect;
 - the paper model (percent rule, +20 % warns);
@@ -68,14 +69,18 @@ def main() -> None:
     ap.add_argument('--step-day', type=int, default=8)
     ap.add_argument('--table', default=None, help='a trc simulate table of the line')
     ap.add_argument('--workers', type=int, default=1)
+    ap.add_argument('--bases', default='isfahan_line1_50kmh,isfahan_line1_30kmh',
+                    help='sample bags the fleet is resampled from (both speeds: the speed '
+                    'exponent is fitted)')
     ap.add_argument('--json', default=None, help='also write the results here')
     args = ap.parse_args()
-    base = ROOT / 'bags' / 'isfahan_line1_50kmh'
+    bases = [ROOT / 'bags' / b for b in args.bases.split(',')]
     settings = AlertSettings()
     with tempfile.TemporaryDirectory() as tmp:
         spec = FleetSpec(trains=args.trains, days=args.days, degrade={WORN: args.rate},
                          step={STEPPED: (args.step_day, args.step)}, seed=7)
-        bags = make_fleet(base, Path(tmp) / 'bags', spec)
+        bags = [p for base in bases
+                for p in make_fleet(base, Path(tmp) / 'bags' / base.name, spec)]
         ds = Path(tmp) / 'ds'
         run_fleet(bags, ds, mapping=[], default_line=None, workers=args.workers)
         t = traverse_table(ds).to_pydict()
