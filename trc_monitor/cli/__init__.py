@@ -29,6 +29,7 @@ COMMANDS = {
     'fleet': ('fleet', 'many bags into one Parquet dataset (Dask)'),
     'fleet-synth': ('fleet', 'a synthetic fleet from a sample bag'),
     'fleet-report': ('fleet', 'trends, degradation and vehicles of a dataset'),
+    'fleet-baseline': ('baseline', "each segment's normal W_z from a fleet dataset"),
     'calibrate': ('calibrate', 'fit the interaction model to measured W_z (Dask)'),
 }
 

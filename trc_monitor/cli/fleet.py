@@ -34,6 +34,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='an existing Dask scheduler')
     p.add_argument('--workers', type=int, default=None, help='local workers (the cores)')
     p.add_argument('--max-bags', type=int, default=None, help='stop after this many new bags')
+    p.add_argument('--baseline', default=None, metavar='BASELINE.json',
+                   help='compare with this fleet baseline first (trc fleet-baseline)')
+    p.add_argument('--fallback', default='paper_model', metavar='SOURCES',
+                   help="with --baseline: the sources after it ('paper_model')")
     p.add_argument('--json', action='store_true', help='print a JSON summary')
     p.set_defaults(command='fleet')
     s = sub.add_parser('fleet-synth', help='a synthetic fleet from a sample bag',
@@ -47,6 +51,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='vehicle factors spread over 1 +- this (0.10)')
     s.add_argument('--degrade', default='', metavar='SEG:RATE[,SEG:RATE]',
                    help='segments whose vertical acceleration grows by RATE per day')
+    s.add_argument('--step', default='', metavar='SEG:DAY:SIZE[,...]',
+                   help='segments whose vertical acceleration steps up by SIZE from DAY on')
     s.add_argument('--seed', type=int, default=0)
     s.set_defaults(command='fleet-synth')
     r = sub.add_parser('fleet-report', help='trends, degradation and vehicles of a dataset',
@@ -59,6 +65,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='fleet-wide false-alarm probability of the trend test (0.05)')
     r.add_argument('--min-rise', type=float, default=0.02,
                    help='smallest rise of W_z over the span that is flagged (0.02)')
+    r.add_argument('--evaluation', default=None, metavar='JSON',
+                   help='add the bar chart of benchmarks/bench_baseline_eval.py --json')
     r.add_argument('--json', action='store_true', help='print the results as JSON')
     r.set_defaults(command='fleet-report')
 
@@ -74,6 +82,19 @@ def _degrade(text: str) -> dict[str, float]:
     return out
 
 
+def _step(text: str) -> dict[str, tuple[int, float]]:
+    out = {}
+    for part in filter(None, text.split(',')):
+        bits = part.split(':')
+        try:
+            if len(bits) != 3:
+                raise ValueError(part)
+            out[bits[0]] = (int(bits[1]), float(bits[2]))
+        except ValueError as err:
+            raise InputError(f'--step: {part!r} is not SEG:DAY:SIZE') from err
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``trc fleet``, ``trc fleet-synth`` or ``trc fleet-report``; 0 on success.
 
@@ -85,8 +106,18 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f'--alpha {args.alpha!r} must be in (0, 1) and --min-rise '
                              f'{args.min_rise!r} >= 0')
         writable_file('--out', args.out)
+        evaluation = None
+        if args.evaluation:
+            try:
+                evaluation = json.loads(Path(args.evaluation).read_text(encoding='utf-8'))
+                names = list(evaluation['results'])
+                for n in names:
+                    float(evaluation['results'][n]['false_alarms_per_1000'])
+            except (OSError, ValueError, KeyError, TypeError) as err:
+                raise InputError(f'--evaluation {args.evaluation!r}: not a '
+                                 f'bench_baseline_eval.py result: {err!r}') from err
         res = fleet_report(Path(args.dataset), Path(args.out), line=args.line,
-                           alpha=args.alpha, min_rise=args.min_rise)
+                           alpha=args.alpha, min_rise=args.min_rise, evaluation=evaluation)
         if args.json:
             print(json.dumps(res, indent=1))
         else:
@@ -103,7 +134,8 @@ def run(args: argparse.Namespace) -> int:
         from trc_monitor.app.fleet.synth import FleetSpec, make_fleet
         writable_dir('out', args.out)
         spec = FleetSpec(trains=args.trains, days=args.days, vehicle_spread=args.vehicle_spread,
-                         degrade=_degrade(args.degrade), seed=args.seed)
+                         degrade=_degrade(args.degrade), step=_step(args.step),
+                         seed=args.seed)
         base = args.base or str(sample_bag(SAMPLE_BAG))
         paths = make_fleet(base, args.out, spec)
         print(f'wrote {len(paths)} bags into {args.out}')
@@ -118,10 +150,17 @@ def run(args: argparse.Namespace) -> int:
     bags = expand_inputs(args.inputs)
     if not bags:
         raise InputError('no bags in ' + ' '.join(args.inputs))
+    params = {}
+    if args.baseline:
+        from trc_monitor.prediction.baseline import read_baseline
+        read_baseline(args.baseline)          # a bad file is one error here, not N skips
+        params = {'prediction_source': 'baseline', 'prediction_baseline': args.baseline,
+                  'prediction_fallback': args.fallback}
     bar = Progress('fleet')
     try:
         s = run_fleet(bags, Path(args.out), mapping=load_mapping(args.mapping),
-                      default_line=args.line, scheduler=args.scheduler, workers=args.workers,
+                      default_line=args.line, params=params, scheduler=args.scheduler,
+                      workers=args.workers,
                       max_bags=args.max_bags, progress=bar)
     finally:
         bar.close()

@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.app.replay import replay_bag
+from trc_monitor.app.replay import params_file, replay_bag
 from trc_monitor.app.report import replay_json, segments_csv, text_report
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.outputs import writable_file
@@ -34,6 +34,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--params', metavar='YAML', help="comfort_monitor's ROS parameter file")
     p.add_argument('--prediction-table', metavar='TABLE', help='use this prediction table '
                    '(from trc simulate) instead of the paper model')
+    p.add_argument('--baseline', metavar='BASELINE.json', help='use this fleet baseline '
+                   '(from trc fleet-baseline) first; the segments it lacks from '
+                   '--fallback')
+    p.add_argument('--fallback', metavar='SOURCES', default=None,
+                   help="with --baseline: the sources after it (default 'paper_model'; "
+                   "e.g. 'table,paper_model')")
     p.add_argument('--vertical-axis', help='signed sensor axis pointing up (+x ... -z)')
     p.add_argument('--lateral-axis', help="signed sensor axis pointing left, or 'none'")
     p.add_argument('--decoder', choices=DECODERS, default='fast',
@@ -56,6 +62,14 @@ def run(args: argparse.Namespace) -> int:
                       if getattr(args, name)})
     if args.prediction_table:
         overrides.update(prediction_source='table', prediction_table=args.prediction_table)
+    if args.baseline:
+        overrides.update(prediction_source='baseline', prediction_baseline=args.baseline)
+    if args.fallback is not None:
+        overrides['prediction_fallback'] = args.fallback
+    elif args.baseline:
+        # a --baseline alone keeps a fallback given in --params, else the paper model
+        layered = params_file(args.params) if args.params else {}
+        overrides['prediction_fallback'] = layered.get('prediction_fallback') or 'paper_model'
     done = replay_bag(args.bag, params_path=args.params, overrides=overrides,
                       decoder=args.decoder)
     cfg, res = done.config, done.result

@@ -2,7 +2,9 @@
 
 It computes the prediction table of ``line`` x ``vehicle`` x ``speeds_kmh`` with the full model
 (:func:`trc_monitor.app.simulate.simulate_table`, in a worker thread so that the executor and
-every node on it keep running meanwhile) or reads ``table``, a file written by ``trc simulate``.
+every node on it keep running meanwhile) or reads ``table``, a file written by ``trc simulate``,
+or ``baseline``, a file of ``trc fleet-baseline`` (its curves for ``vehicle_id``, with source
+``SOURCE_BASELINE`` and the spread in ``wz_std``).
 It then publishes one SegmentPrediction per segment on ``prediction_topic`` with TRANSIENT_LOCAL
 durability, and keeps spinning, so a comfort_monitor started later still receives them.
 """
@@ -23,6 +25,7 @@ from trc_monitor.base.limits import SIM_MAX_SEEDS
 from trc_monitor.catalog.lines import DEFAULT_LINE, Line, get_line
 from trc_monitor.catalog.vehicles import DEFAULT_VEHICLE, Vehicle, get_vehicle
 from trc_monitor.monitor.predictions import SOURCE_CODES, SOURCE_TABLE
+from trc_monitor.prediction.baseline import baseline_table, read_baseline
 from trc_monitor.prediction.table import (
     PredictionTable,
     read_prediction_table,
@@ -37,6 +40,8 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     'speeds_kmh': ([30.0, 50.0], 'speeds to simulate [km/h]'),
     'seeds': (3, 'random profiles per segment x speed'),
     'table': ('', 'publish this prediction table instead of simulating'),
+    'baseline': ('', 'publish this fleet baseline (trc fleet-baseline) instead of simulating'),
+    'vehicle_id': ('', 'with baseline: the train whose vehicle effect is applied'),
     'prediction_topic': ('trc/segment_prediction', 'SegmentPrediction output'),
 }
 
@@ -92,7 +97,10 @@ class InteractionSim(Node):
         self._lock = threading.Lock()
         self._table: PredictionTable | None = None
         self._worker: threading.Thread | None = None
-        if p['table']:
+        if p['baseline']:
+            self._table = baseline_table(read_baseline(p['baseline'], line=p['line']),
+                                         vehicle_id=p['vehicle_id'])
+        elif p['table']:
             self._table = read_prediction_table(p['table'])
         else:
             seeds = int(p['seeds'])

@@ -113,7 +113,8 @@ def process_bag(job: BagJob) -> BagOutput:
     ident: BagIdentity | None = None
     try:
         ident = identify(Path(job.path), info, list(job.mapping), job.default_line)
-        res = replay_bag(info, params=job.params, overrides={'line': ident.line}).result
+        res = replay_bag(info, defaults={'vehicle_id': ident.vehicle_id},   # a baseline's effect
+                         params=job.params, overrides={'line': ident.line}).result
     except TrcError as err:
         return BagOutput(path=job.path, key=key, status='skipped', reason=str(err),
                          identity=None if ident is None else asdict(ident), date='',
