@@ -15,6 +15,9 @@
     prediction_source: paper_model     # paper_model | refit | table | none
     prediction_table: ''
     prediction_model: ''               # refit.json of trc study (prediction_source refit)
+    prediction_baseline: ''            # baseline.json of trc fleet-baseline
+    prediction_fallback: ''            # e.g. 'table,paper_model': the next sources, in order
+    vehicle_id: ''                     # this train, for its effect in a baseline
     vertical_axis: '+x'                # signed sensor axis pointing up: +x -x +y -y +z -z
     lateral_axis: '-y'                 # signed sensor axis pointing left, or 'none'
     gravity_mps2: 9.80665              # [0, 10]
@@ -33,3 +36,7 @@
     deviation_warn: 0.2
     deviation_error: 0.4
     deviation_hysteresis: 0.05
+    deviation_z_warn: 3.0              # against a baseline: ln(measured / predicted) / spread
+    deviation_z_error: 5.0
+    deviation_z_hysteresis: 0.5
+    deviation_min_ratio: 0.05          # and measured / predicted - 1 at least this

@@ -18,6 +18,7 @@ from trc_monitor.base.outputs import writable_file
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``trc fleet-baseline`` and its options."""
     p = sub.add_parser('fleet-baseline', help="each segment's normal W_z from a fleet dataset",
                        description=__doc__)
     p.add_argument('dataset', help='a trc fleet dataset folder')
@@ -36,6 +37,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Fit the baseline and write it; 0 on success (bad input: ``error: ...``, exit 2)."""
     from trc_monitor.app.fleet.baseline import fit_baseline
     from trc_monitor.prediction.baseline import baseline_to_dict
     writable_file('--out', args.out)
