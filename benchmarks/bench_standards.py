@@ -4,9 +4,11 @@ Run: ./tools/bootstrap.sh && .venv/bin/python benchmarks/bench_standards.py
 
 Batch: :func:`trc_monitor.comfort.record_indices.record_indices` on the vertical channel (Wb
 C_c per 5 s, Wk a_w / running RMS / MTVV / VDV / crest factor and the basic-method flag, B_v
-W_z per 5 s). The reference is a plain scipy implementation of the same numbers in the same
-process: ``scipy.signal.sosfilt`` of the same three filters, then a Python loop over the 5 s
-windows for C_c and W_z, ``np.convolve`` for the 1 s running RMS, and sums for VDV and the peak.
+W_z per 5 s), one compiled pass (:mod:`trc_monitor.comfort.sos_kernel`). The first call, which
+compiles or loads the kernel, is made before the timing. The reference is a plain scipy
+implementation of the same numbers in the same process: ``scipy.signal.sosfilt`` of the same
+three filters, then a Python loop over the 5 s windows for C_c and W_z, ``np.convolve`` for
+the 1 s running RMS, and sums for VDV and the peak.
 The stream row is :class:`trc_monitor.comfort.en12299.En12299Stream` on three axes (C_cx,
 C_cy, C_cz, N_MV every 5 min). Samples are time samples of one channel (as in
 ``bench_comfort.py``); the stream row counts time samples of the 3-axis record.
@@ -73,6 +75,7 @@ def main() -> None:
             out += s.push(int(round(a * 1e9 / FS)), *xyz[:, a:a + step])
         return out
 
+    record_indices(z[:int(60 * FS)], FS)          # compile / load the kernel outside the timing
     t_ref, ref = timed(lambda: reference(z), args.repeat)
     t_batch, got = timed(lambda: record_indices(z, FS), args.repeat)
     t_s64, blocks = timed(lambda: stream(64), 1)

@@ -1,10 +1,10 @@
 """Every time-filtered index of one carbody channel in one call (the batch path).
 
 Vertical: Wb for EN 12299 C_cz, Wk for ISO 2631-1 and B_v for the time-filtered W_z. Lateral:
-Wd for C_cy and for ISO 2631-1 (one filter pass serves both), and B_h. The filters run over
-the record in pieces with their state carried over (the same numbers as one call of
-:func:`~trc_monitor.comfort.filters.weight`), and every sum is taken on the piece just filtered,
-so no weighted copy of the whole record is kept.
+Wd for C_cy and for ISO 2631-1 (one filter pass serves both), and B_h. All the filters and
+every sum run in one compiled pass over the record (:mod:`trc_monitor.comfort.sos_kernel`, the
+recursion of :func:`scipy.signal.sosfilt`, so the same numbers as
+:func:`~trc_monitor.comfort.filters.weight` to rounding); no weighted copy of the record is kept.
 """
 from __future__ import annotations
 
@@ -12,17 +12,15 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
 
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice, finite_array, positive
 from trc_monitor.comfort.en12299 import BLOCK_S, block_samples
 from trc_monitor.comfort.filters import initial_state, weighting_sos
 from trc_monitor.comfort.iso2631 import RUNNING, Iso2631Result, result_from
+from trc_monitor.comfort.sos_kernel import filter_and_sum
 from trc_monitor.comfort.sperling import check_rate_and_length, wz_from_rms
 
-_CHUNK_SAMPLES = 1 << 18
-"""Samples per pass: the filters and sums run on pieces of this size, state carried over."""
 _CURVES = {'vertical': ('Wb', 'Wk', 'sperling_vertical'),
            'lateral': ('Wd', 'Wd', 'sperling_lateral')}
 
@@ -75,40 +73,9 @@ def record_indices(x: ArrayLike, fs: float, *, direction: str = 'vertical',
     cc_i, iso_i, b_i = (curves.index(c) for c in _CURVES[direction])
     soss = [np.array(weighting_sos(c, fs)) for c in curves]
     zis = [initial_state(sos, a[0], 'steady') for sos in soss]
-    chunk = n * max(1, _CHUNK_SAMPLES // n)
-    nb = a.size // n
-    block_sq = np.zeros((len(curves), nb))
-    sum_sq = peak_sq = sum_q = best = 0.0
-    tail = np.zeros(0)
-    alpha = float(np.exp(-1.0 / (tau_s * fs)))
-    exp_state = np.zeros(1)
-    for at in range(0, a.size, chunk):
-        seg = a[at:at + chunk]
-        ys = []
-        for k, sos in enumerate(soss):
-            y, zis[k] = signal.sosfilt(sos, seg, zi=zis[k])
-            ys.append(y)
-        full = min(seg.size // n, nb - at // n)
-        for k, y in enumerate(ys):
-            b = y[:full * n].reshape(full, n)
-            block_sq[k, at // n:at // n + full] = np.einsum('ij,ij->i', b, b)
-        sq = ys[iso_i] * ys[iso_i]
-        peak_sq = max(peak_sq, float(np.max(sq)))
-        sum_q += float(np.dot(sq, sq))
-        if running == 'linear':
-            ext = np.concatenate([tail, sq]) if tail.size else sq
-            c = np.cumsum(ext)
-            sum_sq += float(c[-1]) - (float(c[tail.size - 1]) if tail.size else 0.0)
-            if ext.size >= n_tau:
-                m = float(c[n_tau - 1])
-                if ext.size > n_tau:
-                    m = max(m, float(np.max(c[n_tau:] - c[:-n_tau])))
-                best = max(best, m)
-            tail = ext[-(n_tau - 1):] if n_tau > 1 else np.zeros(0)
-        else:
-            sum_sq += float(np.sum(sq))
-            r, exp_state = signal.lfilter([1.0 / (tau_s * fs)], [1.0, -alpha], sq, zi=exp_state)
-            best = max(best, float(np.max(r)))
+    block_sq, sums = filter_and_sum(a, soss, zis, n_block=n, iso_index=iso_i,
+                                    linear=running == 'linear', n_tau=n_tau, tau_s=tau_s, fs=fs)
+    best, sum_sq, peak_sq, sum_q = sums['best'], sums['sum_sq'], sums['peak_sq'], sums['sum_q']
     mtvv = float(np.sqrt(max(best, 0.0) / (n_tau if running == 'linear' else 1.0)))
     iso = result_from(curve=curves[iso_i], duration_s=a.size / fs,
                       aw_mps2=float(np.sqrt(sum_sq / a.size)), peak_mps2=float(np.sqrt(peak_sq)),
