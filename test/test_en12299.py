@@ -87,6 +87,11 @@ def test_block_stream_equals_batch_under_any_chunking(sizes):
     assert [b.nmv is not None for b in blocks[:4]] == [False, True, False, True]
     cc = np.array([[b.cc_x_mps2, b.cc_y_mps2, b.cc_z_mps2] for b in blocks])
     assert blocks[1].nmv == pytest.approx(float(nmv_series(*cc.T, blocks_per_period=2)[0]))
+    # N_VD of a 2-block period by hand: P50 the mean, P95 = 0.05 min + 0.95 max (linear)
+    p50 = cc[:2].mean(axis=0)
+    p95y = 0.05 * cc[:2, 1].min() + 0.95 * cc[:2, 1].max()
+    want = 3 * np.sqrt(16 * p50[0] ** 2 + 4 * p50[1] ** 2 + p50[2] ** 2) + 5 * p95y
+    assert blocks[1].nvd == pytest.approx(want, rel=1e-12) and blocks[0].nvd is None
 
 
 def test_stream_refuses_a_gap_until_reset():

@@ -11,9 +11,10 @@
   (a_ZP50^Wb)^2) + 5 a_YP95^Wd`` uses floor values only (50th and 95th percentiles), so one
   carbody floor IMU with three axes gives it; seated ``N_VA = 4 a_ZP95^Wb + 2 sqrt((a_YA95^Wd)^2
   + (a_ZA95^Wb)^2) + 4 a_XD95^Wc`` needs the seat pan (A) and backrest (D) too, which a carbody
-  IMU cannot give. These two formulas and their constants are from UIC 513 / EN 12299 as
-  transcribed in secondary sources; they are not checked against the standard's own text
-  (``docs/comfort-core.md``).
+  IMU cannot give. The letters say where each value is measured: P floor (plancher), A seat
+  pan (assise), D backrest (dossier); N_VD has P terms only. These two formulas and their
+  constants are from UIC 513 / EN 12299 as transcribed in secondary sources; they are not
+  checked against the standard's own text (``docs/comfort-core.md``).
 """
 from __future__ import annotations
 
@@ -140,7 +141,7 @@ def seated_comfort_nva(cc_z_floor_mps2: ArrayLike, cc_y_seat_mps2: ArrayLike,
 
 @dataclass(frozen=True, kw_only=True)
 class ComfortBlock:
-    """One finished 5 s block: C_c per axis, and N_MV when the block closes a 5 min period."""
+    """One finished 5 s block: C_c per axis; N_MV and N_VD when it closes a 5 min period."""
 
     t_start_ns: int
     t_end_ns: int
@@ -149,6 +150,8 @@ class ComfortBlock:
     cc_z_mps2: float
     nmv: float | None = None
     nmv_class: str | None = None
+    nvd: float | None = None
+    """Standing comfort N_VD of the same 5 min period (floor values only, as N_MV)."""
 
 
 class En12299Stream:
@@ -218,12 +221,13 @@ class En12299Stream:
         self._sq = np.zeros(3)
         self._fill = 0
         self._period.append((float(cc[0]), float(cc[1]), float(cc[2])))
-        nmv = label = None
+        nmv = nvd = label = None
         if len(self._period) == self._per:
             cols = np.array(self._period).T
             nmv = mean_comfort_nmv(cols[0], cols[1], cols[2])
+            nvd = standing_comfort_nvd(cols[0], cols[1], cols[2])
             label = nmv_class(nmv)
             self._period = []
         return ComfortBlock(t_start_ns=self._stamp(end_k - self._n), t_end_ns=self._stamp(end_k),
                             cc_x_mps2=float(cc[0]), cc_y_mps2=float(cc[1]),
-                            cc_z_mps2=float(cc[2]), nmv=nmv, nmv_class=label)
+                            cc_z_mps2=float(cc[2]), nmv=nmv, nmv_class=label, nvd=nvd)
