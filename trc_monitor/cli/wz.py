@@ -1,10 +1,18 @@
-"""``trc wz FILE``: Sperling W_z (paper eq. 7) of a CSV acceleration record, whole and rolling."""
+"""``trc wz FILE``: Sperling W_z (paper eq. 7) of a CSV acceleration record, whole and rolling.
+
+``--standard`` adds the time-filtered indices of each gap-free piece of the grid
+(:func:`trc_monitor.comfort.record_indices.record_indices`): ``sperling`` the B(f)-filtered W_z
+per 5 s block and its interval total, ``en12299`` C_c per 5 s block (Wb vertical, Wd lateral;
+N_MV needs three axes, which a one-column CSV does not give), ``iso2631`` the ISO 2631-1 a_w,
+MTVV, VDV, crest factor and the basic-method flag; ``all`` the three.
+"""
 from __future__ import annotations
 
 import argparse
 import json
 import math
 import sys
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -12,12 +20,16 @@ from trc_monitor.base.errors import InputError
 from trc_monitor.base.limits import WZ_FS_HZ, WZ_MAX_GRID_SAMPLES, WZ_WINDOW_S
 from trc_monitor.base.resources import comfort_defaults
 from trc_monitor.base.validate import within
-from trc_monitor.comfort.resample import resample_uniform
+from trc_monitor.comfort.en12299 import BLOCK_S
+from trc_monitor.comfort.record_indices import record_indices
+from trc_monitor.comfort.resample import GridChunk, grid_time_ns, resample_uniform
 from trc_monitor.comfort.rolling import WindowSettings, rolling_comfort_grid
 from trc_monitor.comfort.sperling import MIN_FS_HZ, check_rate_and_length, sperling_wz
+from trc_monitor.comfort.sperling_time import wz_interval_total
 from trc_monitor.storage.csv_accel import read_accel_csv
 
 NS = 1e9
+STANDARDS = ('sperling', 'en12299', 'iso2631', 'all')
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -34,6 +46,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='hop between windows in s (default: config/comfort.yaml, 1 s)')
     p.add_argument('--time-col', default=None, help='time column name (default: first)')
     p.add_argument('--accel-col', default=None, help='acceleration column (default: second)')
+    p.add_argument('--standard', choices=STANDARDS, default=None,
+                   help='add the time-filtered indices of one standard (or all) per gap-free '
+                        'piece: sperling (B(f)-filtered W_z), en12299 (C_c per 5 s), iso2631 '
+                        '(a_w, MTVV, VDV, crest factor, basic-method flag)')
     p.add_argument('--json', action='store_true', help='print JSON instead of a table')
 
 
@@ -99,6 +115,10 @@ def run(args: argparse.Namespace) -> int:
         'window_s': settings.window_s, 'hop_s': settings.hop_s,
         'valid_windows': int(np.count_nonzero(series.valid)), 'windows': windows,
     }
+    if args.standard is not None:
+        report['standard'] = args.standard
+        report['standards'] = [_piece_standards(c, fs, args.axis, args.standard, t0)
+                               for c in pieces]
     if args.json:
         json.dump(report, sys.stdout, indent=1)
         sys.stdout.write('\n')
@@ -119,4 +139,64 @@ def run(args: argparse.Namespace) -> int:
         else:
             out.write(f"{w['t_start_s']:10.2f} {w['t_end_s']:9.2f} {'-':>6} {'-':>9} "
                       f"{'-':>9}  no ({w['reason']})\n")
+    for piece in report.get('standards', []):
+        _write_piece(out, piece)
     return 0
+
+
+def _piece_standards(chunk: GridChunk, fs: float, axis: str, standard: str,
+                     t0_ns: int) -> dict[str, object]:
+    """The time-filtered indices of one gap-free grid piece (a JSON object)."""
+    t_start_s = (grid_time_ns(chunk.origin_ns, chunk.k0, NS / fs) - t0_ns) / NS
+    n = chunk.values.size
+    out: dict[str, object] = {'t_start_s': t_start_s, 'duration_s': n / fs, 'samples': n,
+                              'filled_samples': int(np.count_nonzero(chunk.gap))}
+    n_block = int(round(BLOCK_S * fs))
+    if n < max(n_block, int(round(fs))) or abs(n_block - BLOCK_S * fs) > 1e-6 * n_block:
+        out['reason'] = (f'{n / fs:.3g} s at {fs:g} Hz: the standards need at least one whole '
+                         f'{BLOCK_S:g} s block of whole samples')
+        return out
+    ind = record_indices(chunk.values, fs, direction=axis)
+    blocks = [t_start_s + BLOCK_S * k for k in range(ind.cc_mps2.size)]
+    if standard in ('sperling', 'all'):
+        out['sperling_time'] = {
+            'index': 'eq. 7 on the B(f)-filtered signal per 5 s block',
+            'blocks': [{'t_start_s': t, 'wz': float(w)} for t, w in zip(blocks, ind.wz_time)],
+            'interval_total': wz_interval_total(ind.wz_time)}
+    if standard in ('en12299', 'all'):
+        out['en12299'] = {
+            'curve': 'Wb' if axis == 'vertical' else 'Wd',
+            'index': 'C_cz' if axis == 'vertical' else 'C_cy',
+            'blocks': [{'t_start_s': t, 'cc_mps2': float(c)} for t, c in zip(blocks, ind.cc_mps2)],
+            'nmv': None, 'nmv_reason': 'N_MV needs the x, y and z floor axes; the CSV has one'}
+    if standard in ('iso2631', 'all'):
+        r = ind.iso
+        out['iso2631'] = {
+            'curve': r.curve, 'aw_mps2': r.aw_mps2, 'peak_mps2': r.peak_mps2,
+            'crest_factor': r.crest_factor, 'mtvv_mps2': r.mtvv_mps2,
+            'vdv_mps175': r.vdv_mps175, 'mtvv_ratio': r.mtvv_ratio, 'vdv_ratio': r.vdv_ratio,
+            'basic_method_sufficient': r.basic_method_sufficient, 'reasons': list(r.reasons)}
+    return out
+
+
+def _write_piece(out: TextIO, piece: dict[str, Any]) -> None:
+    out.write(f"\npiece at {piece['t_start_s']:.2f} s, {piece['duration_s']:.2f} s:")
+    if 'reason' in piece:
+        out.write(f" no standards ({piece['reason']})\n")
+        return
+    out.write('\n')
+    if 'sperling_time' in piece:
+        st = piece['sperling_time']
+        wz = ' '.join(f"{b['wz']:.3f}" for b in st['blocks'])
+        out.write(f"  W_z time-filtered per 5 s: {wz}\n"
+                  f"  W_z interval total (sum rule over blocks): {st['interval_total']:.3f}\n")
+    if 'en12299' in piece:
+        en = piece['en12299']
+        cc = ' '.join(f"{b['cc_mps2']:.4f}" for b in en['blocks'])
+        out.write(f"  EN 12299 {en['index']} ({en['curve']}) per 5 s, m/s2: {cc}\n")
+    if 'iso2631' in piece:
+        r = piece['iso2631']
+        flag = 'yes' if r['basic_method_sufficient'] else 'no (' + ', '.join(r['reasons']) + ')'
+        out.write(f"  ISO 2631-1 ({r['curve']}): a_w {r['aw_mps2']:.4f} m/s2, MTVV "
+                  f"{r['mtvv_mps2']:.4f} m/s2, VDV {r['vdv_mps175']:.4f} m/s1.75, crest "
+                  f"{r['crest_factor']:.2f}; basic method sufficient: {flag}\n")
