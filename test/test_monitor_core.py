@@ -252,3 +252,36 @@ def test_prediction_source_diagnostics():
     rep = one.diagnostics(t[-1])[3]
     seg = one.last_index.segment_id
     assert seg != 'S01' and rep.level == WARN and f'no prediction for segment {seg}' in rep.message
+
+
+def test_en12299_blocks_equal_the_batch_at_any_chunking(run20):
+    # the filters run on the grid with their state carried over pushes: the blocks equal
+    # comfort_cc of each mapped axis over the whole record (stamps on the grid), to 1e-9
+    from trc_monitor.comfort.en12299 import comfort_cc
+    t, acc, odom, out = run20
+    other = feed(make_core(), t, acc, odom, batch=997)
+    assert len(out.blocks) == len(other.blocks) == 4
+    for recs in (out.blocks, other.blocks):
+        for axis, col, d in (('z', 2, 'vertical'), ('y', 1, 'lateral'), ('x', 0, 'longitudinal')):
+            want = comfort_cc(acc[:, col] - (G if axis == 'z' else 0.0), FS, direction=d)
+            got = [getattr(r.block, f'cc_{axis}_mps2') for r in recs]
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    assert [r.block.t_start_ns - int(t[0]) for r in out.blocks] == [k * 5_000_000_000
+                                                                     for k in range(4)]
+    assert all(r.valid and r.lateral and r.block.nmv is None for r in out.blocks)
+
+
+def test_en12299_blocks_without_a_lateral_axis_give_no_nmv():
+    t, acc = imu_samples(12.0)
+    out = feed(make_core(axes=AxisMap(lateral='none')), t, acc, odom_samples(12.0))
+    assert len(out.blocks) == 2 and not any(r.lateral for r in out.blocks)
+    assert all(r.block.nmv is None and r.block.nvd is None for r in out.blocks)
+
+
+def test_en12299_block_with_a_filled_gap_is_invalid():
+    t, acc = imu_samples(16.0)
+    keep = np.ones(t.size, bool)
+    keep[int(6.5 * FS):int(7.5 * FS)] = False    # 1 s: > max_gap_s (a gap), < restart_gap_s
+    out = feed(make_core(), t[keep], acc[keep], odom_samples(16.0))
+    assert [r.filled_samples > 0 for r in out.blocks] == [False, True, False]
+    assert [r.valid for r in out.blocks] == [True, False, True]

@@ -59,3 +59,14 @@ class AxisMap:
             return vertical, None
         il, sl = parse_axis('lateral_axis', self.lateral)
         return vertical, sl * a[:, il]
+
+    def longitudinal(self, acc: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The third sensor axis (neither vertical nor lateral), or None without a lateral.
+
+        Its sign is not fixed by the mapping; it enters only RMS values (EN 12299 C_cx).
+        """
+        if not self.lateral_enabled:
+            return None
+        used = {parse_axis('vertical_axis', self.vertical)[0],
+                parse_axis('lateral_axis', self.lateral)[0]}
+        return np.asarray(acc, dtype=np.float64)[:, ({0, 1, 2} - used).pop()]

@@ -8,7 +8,7 @@ Diagnostics take the receiver's clock as an argument.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -17,7 +17,8 @@ from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import positive
 from trc_monitor.catalog.lines import Line
 from trc_monitor.comfort.distance import SegmentAccumulator, TraverseResult, TraverseSettings
-from trc_monitor.comfort.resample import UniformResampler, as_stamps
+from trc_monitor.comfort.en12299 import BLOCK_S, ComfortBlock, En12299Stream
+from trc_monitor.comfort.resample import GridChunk, UniformResampler, as_stamps, grid_time_ns
 from trc_monitor.comfort.rolling import RollingComfort, WindowResult, WindowSettings
 from trc_monitor.monitor.alerts import OK, WARN, Alert, AlertEngine, AlertSettings
 from trc_monitor.monitor.axes import AxisMap
@@ -79,6 +80,22 @@ class IndexRecord:
 
 
 @dataclass(frozen=True, kw_only=True)
+class BlockRecord:
+    """One EN 12299 5 s block of the grid (C_c per axis; N_MV, N_VD every 5 min)."""
+
+    block: ComfortBlock
+    lateral: bool
+    """False without a lateral axis: only C_cz is measured (C_cx, C_cy, N_MV, N_VD are not)."""
+    filled_samples: int
+    """Grid samples of the block interpolated across a hole longer than ``max_gap_s`` (a gap,
+    as for the rolling W_z); > 0 makes the block invalid."""
+
+    @property
+    def valid(self) -> bool:
+        return self.filled_samples == 0
+
+
+@dataclass(frozen=True, kw_only=True)
 class SegmentRecord:
     """One traverse of a segment (the content of a SegmentComfort message)."""
 
@@ -104,11 +121,13 @@ class MonitorOutput:
     indices: list[IndexRecord] = field(default_factory=list)
     segments: list[SegmentRecord] = field(default_factory=list)
     alerts: list[Alert] = field(default_factory=list)
+    blocks: list[BlockRecord] = field(default_factory=list)
 
     def extend(self, other: MonitorOutput) -> None:
         self.indices += other.indices
         self.segments += other.segments
         self.alerts += other.alerts
+        self.blocks += other.blocks
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -179,6 +198,12 @@ class MonitorCore:
                                   direction='lateral', detrend=w.detrend, max_gap_s=w.max_gap_s,
                                   restart_gap_s=w.restart_gap_s, reorder_s=w.reorder_s)
             self._lres, self._lroll = UniformResampler(lset.grid), RollingComfort(lset)
+        # EN 12299 blocks: the filters run on the grid; the third axis has its own resampler
+        self._xres = UniformResampler(vset.grid) if self._lres is not None else None
+        self._en = En12299Stream(w.fs_hz) if _whole_block(w.fs_hz) else None
+        self._en_piece = -1
+        self._en_k0 = 0
+        self._en_gaps: dict[int, int] = {}          # open block number -> filled samples
         self._segacc = SegmentAccumulator(
             self.line.intervals(),
             TraverseSettings(fs_hz=w.fs_hz, direction='vertical', detrend=w.detrend,
@@ -228,11 +253,15 @@ class MonitorCore:
         self._raw.add(t_ok, vertical, np.empty(0, np.int64))
         chunks = self._vres.push(t_ok, vertical)
         vwin = self._vroll.consume_grid(chunks)
-        lwin = (self._lroll.consume_grid(self._lres.push(t_ok, lateral))
-                if self._lroll is not None and self._lres is not None and lateral is not None
-                else [])
+        lchunks = (self._lres.push(t_ok, lateral)
+                   if self._lres is not None and lateral is not None else [])
+        lwin = self._lroll.consume_grid(lchunks) if self._lroll is not None else []
+        longitudinal = self.settings.axes.longitudinal(a)
+        xchunks = (self._xres.push(t_ok, longitudinal)
+                   if self._xres is not None and longitudinal is not None else [])
         trav = self._segacc.consume_grid(chunks)
         self._windows(vwin, lwin, out)
+        self._blocks(chunks, lchunks, xchunks, out)
         self._traverses(trav, out)
 
     def next_due_ns(self) -> int | None:
@@ -295,12 +324,56 @@ class MonitorCore:
         out = MonitorOutput()
         chunks = self._vres.flush()
         vwin = self._vroll.consume_grid(chunks)
-        lwin = (self._lroll.consume_grid(self._lres.flush())
-                if self._lroll is not None and self._lres is not None else [])
+        lchunks = self._lres.flush() if self._lres is not None else []
+        lwin = self._lroll.consume_grid(lchunks) if self._lroll is not None else []
+        xchunks = self._xres.flush() if self._xres is not None else []
         trav = self._segacc.consume_grid(chunks) + self._segacc.finish()
         self._windows(vwin, lwin, out)
+        self._blocks(chunks, lchunks, xchunks, out)
         self._traverses(trav, out)
         return out
+
+    def _blocks(self, zc: list[GridChunk], yc: list[GridChunk], xc: list[GridChunk],
+                out: MonitorOutput) -> None:
+        """The grid chunks (vertical, lateral, longitudinal) into the EN 12299 block stream.
+
+        The three resamplers see the same stamps, so their chunks coincide; a new grid piece
+        (a restart after a silence) restarts the filters and the 5 min period.
+        """
+        en = self._en
+        if en is None:
+            return
+        lateral = self._lres is not None
+        period_ns = 1e9 / self.settings.window.fs_hz
+        n = int(round(BLOCK_S * self.settings.window.fs_hz))
+        for i, z in enumerate(zc):
+            y = yc[i] if lateral else None
+            x = xc[i] if lateral else None
+            for other in (y, x):
+                if other is not None and (other.piece, other.k0, other.values.size) != (
+                        z.piece, z.k0, z.values.size):
+                    raise RuntimeError('the axis resamplers went out of step')
+            if z.piece != self._en_piece:
+                en.reset()
+                self._en_piece = z.piece
+                self._en_gaps = {}
+                self._en_k0 = z.k0
+            zeros = np.zeros(z.values.size)
+            at = z.k0 - self._en_k0
+            for g in np.flatnonzero(z.gap) + at:
+                b = int(g) // n
+                self._en_gaps[b] = self._en_gaps.get(b, 0) + 1
+            done = en.push(grid_time_ns(z.origin_ns, z.k0, period_ns),
+                           x.values if x is not None else zeros,
+                           y.values if y is not None else zeros, z.values)
+            for blk in done:
+                k = int(round((blk.t_start_ns - grid_time_ns(z.origin_ns, self._en_k0,
+                                                             period_ns)) / period_ns)) // n
+                filled = self._en_gaps.pop(k, 0)
+                if not lateral:
+                    blk = replace(blk, nmv=None, nmv_class=None, nvd=None)
+                out.blocks.append(BlockRecord(block=blk, lateral=lateral,
+                                              filled_samples=filled))
 
     def _windows(self, vwin: list[WindowResult], lwin: list[WindowResult],
                  out: MonitorOutput) -> None:
@@ -446,6 +519,12 @@ class MonitorCore:
             ('wz_predicted', 'n/a' if p is None else bounded(p.wz)),
             ('extrapolated', 'n/a' if p is None else str(p.extrapolated).lower()))))
         return reports
+
+
+def _whole_block(fs_hz: float) -> bool:
+    """Whether a 5 s block is a whole number of grid samples (else no EN 12299 blocks)."""
+    n = round(BLOCK_S * fs_hz)
+    return n >= 2 and abs(n - BLOCK_S * fs_hz) <= 1e-6 * n
 
 
 def prediction_fields(p: Lookup | None) -> tuple[float, int, str, bool]:
