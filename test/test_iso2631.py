@@ -4,7 +4,7 @@ import pytest
 from test_weighting import NOMINAL_HZ, WK_X1000
 
 from trc_monitor.base.errors import InputError
-from trc_monitor.comfort.iso2631 import aw_windows, evaluate, running_rms, vdv
+from trc_monitor.comfort.iso2631 import Iso2631Stream, aw_windows, evaluate, running_rms, vdv
 
 FS = 640.0
 
@@ -79,3 +79,22 @@ def test_bad_inputs_name_the_value():
         evaluate(np.ones(1000), FS, curve='Wz')
     with pytest.raises(InputError, match=r'x\[3\]=inf'):
         evaluate(np.r_[np.ones(3), np.inf], FS)
+
+
+def test_stream_equals_evaluate_under_random_chunking():
+    fs = 200.0
+    rng = np.random.default_rng(3)
+    x = 9.81 + rng.normal(0.0, 0.1, int(40 * fs))
+    x[int(12 * fs):int(13 * fs)] *= 6.0                          # a shock for MTVV
+    want = evaluate(x, fs, curve='Wk')
+    s = Iso2631Stream(fs, curve='Wk')
+    assert s.result() is None
+    at = 0
+    while at < x.size:
+        n = int(rng.integers(1, 900))
+        s.push(x[at:at + n])
+        at += n
+    got = s.result()
+    for name in ('aw_mps2', 'peak_mps2', 'mtvv_mps2', 'vdv_mps175', 'crest_factor'):
+        assert getattr(got, name) == pytest.approx(getattr(want, name), rel=1e-9), name
+    assert got.reasons == want.reasons and got.duration_s == pytest.approx(40.0)

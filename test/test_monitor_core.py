@@ -285,3 +285,15 @@ def test_en12299_block_with_a_filled_gap_is_invalid():
     out = feed(make_core(), t[keep], acc[keep], odom_samples(16.0))
     assert [r.filled_samples > 0 for r in out.blocks] == [False, True, False]
     assert [r.valid for r in out.blocks] == [True, False, True]
+
+
+def test_iso2631_of_the_run_equals_evaluate(run20):
+    from trc_monitor.comfort.iso2631 import evaluate
+    t, acc, odom, _ = run20
+    core = make_core()
+    feed(core, t, acc, odom, batch=333)
+    got = core.iso2631()
+    for d, col, curve in (('vertical', 2, 'Wk'), ('lateral', 1, 'Wd')):
+        want = evaluate(acc[:, col], FS, curve=curve)
+        for name in ('aw_mps2', 'mtvv_mps2', 'vdv_mps175', 'peak_mps2'):
+            assert getattr(got[d], name) == pytest.approx(getattr(want, name), rel=1e-9)

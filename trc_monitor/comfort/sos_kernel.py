@@ -21,10 +21,17 @@ from numpy.typing import NDArray
 
 
 @numba.njit(cache=True)
-def _kernel(x: NDArray[np.float64], sos: NDArray[np.float64], n_sec: NDArray[np.int64],
-            zi: NDArray[np.float64], n_block: int, block_sq: NDArray[np.float64],
-            iso_k: int, linear: bool, n_tau: int, alpha: float, gain: float,
-            ring: NDArray[np.float64], acc: NDArray[np.float64]) -> None:
+def filter_sum_kernel(x: NDArray[np.float64], sos: NDArray[np.float64],
+                      n_sec: NDArray[np.int64], zi: NDArray[np.float64], n_block: int,
+                      block_sq: NDArray[np.float64], iso_k: int, linear: bool, n_tau: int,
+                      alpha: float, gain: float, ring: NDArray[np.float64],
+                      acc: NDArray[np.float64]) -> None:
+    """The loop itself: state in ``zi``, ``ring`` and ``acc`` (updated in place).
+
+    ``acc`` holds sum_sq, sum_q, peak_sq, best, the running value, the ring position and the
+    samples seen, so a caller can carry a run over several calls (the block sums start at
+    block 0 of each call).
+    """
     n_curves = sos.shape[0]
     fill = 0
     blk = 0
@@ -105,8 +112,9 @@ def filter_and_sum(x: NDArray[np.float64], soss: list[NDArray[np.float64]],
     acc = np.zeros(7)
     ring = np.zeros(max(n_tau, 1))
     alpha = float(np.exp(-1.0 / (tau_s * fs)))
-    _kernel(np.ascontiguousarray(x, dtype=np.float64), sos, n_sec, zi, int(n_block), block_sq,
-            int(iso_index), bool(linear), int(n_tau), alpha, 1.0 / (tau_s * fs), ring, acc)
+    filter_sum_kernel(np.ascontiguousarray(x, dtype=np.float64), sos, n_sec, zi, int(n_block),
+                      block_sq, int(iso_index), bool(linear), int(n_tau), alpha,
+                      1.0 / (tau_s * fs), ring, acc)
     sums = {'sum_sq': float(acc[0]), 'sum_q': float(acc[1]), 'peak_sq': float(acc[2]),
             'best': float(acc[3])}
     return block_sq, sums

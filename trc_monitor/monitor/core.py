@@ -18,6 +18,8 @@ from trc_monitor.base.validate import positive
 from trc_monitor.catalog.lines import Line
 from trc_monitor.comfort.distance import SegmentAccumulator, TraverseResult, TraverseSettings
 from trc_monitor.comfort.en12299 import BLOCK_S, ComfortBlock, En12299Stream
+from trc_monitor.comfort.filters import MIN_FS_HZ
+from trc_monitor.comfort.iso2631 import Iso2631Result, Iso2631Stream
 from trc_monitor.comfort.resample import GridChunk, UniformResampler, as_stamps, grid_time_ns
 from trc_monitor.comfort.rolling import RollingComfort, WindowResult, WindowSettings
 from trc_monitor.monitor.alerts import OK, WARN, Alert, AlertEngine, AlertSettings
@@ -163,6 +165,12 @@ class MonitorCore:
     def __init__(self, settings: MonitorSettings, line: Line, store: PredictionStore) -> None:
         self.settings, self.line, self.store = settings, line, store
         self._base = {'late': 0, 'duplicate': 0, 'restarts': 0, 'no_position': 0}
+        fs = settings.window.fs_hz
+        on = fs >= MIN_FS_HZ and _whole_block(fs)
+        # ISO 2631-1 over the whole run (kept across stream restarts): Wk vertical, Wd lateral
+        self._iso_v = Iso2631Stream(fs, curve='Wk') if on else None
+        self._iso_l = (Iso2631Stream(fs, curve='Wd')
+                       if on and settings.axes.lateral_enabled else None)
         self._new_stream()
         self._pos = PositionTracker(settings.position)
         self._rejected_base = 0
@@ -200,7 +208,8 @@ class MonitorCore:
             self._lres, self._lroll = UniformResampler(lset.grid), RollingComfort(lset)
         # EN 12299 blocks: the filters run on the grid; the third axis has its own resampler
         self._xres = UniformResampler(vset.grid) if self._lres is not None else None
-        self._en = En12299Stream(w.fs_hz) if _whole_block(w.fs_hz) else None
+        self._en = (En12299Stream(w.fs_hz)
+                    if w.fs_hz >= MIN_FS_HZ and _whole_block(w.fs_hz) else None)
         self._en_piece = -1
         self._en_k0 = 0
         self._en_gaps: dict[int, int] = {}          # open block number -> filled samples
@@ -355,9 +364,16 @@ class MonitorCore:
                     raise RuntimeError('the axis resamplers went out of step')
             if z.piece != self._en_piece:
                 en.reset()
+                for iso in (self._iso_v, self._iso_l):
+                    if iso is not None:
+                        iso.restart()
                 self._en_piece = z.piece
                 self._en_gaps = {}
                 self._en_k0 = z.k0
+            if self._iso_v is not None:
+                self._iso_v.push(z.values)
+            if self._iso_l is not None and y is not None:
+                self._iso_l.push(y.values)
             zeros = np.zeros(z.values.size)
             at = z.k0 - self._en_k0
             for g in np.flatnonzero(z.gap) + at:
@@ -374,6 +390,11 @@ class MonitorCore:
                     blk = replace(blk, nmv=None, nmv_class=None, nvd=None)
                 out.blocks.append(BlockRecord(block=blk, lateral=lateral,
                                               filled_samples=filled))
+
+    def iso2631(self) -> dict[str, Iso2631Result | None]:
+        """The ISO 2631-1 evaluation of the run so far: vertical (Wk), lateral (Wd) or None."""
+        return {d: None if s is None else s.result()
+                for d, s in (('vertical', self._iso_v), ('lateral', self._iso_l))}
 
     def _windows(self, vwin: list[WindowResult], lwin: list[WindowResult],
                  out: MonitorOutput) -> None:
