@@ -132,3 +132,29 @@ def test_shipped_parameter_file_of_a_sample_bag_agrees_with_its_metadata(name, t
     got = json.loads(capsys.readouterr().out)
     assert got['line'] == line and got['imu_topic'] == '/imu/data'
     assert got['segments'] == want['segments']
+
+
+def test_en12299_blocks_and_the_standards_section(bag, capsys):
+    # the 2 Hz cosine of 0.3 m/s^2 (vertical only): each value from its definition
+    from trc_monitor.comfort.weighting import iso_weighting
+    doc = run_json(capsys, str(bag))
+    blocks = doc['blocks']
+    assert len(blocks) == 2                                    # 13 s: two whole 5 s blocks
+    for b in blocks:
+        assert b['valid'] and b['cc_y_mps2'] is None and b['nmv'] is None
+        assert b['t_end_ns'] - b['t_start_ns'] == 5_000_000_000
+    # after the first block (the filters' start transient, docs/comfort-core.md): |Wb| A/sqrt 2
+    want = iso_weighting(2.0, curve='Wb') * 0.3 / math.sqrt(2)
+    assert blocks[1]['cc_z_mps2'] == pytest.approx(want, rel=0.01)
+    st = doc['standards']
+    iso = st['iso2631']['vertical']
+    assert st['iso2631']['lateral'] is None
+    assert iso['curve'] == 'Wk' and iso['basic_method_sufficient'] is True
+    # the whole run, start transient included (it lifts the first block by ~3 %)
+    assert iso['aw_mps2'] == pytest.approx(iso_weighting(2.0, curve='Wk') * 0.3 / math.sqrt(2),
+                                           rel=0.02)
+    # Sperling's rule over the two complete traverses, equal W_z: 2^(1/10) times one
+    one = 4.42 * (sperling_b(2.0) * 0.3 / math.sqrt(2)) ** 0.3
+    total = st['sperling_interval_total']
+    assert total['count'] == 2 and total['wz_total'] == pytest.approx(2 ** 0.1 * one, rel=1e-5)
+    assert st['en12299'] == {'blocks': 2, 'valid_blocks': 2, 'nmv_periods': 0, 'nmv_max': None}

@@ -16,9 +16,16 @@ from pathlib import Path
 import numpy as np
 
 from trc_monitor.base.errors import BagError, InputError
+from trc_monitor.comfort.iso2631 import Iso2631Result
 from trc_monitor.monitor.alerts import Alert
 from trc_monitor.monitor.config import MonitorConfig
-from trc_monitor.monitor.core import IndexRecord, MonitorCore, MonitorOutput, SegmentRecord
+from trc_monitor.monitor.core import (
+    BlockRecord,
+    IndexRecord,
+    MonitorCore,
+    MonitorOutput,
+    SegmentRecord,
+)
 from trc_monitor.monitor.predictions import PredictionStore
 from trc_monitor.storage.reader import BagInfo, read_streams
 from trc_monitor.storage.records import ImuArrays, OdomArrays, ReadReport
@@ -38,10 +45,15 @@ class ReplayResult:
     segments: list[SegmentRecord] = field(default_factory=list)
     alerts: list[Alert] = field(default_factory=list)
     counters: dict[str, int] = field(default_factory=dict)
+    blocks: list[BlockRecord] = field(default_factory=list)
+    """EN 12299 5 s blocks (kept with the windows: ``keep_indices``)."""
+    iso2631: dict[str, Iso2631Result | None] = field(default_factory=dict)
+    """ISO 2631-1 evaluation of the whole run per direction (MonitorCore.iso2631)."""
 
     def add(self, out: MonitorOutput, keep_indices: bool) -> None:
         if keep_indices:
             self.indices += out.indices
+            self.blocks += out.blocks
         self.segments += out.segments
         self.alerts += out.alerts
 
@@ -135,6 +147,7 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
             report.problem(f'odometry topic {odom_topic!r} has no readable messages: no '
                            'chainage, so no segment results')
     res.counters = core.counters()
+    res.iso2631 = core.iso2631()
     for key, what in (('late_samples', 'IMU samples stamped earlier than one already used '
                        '(time going backwards): dropped'),
                       ('duplicate_samples', 'IMU samples with a repeated stamp: the first kept'),

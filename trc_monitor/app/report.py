@@ -6,8 +6,10 @@ import io
 from typing import Any
 
 from trc_monitor.app.replay import ReplayResult
+from trc_monitor.comfort.iso2631 import Iso2631Result
+from trc_monitor.comfort.sperling_time import wz_interval_total
 from trc_monitor.monitor.alerts import Alert
-from trc_monitor.monitor.core import IndexRecord, SegmentRecord
+from trc_monitor.monitor.core import BlockRecord, IndexRecord, SegmentRecord
 from trc_monitor.monitor.outputs import clean, finite_or_none
 from trc_monitor.monitor.predictions import SOURCE_NAMES
 
@@ -61,6 +63,45 @@ def window_row(w: IndexRecord) -> dict[str, Any]:
             'wz_predicted': None if w.prediction is None else w.prediction.wz}, 'wz_vertical')
 
 
+def block_row(b: BlockRecord) -> dict[str, Any]:
+    """One EN 12299 5 s block as a row: C_c per axis (None where not measured), N_MV / N_VD
+    on the block that closes a 5 min period."""
+    k = b.block
+    return clean({'t_start_ns': k.t_start_ns, 't_end_ns': k.t_end_ns, 'valid': b.valid,
+                  'reason': '' if b.valid else 'gap', 'cc_z_mps2': k.cc_z_mps2,
+                  'cc_y_mps2': k.cc_y_mps2 if b.lateral else None,
+                  'cc_x_mps2': k.cc_x_mps2 if b.lateral else None,
+                  'nmv': k.nmv, 'nmv_class': k.nmv_class, 'nvd': k.nvd})
+
+
+def iso_row(r: Iso2631Result | None) -> dict[str, Any] | None:
+    """The ISO 2631-1 evaluation of a run (None when not computed)."""
+    if r is None:
+        return None
+    return clean({'curve': r.curve, 'duration_s': r.duration_s, 'aw_mps2': r.aw_mps2,
+                  'peak_mps2': r.peak_mps2, 'crest_factor': r.crest_factor,
+                  'mtvv_mps2': r.mtvv_mps2, 'vdv_mps175': r.vdv_mps175,
+                  'mtvv_ratio': r.mtvv_ratio, 'vdv_ratio': r.vdv_ratio,
+                  'basic_method_sufficient': r.basic_method_sufficient,
+                  'reasons': list(r.reasons)})
+
+
+def standards_json(res: ReplayResult) -> dict[str, Any]:
+    """The ``standards`` section: ISO 2631-1 of the run, Sperling's interval total over the
+    valid complete traverses, and the EN 12299 N_MV values of the run."""
+    wz = [s.traverse.wz for s in res.segments
+          if s.traverse.valid and s.traverse.complete and s.traverse.wz is not None]
+    nmv = [b.block.nmv for b in res.blocks if b.block.nmv is not None]
+    return clean({
+        'iso2631': {d: iso_row(r) for d, r in res.iso2631.items()},
+        'sperling_interval_total': {
+            'intervals': 'valid complete traverses', 'count': len(wz),
+            'wz_total': wz_interval_total(wz) if wz else None},
+        'en12299': {'blocks': len(res.blocks), 'valid_blocks': sum(b.valid for b in res.blocks),
+                    'nmv_periods': len(nmv), 'nmv_max': max(nmv) if nmv else None},
+    })
+
+
 def alert_row(a: Alert) -> dict[str, Any]:
     return clean({'t_ns': a.t_ns, 'level': LEVELS.get(a.level, str(a.level)), 'reason': a.reason,
             'active': a.active, 'segment_id': a.segment_id, 'text': a.text, 'value': a.value,
@@ -84,6 +125,8 @@ def replay_json(res: ReplayResult) -> dict[str, Any]:
         'windows': rows,
         'window_summary': {'count': len(res.indices), 'valid': len(valid),
                            'wz_max': max(valid) if valid else None},
+        'blocks': [block_row(b) for b in res.blocks],
+        'standards': standards_json(res),
         'counters': res.counters, 'messages': res.report.messages,
         'problems': res.report.problems, 'stopped_at': res.report.stopped_at,
     })
