@@ -28,6 +28,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SegmentComfort.msg"
   "msg/ComfortAlert.msg"
   "msg/SegmentPrediction.msg"
+  "msg/ComfortBlock.msg"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

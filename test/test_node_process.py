@@ -22,7 +22,7 @@ from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort  # noqa: E402
+from trc_monitor_msgs.msg import ComfortAlert, ComfortBlock, ComfortIndex, SegmentComfort  # noqa: E402,E501
 
 from trc_monitor.catalog.lines import get_line  # noqa: E402
 from trc_monitor.catalog.vehicles import get_vehicle  # noqa: E402
@@ -77,12 +77,13 @@ def run():
                            text=True)
     rclpy.init()
     node = rclpy.create_node('trc_test_listener')
-    got = {'index': [], 'segment': [], 'alert': [], 'diag': []}
+    got = {'index': [], 'segment': [], 'alert': [], 'diag': [], 'block': []}
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     latched = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     node.create_subscription(ComfortIndex, 'trc/comfort_index', got['index'].append, qos)
     node.create_subscription(SegmentComfort, 'trc/segment_comfort', got['segment'].append, qos)
+    node.create_subscription(ComfortBlock, 'trc/comfort_block', got['block'].append, qos)
     node.create_subscription(ComfortAlert, 'trc/alerts', got['alert'].append, latched)
     node.create_subscription(DiagnosticArray, '/diagnostics',
                              lambda m: got['diag'].append((time.monotonic(), m)), 10)
@@ -134,6 +135,20 @@ def test_comfort_index_equals_the_offline_core(run):
                                [r.vertical.wz for r in ref.indices], rtol=1e-9)
     np.testing.assert_allclose([m.chainage_m for m in got['index'][:n]],
                                [r.chainage_m for r in ref.indices], rtol=1e-9)
+
+
+def test_comfort_blocks_equal_the_offline_core(run):
+    # EN 12299 C_c per 5 s block, live over DDS = the core on the same samples (1e-9)
+    got, _, _, _ = run
+    ref = offline().blocks
+    # 10 s of samples: the second block waits for samples after 10 s (the reorder hold)
+    assert len(ref) == 1 and len(got['block']) == 1
+    for m, r in zip(got['block'], ref):
+        assert m.valid and not m.period_end and m.nmv == -1.0 and m.nmv_class == ''
+        assert m.block_s == pytest.approx(5.0)
+        for axis in 'xyz':
+            assert getattr(m, f'cc_{axis}_mps2') == pytest.approx(
+                getattr(r.block, f'cc_{axis}_mps2'), rel=1e-9)
 
 
 def test_segment_transitions(run):

@@ -5,10 +5,16 @@ import math
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort, SegmentPrediction
+from trc_monitor_msgs.msg import (
+    ComfortAlert,
+    ComfortBlock,
+    ComfortIndex,
+    SegmentComfort,
+    SegmentPrediction,
+)
 
 from trc_monitor.monitor.alerts import Alert
-from trc_monitor.monitor.core import DiagnosticReport, IndexRecord, SegmentRecord
+from trc_monitor.monitor.core import BlockRecord, DiagnosticReport, IndexRecord, SegmentRecord
 from trc_monitor.monitor.core import prediction_fields as _pred
 from trc_monitor.monitor.outputs import NO_SIGNED_VALUE, msg_value
 from trc_monitor.prediction.table import SpeedCurve
@@ -61,6 +67,25 @@ def index_msg(r: IndexRecord, *, frame_id: str, line: str) -> ComfortIndex:
     wz_p, m.prediction_source, m.prediction_version, m.prediction_extrapolated = _pred(
         r.prediction)
     m.wz_predicted = _f(wz_p)
+    return m
+
+
+def block_msg(r: BlockRecord, *, frame_id: str, line: str) -> ComfortBlock:
+    """One EN 12299 5 s block; -1.0 for what was not computed (no NaN)."""
+    b = r.block
+    m = ComfortBlock()
+    m.header.stamp = to_time(b.t_end_ns)
+    m.header.frame_id = frame_id
+    m.block_start = to_time(b.t_start_ns)
+    m.block_s = (b.t_end_ns - b.t_start_ns) * 1e-9
+    m.valid, m.reason = r.valid, '' if r.valid else 'gap'
+    m.cc_z_mps2 = _f(b.cc_z_mps2)
+    m.cc_y_mps2 = _f(b.cc_y_mps2 if r.lateral else None)
+    m.cc_x_mps2 = _f(b.cc_x_mps2 if r.lateral else None)
+    m.period_end = b.nmv is not None
+    m.nmv, m.nvd = _f(b.nmv), _f(b.nvd)
+    m.nmv_class = b.nmv_class or ''
+    m.line = line
     return m
 
 

@@ -26,7 +26,13 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 from sensor_msgs.msg import Imu
-from trc_monitor_msgs.msg import ComfortAlert, ComfortIndex, SegmentComfort, SegmentPrediction
+from trc_monitor_msgs.msg import (
+    ComfortAlert,
+    ComfortBlock,
+    ComfortIndex,
+    SegmentComfort,
+    SegmentPrediction,
+)
 
 from trc_monitor.base.enums import PredictionSource
 from trc_monitor.base.errors import TrcError
@@ -78,14 +84,15 @@ class MonitorIO:
 
     The host node provides ``declare_parameter``, ``get_parameter``, ``get_logger``,
     ``get_clock``, ``add_on_set_parameters_callback`` and ``_parameter_overrides`` (rclpy).
-    Publishers ``pub_index``, ``pub_segment``, ``pub_alert`` and ``pub_diag`` are made by the
-    node (:meth:`make_publishers` with its factory).
+    Publishers ``pub_index``, ``pub_block``, ``pub_segment``, ``pub_alert`` and ``pub_diag``
+    are made by the node (:meth:`make_publishers` with its factory).
     """
 
     cfg: MonitorConfig
     store: PredictionStore
     core: MonitorCore
     pub_index: Any
+    pub_block: Any
     pub_segment: Any
     pub_alert: Any
     pub_diag: Any
@@ -173,8 +180,9 @@ class MonitorIO:
         self.bad_imu_messages = 0
 
     def make_publishers(self, create: Any) -> None:
-        """The four outputs, made by ``create(type, topic, qos)`` (plain or lifecycle)."""
+        """The five outputs, made by ``create(type, topic, qos)`` (plain or lifecycle)."""
         self.pub_index = create(ComfortIndex, 'trc/comfort_index', RELIABLE_QOS)
+        self.pub_block = create(ComfortBlock, 'trc/comfort_block', RELIABLE_QOS)
         self.pub_segment = create(SegmentComfort, 'trc/segment_comfort', RELIABLE_QOS)
         self.pub_alert = create(ComfortAlert, 'trc/alerts', LATCHED_QOS)
         self.pub_diag = create(DiagnosticArray, '/diagnostics', 10)
@@ -258,6 +266,8 @@ class MonitorIO:
         line = self.cfg.line.name
         for r in out.indices:
             self.pub_index.publish(convert.index_msg(r, frame_id=self._frame_id, line=line))
+        for b in out.blocks:
+            self.pub_block.publish(convert.block_msg(b, frame_id=self._frame_id, line=line))
         for s in out.segments:
             self.pub_segment.publish(convert.segment_msg(s, line=line))
         for a in out.alerts:
