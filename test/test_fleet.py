@@ -26,7 +26,7 @@ def fleet(tmp_path_factory):
 def tables(dataset):
     import pyarrow.dataset as ds
     out = {}
-    for name in ('windows', 'traverses'):
+    for name in ('windows', 'traverses', 'blocks', 'runs'):
         t = ds.dataset(dataset / name, format='parquet', partitioning='hive').to_table()
         out[name] = t.sort_by([('bag', 'ascending'), ('t_start_ns', 'ascending')]).to_pylist()
     return out
@@ -48,6 +48,15 @@ def test_a_fleet_end_to_end_equals_replay_of_each_bag(fleet, tmp_path, capsys):
     rows = [r for r in t['traverses'] if r['run_id'] == 'day00-train00']
     assert [r['segment_id'] for r in rows] == [s['segment_id'] for s in rep['segments']]
     assert [r['wz_measured'] for r in rows] == [s['wz_measured'] for s in rep['segments']]
+    # and its EN 12299 blocks and the run's standards are replay's
+    blocks = [r for r in t['blocks'] if r['run_id'] == 'day00-train00']
+    assert len(blocks) == len(rep['blocks']) > 0
+    assert [r['cc_z_mps2'] for r in blocks] == [b['cc_z_mps2'] for b in rep['blocks']]
+    (run,) = [r for r in t['runs'] if r['run_id'] == 'day00-train00']
+    iso = rep['standards']['iso2631']['vertical']
+    assert run['iso_vertical_aw_mps2'] == iso['aw_mps2']
+    assert run['iso_vertical_vdv_mps175'] == iso['vdv_mps175']
+    assert run['wz_interval_total'] == rep['standards']['sperling_interval_total']['wz_total']
     # readable without our code: DuckDB over the Hive layout
     duckdb = pytest.importorskip('duckdb')
     n = duckdb.sql(f"select count(*) from read_parquet('{tmp_path}/ds/traverses/**/*.parquet',"

@@ -4,6 +4,8 @@
 
     DATASET/windows/line=<line>/date=<YYYY-MM-DD>/<bag>.parquet     per-window comfort
     DATASET/traverses/line=<line>/date=<YYYY-MM-DD>/<bag>.parquet   per-segment traverses
+    DATASET/blocks/line=<line>/date=<YYYY-MM-DD>/<bag>.parquet      EN 12299 5 s blocks
+    DATASET/runs/line=<line>/date=<YYYY-MM-DD>/<bag>.parquet        one row: the run's standards
     DATASET/_state/<bag>.json                                       done or skipped, and why
 
 ``<bag>`` is the bag's content hash (sha256 of its storage files) joined to the pipeline
@@ -35,8 +37,8 @@ from typing import Any
 from trc_monitor.app.cluster import dask_results
 from trc_monitor.app.fleet.lock import dataset_lock
 from trc_monitor.app.fleet.sources import BagIdentity, content_hash, identify
-from trc_monitor.app.replay import replay
-from trc_monitor.app.report import segment_row, window_row
+from trc_monitor.app.replay import ReplayResult, replay
+from trc_monitor.app.report import block_row, segment_row, standards_json, window_row
 from trc_monitor.base.errors import InputError, TrcError
 from trc_monitor.monitor.config import PARAMETERS, build_config, make_store
 from trc_monitor.monitor.outputs import finite_or_none
@@ -45,7 +47,7 @@ from trc_monitor.prediction.model import MODEL_VERSION as PREDICTION_VERSION
 from trc_monitor.storage.reader import bag_values, choose_topic, open_bag
 from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE
 
-PIPELINE_VERSION = 'trc-fleet/1'
+PIPELINE_VERSION = 'trc-fleet/2'   # 2: the blocks and runs tables (issue 16)
 
 
 def _plain_version() -> str:
@@ -74,6 +76,8 @@ class BagOutput:
     problems: tuple[str, ...]
     messages: dict[str, int]
     wall_s: float
+    blocks: dict[str, list[Any]] = field(default_factory=dict)
+    runs: dict[str, list[Any]] = field(default_factory=dict)
 
 
 WINDOW_COLUMNS = ('bag', 'vehicle_id', 'run_id', 't_start_ns', 't_end_ns', 'wz_vertical',
@@ -83,6 +87,33 @@ TRAVERSE_COLUMNS = ('bag', 'vehicle_id', 'run_id', 'segment_id', 'chainage_start
                     'chainage_end_m', 't_start_ns', 't_end_ns', 'wz_measured', 'wz_predicted',
                     'deviation', 'deviation_ratio', 'speed_mean_mps', 'complete', 'valid',
                     'reason', 'n_samples', 'prediction_source', 'prediction_version')
+
+BLOCK_COLUMNS = ('bag', 'vehicle_id', 'run_id', 't_start_ns', 't_end_ns', 'valid', 'reason',
+                 'cc_x_mps2', 'cc_y_mps2', 'cc_z_mps2', 'nmv', 'nmv_class', 'nvd')
+_ISO_KEYS = ('aw_mps2', 'mtvv_mps2', 'vdv_mps175', 'crest_factor', 'basic_method_sufficient')
+RUN_COLUMNS = ('bag', 'vehicle_id', 'run_id', 't_start_ns', 't_end_ns',
+               *(f'iso_{d}_{k}' for d in ('vertical', 'lateral') for k in _ISO_KEYS),
+               'wz_interval_total', 'wz_intervals', 'nmv_periods', 'nmv_max')
+
+
+def _standard_rows(res: ReplayResult, common: dict[str, Any], first: int, last: int
+                   ) -> tuple[dict[str, list[Any]], dict[str, list[Any]]]:
+    """The blocks table's rows and the runs table's one row of a replay."""
+    blk: dict[str, list[Any]] = {c: [] for c in BLOCK_COLUMNS}
+    for b in res.blocks:
+        row = dict(common, **block_row(b))
+        for c in BLOCK_COLUMNS:
+            blk[c].append(row[c])
+    st = standards_json(res)
+    run = dict(common, t_start_ns=first, t_end_ns=last,
+               wz_interval_total=st['sperling_interval_total']['wz_total'],
+               wz_intervals=st['sperling_interval_total']['count'],
+               nmv_periods=st['en12299']['nmv_periods'], nmv_max=st['en12299']['nmv_max'])
+    for d in ('vertical', 'lateral'):
+        iso = st['iso2631'].get(d) or {}
+        for k in _ISO_KEYS:
+            run[f'iso_{d}_{k}'] = iso.get(k)
+    return blk, {c: [run[c]] for c in RUN_COLUMNS}
 
 
 def process_bag(job: BagJob) -> BagOutput:
@@ -147,8 +178,9 @@ def process_bag(job: BagJob) -> BagOutput:
                    prediction_version='' if p is None else p.version)
         for c in TRAVERSE_COLUMNS:
             trv[c].append(row[c])
+    blk, run = _standard_rows(res, common, first, max(w.t_end_ns for w in res.indices))
     return BagOutput(path=job.path, key=key, status='done', reason='', identity=asdict(ident),
-                     date=date, windows=win, traverses=trv,
+                     date=date, windows=win, traverses=trv, blocks=blk, runs=run,
                      problems=tuple(res.report.problems), messages=dict(res.report.messages),
                      wall_s=time.perf_counter() - t0)
 
@@ -158,7 +190,7 @@ def version_tag() -> str:
     return hashlib.sha256(_plain_version().encode()).hexdigest()[:8]
 
 
-def _schemas() -> tuple[Any, Any]:
+def _schemas() -> tuple[Any, Any, Any, Any]:
     import pyarrow as pa
     f64, i64, s, b = pa.float64(), pa.int64(), pa.string(), pa.bool_()
     windows = pa.schema([('bag', s), ('vehicle_id', s), ('run_id', s), ('t_start_ns', i64),
@@ -172,7 +204,18 @@ def _schemas() -> tuple[Any, Any]:
                            ('deviation_ratio', f64), ('speed_mean_mps', f64), ('complete', b),
                            ('valid', b), ('reason', s), ('n_samples', i64),
                            ('prediction_source', s), ('prediction_version', s)])
-    return windows, traverses
+    blocks = pa.schema([('bag', s), ('vehicle_id', s), ('run_id', s), ('t_start_ns', i64),
+                        ('t_end_ns', i64), ('valid', b), ('reason', s), ('cc_x_mps2', f64),
+                        ('cc_y_mps2', f64), ('cc_z_mps2', f64), ('nmv', f64),
+                        ('nmv_class', s), ('nvd', f64)])
+    kinds = {'basic_method_sufficient': b}
+    runs = pa.schema([('bag', s), ('vehicle_id', s), ('run_id', s), ('t_start_ns', i64),
+                      ('t_end_ns', i64),
+                      *((f'iso_{d}_{k}', kinds.get(k, f64))
+                        for d in ('vertical', 'lateral') for k in _ISO_KEYS),
+                      ('wz_interval_total', f64), ('wz_intervals', i64),
+                      ('nmv_periods', i64), ('nmv_max', f64)])
+    return windows, traverses, blocks, runs
 
 
 def _atomic_bytes(path: Path, data: bytes) -> None:
@@ -189,16 +232,17 @@ def write_output(dataset: Path, out: BagOutput) -> None:
     if out.status == 'done':
         ident = out.identity or {}
         part = Path(f'line={ident.get("line", "")}') / f'date={out.date}'
-        for name, cols, schema in zip(('windows', 'traverses'), (out.windows, out.traverses),
+        for name, cols, schema in zip(('windows', 'traverses', 'blocks', 'runs'),
+                                      (out.windows, out.traverses, out.blocks, out.runs),
                                       _schemas()):
             table = pa.table({c: cols.get(c, []) for c in schema.names}, schema=schema)
             sink = pa.BufferOutputStream()
             pq.write_table(table, sink, compression='zstd')
             _atomic_bytes(dataset / name / part / f'{out.key}.parquet',
                           sink.getvalue().to_pybytes())
-    state = {k: v for k, v in asdict(out).items() if k not in ('windows', 'traverses')}
-    state['rows'] = {'windows': len(out.windows.get('bag', [])),
-                     'traverses': len(out.traverses.get('bag', []))}
+    tables = ('windows', 'traverses', 'blocks', 'runs')
+    state = {k: v for k, v in asdict(out).items() if k not in tables}
+    state['rows'] = {t: len(getattr(out, t).get('bag', [])) for t in tables}
     state['version'] = _plain_version()
     state['source'] = os.path.realpath(out.path)
     _atomic_bytes(dataset / '_state' / f'{out.key}.json',
