@@ -158,3 +158,14 @@ def test_en12299_blocks_and_the_standards_section(bag, capsys):
     total = st['sperling_interval_total']
     assert total['count'] == 2 and total['wz_total'] == pytest.approx(2 ** 0.1 * one, rel=1e-5)
     assert st['en12299'] == {'blocks': 2, 'valid_blocks': 2, 'nmv_periods': 0, 'nmv_max': None}
+
+
+def test_blocks_csv_holds_the_json_blocks(bag, tmp_path, capsys):
+    out = tmp_path / 'blocks.csv'
+    doc = run_json(capsys, str(bag), '--blocks-csv', str(out))
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == len(doc['blocks']) == 2
+    for r, b in zip(rows, doc['blocks']):
+        assert int(r['t_start_ns']) == b['t_start_ns'] and r['valid'] == 'True'
+        assert float(r['cc_z_mps2']) == b['cc_z_mps2']
+        assert r['cc_y_mps2'] == '' and r['nmv'] == ''           # no lateral axis, < 5 min

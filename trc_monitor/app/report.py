@@ -141,6 +141,20 @@ def segments_csv(res: ReplayResult) -> str:
     return buf.getvalue()
 
 
+BLOCK_FIELDS = ('t_start_ns', 't_end_ns', 'valid', 'reason', 'cc_x_mps2', 'cc_y_mps2',
+                'cc_z_mps2', 'nmv', 'nmv_class', 'nvd')
+
+
+def blocks_csv(res: ReplayResult) -> str:
+    """The EN 12299 blocks as CSV (``block_row``); a missing value is an empty field."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=BLOCK_FIELDS, lineterminator='\n')
+    w.writeheader()
+    for b in res.blocks:
+        w.writerow({k: ('' if v is None else v) for k, v in block_row(b).items()})
+    return buf.getvalue()
+
+
 def _fmt(v: float | None, spec: str) -> str:
     return '-' if v is None else format(v, spec)
 

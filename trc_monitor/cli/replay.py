@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from trc_monitor.app.replay import replay
-from trc_monitor.app.report import replay_json, segments_csv, text_report
+from trc_monitor.app.report import blocks_csv, replay_json, segments_csv, text_report
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.outputs import writable_file
 from trc_monitor.base.resources import load_yaml
@@ -47,6 +47,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     out = p.add_mutually_exclusive_group()
     out.add_argument('--json', action='store_true', help='print the report as JSON')
     out.add_argument('--csv', metavar='OUT', help='write the per-segment table as CSV')
+    p.add_argument('--blocks-csv', metavar='OUT', help='write the EN 12299 5 s blocks (C_c per '
+                   'axis, N_MV and N_VD every 5 min) as CSV')
     p.add_argument('--plot', metavar='OUT.png', help='draw W_z along the chainage')
 
 
@@ -83,9 +85,9 @@ def params_file(path: str) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    for opt in ('csv', 'plot'):
+    for opt in ('csv', 'plot', 'blocks_csv'):
         if getattr(args, opt):
-            writable_file(f'--{opt}', getattr(args, opt))
+            writable_file(f'--{opt.replace("_", "-")}', getattr(args, opt))
     info = open_bag(args.bag)
     values = bag_values(info)
     if args.params:
@@ -113,6 +115,11 @@ def run(args: argparse.Namespace) -> int:
             Path(args.csv).write_text(segments_csv(res), encoding='utf-8')
         except OSError as err:
             raise InputError(f'--csv {args.csv!r}: cannot write: {err}') from err
+    if args.blocks_csv:
+        try:
+            Path(args.blocks_csv).write_text(blocks_csv(res), encoding='utf-8')
+        except OSError as err:
+            raise InputError(f'--blocks-csv {args.blocks_csv!r}: cannot write: {err}') from err
     if args.json:
         print(json.dumps(replay_json(res), indent=1))
     else:
