@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from trc_monitor.app.replay import params_file, replay_bag
-from trc_monitor.app.report import replay_json, segments_csv, text_report
+from trc_monitor.app.report import blocks_csv, replay_json, segments_csv, text_report
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.outputs import writable_file
 from trc_monitor.storage.reader import DECODERS
@@ -47,14 +47,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     out = p.add_mutually_exclusive_group()
     out.add_argument('--json', action='store_true', help='print the report as JSON')
     out.add_argument('--csv', metavar='OUT', help='write the per-segment table as CSV')
+    p.add_argument('--blocks-csv', metavar='OUT', help='write the EN 12299 5 s blocks (C_c per '
+                   'axis, N_MV and N_VD every 5 min) as CSV')
     p.add_argument('--plot', metavar='OUT.png', help='draw W_z along the chainage')
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``trc replay``; 0 on success (bad input raises TrcError: ``error: ...``, exit 2)."""
-    for opt in ('csv', 'plot'):
+    for opt in ('csv', 'plot', 'blocks_csv'):
         if getattr(args, opt):
-            writable_file(f'--{opt}', getattr(args, opt))
+            writable_file(f'--{opt.replace("_", "-")}', getattr(args, opt))
     overrides: dict[str, Any] = {name: getattr(args, name) for name in (
         'line', 'vehicle', 'vertical_axis', 'lateral_axis') if getattr(args, name) is not None}
     # a topic named here or in --params is checked; otherwise the one of its type is used
@@ -82,6 +84,11 @@ def run(args: argparse.Namespace) -> int:
             Path(args.csv).write_text(segments_csv(res), encoding='utf-8')
         except OSError as err:
             raise InputError(f'--csv {args.csv!r}: cannot write: {err}') from err
+    if args.blocks_csv:
+        try:
+            Path(args.blocks_csv).write_text(blocks_csv(res), encoding='utf-8')
+        except OSError as err:
+            raise InputError(f'--blocks-csv {args.blocks_csv!r}: cannot write: {err}') from err
     if args.json:
         print(json.dumps(replay_json(res), indent=1))
     else:

@@ -4,6 +4,8 @@
 
     DATASET/windows/line=<line>/date=<YYYY-MM-DD>/<bag>.parquet     per-window comfort
     DATASET/traverses/line=<line>/date=<YYYY-MM-DD>/<bag>.parquet   per-segment traverses
+    DATASET/blocks/line=<line>/date=<YYYY-MM-DD>/<bag>.parquet      EN 12299 5 s blocks
+    DATASET/runs/line=<line>/date=<YYYY-MM-DD>/<bag>.parquet        one row: the run's standards
     DATASET/_state/<bag>.json                                       done or skipped, and why
 
 ``<bag>`` is the bag's content hash (sha256 of its storage files) joined to the pipeline
@@ -35,7 +37,8 @@ from typing import Any
 from trc_monitor.app.cluster import dask_results
 from trc_monitor.app.fleet.lock import dataset_lock
 from trc_monitor.app.fleet.sources import BagIdentity, content_hash, identify
-from trc_monitor.app.replay import replay_bag
+from trc_monitor.app.replay import ReplayResult, replay_bag
+from trc_monitor.app.report import block_row, standards_json
 from trc_monitor.app.rows import (
     FLEET_TRAVERSE_FIELDS,
     FLEET_WINDOW_FIELDS,
@@ -50,7 +53,7 @@ from trc_monitor.base.errors import InputError, TrcError
 from trc_monitor.prediction.model import MODEL_VERSION as PREDICTION_VERSION
 from trc_monitor.storage.reader import open_bag
 
-PIPELINE_VERSION = 'trc-fleet/1'
+PIPELINE_VERSION = 'trc-fleet/2'   # 2: the blocks and runs tables (issue 16)
 
 
 def _plain_version() -> str:
@@ -91,11 +94,40 @@ class BagOutput:
     problems: tuple[str, ...]
     messages: dict[str, int]
     wall_s: float
+    blocks: dict[str, list[Any]] = field(default_factory=dict)
+    runs: dict[str, list[Any]] = field(default_factory=dict)
 
 
 #: the fleet tables' column names, in order (their one definition: trc_monitor.app.rows)
 WINDOW_COLUMNS = IDENTITY_FIELDS + FLEET_WINDOW_FIELDS
 TRAVERSE_COLUMNS = IDENTITY_FIELDS + FLEET_TRAVERSE_FIELDS
+
+BLOCK_COLUMNS = ('bag', 'vehicle_id', 'run_id', 't_start_ns', 't_end_ns', 'valid', 'reason',
+                 'cc_x_mps2', 'cc_y_mps2', 'cc_z_mps2', 'nmv', 'nmv_class', 'nvd')
+_ISO_KEYS = ('aw_mps2', 'mtvv_mps2', 'vdv_mps175', 'crest_factor', 'basic_method_sufficient')
+RUN_COLUMNS = ('bag', 'vehicle_id', 'run_id', 't_start_ns', 't_end_ns',
+               *(f'iso_{d}_{k}' for d in ('vertical', 'lateral') for k in _ISO_KEYS),
+               'wz_interval_total', 'wz_intervals', 'nmv_periods', 'nmv_max')
+
+
+def _standard_rows(res: ReplayResult, common: dict[str, Any], first: int, last: int
+                   ) -> tuple[dict[str, list[Any]], dict[str, list[Any]]]:
+    """The blocks table's rows and the runs table's one row of a replay."""
+    blk: dict[str, list[Any]] = {c: [] for c in BLOCK_COLUMNS}
+    for b in res.blocks:
+        row = dict(common, **block_row(b))
+        for c in BLOCK_COLUMNS:
+            blk[c].append(row[c])
+    st = standards_json(res)
+    run = dict(common, t_start_ns=first, t_end_ns=last,
+               wz_interval_total=st['sperling_interval_total']['wz_total'],
+               wz_intervals=st['sperling_interval_total']['count'],
+               nmv_periods=st['en12299']['nmv_periods'], nmv_max=st['en12299']['nmv_max'])
+    for d in ('vertical', 'lateral'):
+        iso = st['iso2631'].get(d) or {}
+        for k in _ISO_KEYS:
+            run[f'iso_{d}_{k}'] = iso.get(k)
+    return blk, {c: [run[c]] for c in RUN_COLUMNS}
 
 
 def process_bag(job: BagJob) -> BagOutput:
@@ -136,8 +168,9 @@ def process_bag(job: BagJob) -> BagOutput:
     for s in res.segments:
         for c, v in dict(common, **segment_values(s, FLEET_TRAVERSE_FIELDS)).items():
             trv[c].append(v)
+    blk, run = _standard_rows(res, common, first, max(w.t_end_ns for w in res.indices))
     return BagOutput(path=job.path, key=key, status='done', reason='', identity=asdict(ident),
-                     date=date, windows=win, traverses=trv,
+                     date=date, windows=win, traverses=trv, blocks=blk, runs=run,
                      problems=tuple(res.report.problems), messages=dict(res.report.messages),
                      wall_s=time.perf_counter() - t0)
 
@@ -147,9 +180,23 @@ def version_tag() -> str:
     return hashlib.sha256(_plain_version().encode()).hexdigest()[:8]
 
 
-def _schemas() -> tuple[Any, Any]:
-    return (arrow_schema(WINDOW_TABLE, FLEET_WINDOW_FIELDS),
-            arrow_schema(SEGMENT_TABLE, FLEET_TRAVERSE_FIELDS))
+def _schemas() -> tuple[Any, Any, Any, Any]:
+    import pyarrow as pa
+    f64, i64, s, b = pa.float64(), pa.int64(), pa.string(), pa.bool_()
+    windows = arrow_schema(WINDOW_TABLE, FLEET_WINDOW_FIELDS)
+    traverses = arrow_schema(SEGMENT_TABLE, FLEET_TRAVERSE_FIELDS)
+    blocks = pa.schema([('bag', s), ('vehicle_id', s), ('run_id', s), ('t_start_ns', i64),
+                        ('t_end_ns', i64), ('valid', b), ('reason', s), ('cc_x_mps2', f64),
+                        ('cc_y_mps2', f64), ('cc_z_mps2', f64), ('nmv', f64),
+                        ('nmv_class', s), ('nvd', f64)])
+    kinds = {'basic_method_sufficient': b}
+    runs = pa.schema([('bag', s), ('vehicle_id', s), ('run_id', s), ('t_start_ns', i64),
+                      ('t_end_ns', i64),
+                      *((f'iso_{d}_{k}', kinds.get(k, f64))
+                        for d in ('vertical', 'lateral') for k in _ISO_KEYS),
+                      ('wz_interval_total', f64), ('wz_intervals', i64),
+                      ('nmv_periods', i64), ('nmv_max', f64)])
+    return windows, traverses, blocks, runs
 
 
 def _atomic_bytes(path: Path, data: bytes) -> None:
@@ -166,16 +213,17 @@ def write_output(dataset: Path, out: BagOutput) -> None:
     if out.status == 'done':
         ident = out.identity or {}
         part = Path(f'line={ident.get("line", "")}') / f'date={out.date}'
-        for name, cols, schema in zip(('windows', 'traverses'), (out.windows, out.traverses),
+        for name, cols, schema in zip(('windows', 'traverses', 'blocks', 'runs'),
+                                      (out.windows, out.traverses, out.blocks, out.runs),
                                       _schemas()):
             table = pa.table({c: cols.get(c, []) for c in schema.names}, schema=schema)
             sink = pa.BufferOutputStream()
             pq.write_table(table, sink, compression='zstd')
             _atomic_bytes(dataset / name / part / f'{out.key}.parquet',
                           sink.getvalue().to_pybytes())
-    state = {k: v for k, v in asdict(out).items() if k not in ('windows', 'traverses')}
-    state['rows'] = {'windows': len(out.windows.get('bag', [])),
-                     'traverses': len(out.traverses.get('bag', []))}
+    tables = ('windows', 'traverses', 'blocks', 'runs')
+    state = {k: v for k, v in asdict(out).items() if k not in tables}
+    state['rows'] = {t: len(getattr(out, t).get('bag', [])) for t in tables}
     state['version'] = _plain_version()
     state['source'] = os.path.realpath(out.path)
     _atomic_bytes(dataset / '_state' / f'{out.key}.json',
