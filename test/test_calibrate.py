@@ -272,6 +272,9 @@ def test_the_calibrated_entry_loads_and_trc_simulate_uses_it(tiny, tmp_path, cap
     want = simulate_segment(segment=one, line=replace(cline, segments=(one,)),
                             vehicle=fitted, speed_kmh=30.0, seed=0, conf=conf).wz
     assert row['wz_mean'] == pytest.approx(want, rel=1e-12)
+    # interaction_sim takes the entry like any other: its table for S09 equals trc simulate's
+    assert _interaction_sim_wz(monkeypatch, line='isf_cal', vehicle='isf_cal',
+                               segment_id='S09') == pytest.approx(row['wz_mean'], rel=1e-12)
     # the shipped catalog is unchanged
     monkeypatch.delenv('TRC_MONITOR_CONFIG')
     with pytest.raises(Exception, match="'isf_cal' is not in the catalog"):
@@ -323,3 +326,46 @@ def test_a_bag_gives_its_segment_traverses_as_measurements(tmp_path):
                                  conf=conf)
         assert m.wz == pytest.approx(alone.wz, rel=0.01)
     check_against_line(ms, full)
+
+
+def _interaction_sim_wz(monkeypatch, *, line, vehicle, segment_id):
+    """W_z at 30 km/h, 1 seed, that the interaction_sim node publishes for one segment."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from trc_monitor_msgs.msg import SegmentPrediction
+
+    import trc_monitor.ros.interaction_sim as sim
+    from trc_monitor.ros.comfort_monitor import LATCHED_QOS
+    real = sim.simulate_table
+
+    def one_segment(*, line, **kw):
+        keep = tuple(s for s in line.segments if s.segment_id == segment_id)
+        return real(line=replace(line, segments=keep), **kw)
+
+    monkeypatch.setattr(sim, 'simulate_table', one_segment)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        got = []
+        other = rclpy.create_node('cal_listener', context=ctx)
+        other.create_subscription(SegmentPrediction, 'trc/segment_prediction', got.append,
+                                  LATCHED_QOS)
+        node = sim.InteractionSim(context=ctx, parameter_overrides=[
+            Parameter('line', value=line), Parameter('vehicle', value=vehicle),
+            Parameter('speeds_kmh', value=[30.0]), Parameter('seeds', value=1)])
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(other)
+        ex.add_node(node)
+        try:
+            import time
+            end = time.monotonic() + 120
+            while not got and node.error is None and time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.05)
+            assert node.error is None and [m.segment_id for m in got] == [segment_id]
+            return got[0].wz_mean[0]
+        finally:
+            node.destroy_node()
+            other.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
