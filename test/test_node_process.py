@@ -173,7 +173,9 @@ def test_diagnostics_go_stale_when_the_imu_stops(run):
     # this node's 'imu input' status (other nodes on the domain publish /diagnostics too)
     mine = [(t, s) for t, m in got['diag'] for s in m.status
             if s.name == '/comfort_monitor: imu input']
-    during = [s for t, s in mine if t < fed_end - 0.5]
+    # statuses well inside the feed: the feeder process exits 0.4-1 s after its last sample,
+    # so a status just before its exit may already see the rate fall
+    during = [s for t, s in mine if t < fed_end - 1.5]
     after = [s for t, s in mine if t > fed_end + 0.5]
     assert during and any(s.level != bytes([3]) for s in during)
     assert after and after[-1].level == bytes([3]) and 'no IMU' in after[-1].message

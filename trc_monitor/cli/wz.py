@@ -16,6 +16,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from trc_monitor.base.enums import Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.limits import WZ_FS_HZ, WZ_MAX_GRID_SAMPLES, WZ_WINDOW_S
 from trc_monitor.base.resources import comfort_defaults
@@ -147,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _piece_standards(chunk: GridChunk, fs: float, axis: str, standard: str,
+def _piece_standards(chunk: GridChunk, fs: float, axis: Direction, standard: str,
                      t0_ns: int) -> dict[str, object]:
     """The time-filtered indices of one gap-free grid piece (a JSON object)."""
     t_start_s = (grid_time_ns(chunk.origin_ns, chunk.k0, NS / fs) - t0_ns) / NS

@@ -27,7 +27,7 @@ from trc_monitor.base.enums import Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice, finite_array, positive
 from trc_monitor.comfort.filters import WeightingFilter, weight
-from trc_monitor.comfort.standards import mean_comfort_nmv, nmv_class
+from trc_monitor.comfort.standards import mean_comfort_nmv, nmv_class, rms_percentile
 
 BLOCK_S = 5.0
 """The EN 12299 averaging block for C_c and for the 5 s values of N_MV."""
@@ -101,14 +101,7 @@ def nmv_series(cc_x_mps2: ArrayLike, cc_y_mps2: ArrayLike, cc_z_mps2: ArrayLike,
                      for p in range(periods)])
 
 
-def _pct(name: str, values: ArrayLike, q: float) -> float:
-    a = finite_array(name, values)
-    if a.ndim != 1 or a.size == 0:
-        raise InputError(f'{name} must be a non-empty 1-D array of 5 s RMS values, '
-                         f'got shape {a.shape}')
-    if np.any(a < 0):
-        raise InputError(f'{name} holds a negative RMS value: {a[a < 0][0]!r}')
-    return float(np.percentile(a, q))
+_pct = rms_percentile
 
 
 def standing_comfort_nvd(cc_x_mps2: ArrayLike, cc_y_mps2: ArrayLike,

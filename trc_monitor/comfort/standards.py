@@ -28,14 +28,20 @@ NMV_SCALE = ((1.0, 'very comfortable'), (2.0, 'comfortable'), (4.0, 'medium'),
 """Upper bounds of the EN 12299 N_MV classes (facts file; check against the standard)."""
 
 
-def _p95(name: str, values: ArrayLike) -> float:
+def rms_percentile(name: str, values: ArrayLike, q: float) -> float:
+    """The ``q``-th percentile of a series of 5 s RMS values (EN 12299's P50 / P95 terms);
+    the series must be 1-D, non-empty, finite and >= 0 (errors name ``name``)."""
     a = finite_array(name, values)
     if a.ndim != 1 or a.size == 0:
         raise InputError(f'{name} must be a non-empty 1-D array of 5 s RMS values, '
                          f'got shape {a.shape}')
     if np.any(a < 0):
         raise InputError(f'{name} holds a negative RMS value: {a[a < 0][0]!r}')
-    return float(np.percentile(a, 95.0))
+    return float(np.percentile(a, q))
+
+
+def _p95(name: str, values: ArrayLike) -> float:
+    return rms_percentile(name, values, 95.0)
 
 
 def mean_comfort_nmv(cc_x_mps2: ArrayLike, cc_y_mps2: ArrayLike, cc_z_mps2: ArrayLike) -> float:

@@ -103,6 +103,7 @@ class BlockRecord:
 
     @property
     def valid(self) -> bool:
+        """Whether the block is whole (no sample of it was filled across a gap)."""
         return self.filled_samples == 0
 
 

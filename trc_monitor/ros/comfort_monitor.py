@@ -9,17 +9,15 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-import rclpy
 from rclpy.node import Node
 
-from trc_monitor.base.errors import TrcError
 from trc_monitor.ros.monitor_io import (  # noqa: F401  (re-exported QoS profiles)
     LATCHED_QOS,
     RELIABLE_QOS,
     SENSOR_QOS,
     MonitorIO,
 )
-from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
+from trc_monitor.ros.spinning import run_node
 
 
 class ComfortMonitor(MonitorIO, Node):
@@ -36,26 +34,9 @@ class ComfortMonitor(MonitorIO, Node):
 
 def main(argv: list[str] | None = None) -> int:
     """The ``comfort_monitor`` executable: 0 after a signal, 2 on bad parameters."""
-    args = sys.argv if argv is None else argv
-    stop = init(args)
-    try:
-        try:
-            node = ComfortMonitor()
-        except TrcError as err:
-            print(f'error: comfort_monitor: {err}', file=sys.stderr)
-            return 2
-        executor = make_executor(node.cfg.executor)
-        executor.add_node(node)
-        try:
-            spin_until_stopped(executor, stop)
-        finally:
-            if rclpy.ok():
-                node.shutdown()     # publish what the stream still held
-            node.destroy_node()
-        return 0
-    finally:
-        if rclpy.ok():
-            rclpy.try_shutdown()
+    return run_node(argv, 'comfort_monitor', ComfortMonitor,
+                    executor=lambda node: node.cfg.executor,
+                    finish=lambda node: node.shutdown())    # publish what the stream held
 
 
 if __name__ == '__main__':  # pragma: no cover

@@ -14,7 +14,6 @@ import sys
 import threading
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from trc_monitor_msgs.msg import SegmentPrediction
@@ -32,7 +31,7 @@ from trc_monitor.prediction.table import (
     table_from_rows,
 )
 from trc_monitor.ros.comfort_monitor import LATCHED_QOS
-from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
+from trc_monitor.ros.spinning import run_node
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     'line': (DEFAULT_LINE, 'line of config/lines.yaml'),
@@ -158,27 +157,9 @@ class InteractionSim(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """The ``interaction_sim`` executable: exit 0 on a signal, 2 on bad parameters."""
-    stop = init(sys.argv if argv is None else argv)
-    try:
-        try:
-            node = InteractionSim()
-        except TrcError as err:
-            print(f'error: interaction_sim: {err}', file=sys.stderr)
-            return 2
-        ex = make_executor('single')
-        ex.add_node(node)
-        try:
-            spin_until_stopped(ex, stop, also=lambda: node.error is not None)
-        finally:
-            node.destroy_node()
-        if node.error is not None:
-            print(f'error: interaction_sim: {node.error}', file=sys.stderr)
-            return 2
-        return 0
-    finally:
-        if rclpy.ok():
-            rclpy.try_shutdown()
+    """The ``interaction_sim`` executable: exit 0 on a signal, 2 on bad parameters or a failed
+    simulation."""
+    return run_node(argv, 'interaction_sim', InteractionSim, failed=lambda node: node.error)
 
 
 if __name__ == '__main__':  # pragma: no cover

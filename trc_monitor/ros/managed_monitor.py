@@ -20,12 +20,11 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-import rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 from trc_monitor.base.errors import TrcError
 from trc_monitor.ros.monitor_io import MonitorIO
-from trc_monitor.ros.spinning import init, make_executor, spin_until_stopped
+from trc_monitor.ros.spinning import run_node
 
 NODE_NAME = 'comfort_monitor'
 
@@ -105,26 +104,11 @@ class ManagedComfortMonitor(MonitorIO, LifecycleNode):
 
 def main(argv: list[str] | None = None) -> int:
     """The ``managed_comfort_monitor`` executable: 0 after a signal, 2 on bad parameters."""
-    args = sys.argv if argv is None else argv
-    stop = init(args)
-    try:
-        try:
-            node = ManagedComfortMonitor()
-        except TrcError as err:
-            print(f'error: managed_comfort_monitor: {err}', file=sys.stderr)
-            return 2
-        executor = make_executor(node.get_parameter('executor').value)
-        executor.add_node(node)
-        try:
-            spin_until_stopped(executor, stop)
-        finally:
-            if rclpy.ok() and node.active:
-                node.shutdown()     # publish what the stream still held
-            node.destroy_node()
-        return 0
-    finally:
-        if rclpy.ok():
-            rclpy.try_shutdown()
+    def finish(node: ManagedComfortMonitor) -> None:
+        if node.active:
+            node.shutdown()     # publish what the stream still held
+    return run_node(argv, 'managed_comfort_monitor', ManagedComfortMonitor,
+                    executor=lambda node: node.get_parameter('executor').value, finish=finish)
 
 
 if __name__ == '__main__':  # pragma: no cover

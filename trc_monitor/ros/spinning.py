@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from collections.abc import Callable, Sequence
 from types import FrameType
@@ -18,9 +19,11 @@ from typing import get_args
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from trc_monitor.base.enums import ExecutorKind
+from trc_monitor.base.errors import TrcError
 
 EXECUTORS: tuple[ExecutorKind, ...] = get_args(ExecutorKind)
 
@@ -53,3 +56,41 @@ def spin_until_stopped(executor: Executor, stop: threading.Event, *,
             executor.spin_once(timeout_sec=period_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+
+
+def run_node(argv: Sequence[str] | None, name: str, make: Callable[[], Node], *,
+             executor: Callable[[Node], ExecutorKind] = lambda node: 'single',
+             finish: Callable[[Node], None] | None = None,
+             failed: Callable[[Node], TrcError | None] | None = None) -> int:
+    """The ``main`` of a node executable.
+
+    ``rclpy`` is initialised with :func:`init`; ``make()`` builds the node (a
+    :class:`TrcError` there, a bad parameter, is one ``error: NAME: ...`` line and exit 2); the
+    node spins on ``executor(node)`` until a signal, or until ``failed(node)`` returns an error
+    (then one ``error:`` line and exit 2); ``finish(node)`` runs while the context is still up
+    (a monitor publishes what its stream still holds); exit 0 after a signal.
+    """
+    stop = init(sys.argv if argv is None else argv)
+    try:
+        try:
+            node = make()
+        except TrcError as err:
+            print(f'error: {name}: {err}', file=sys.stderr)
+            return 2
+        ex = make_executor(executor(node))
+        ex.add_node(node)
+        try:
+            spin_until_stopped(ex, stop, also=None if failed is None
+                               else (lambda: failed(node) is not None))
+        finally:
+            if finish is not None and rclpy.ok():
+                finish(node)
+            node.destroy_node()
+        failure = None if failed is None else failed(node)
+        if failure is not None:
+            print(f'error: {name}: {failure}', file=sys.stderr)
+            return 2
+        return 0
+    finally:
+        if rclpy.ok():
+            rclpy.try_shutdown()
