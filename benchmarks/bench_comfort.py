@@ -10,11 +10,11 @@ so they carry over between machines better than seconds do.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 import scipy.fft
 import scipy.signal
+from timing import timed
 
 from trc_monitor.comfort.resample import GridSettings
 from trc_monitor.comfort.rolling import RollingComfort, WindowSettings, rolling_comfort
@@ -44,16 +44,6 @@ def reference(t: np.ndarray, x: np.ndarray) -> list[float]:
         spec = scipy.fft.rfft(scipy.signal.detrend(y[a:a + n]))
         out.append(4.42 * np.sqrt(np.sum(c * (w * np.abs(spec)) ** 2) / n / n) ** 0.3)
     return out
-
-
-def timed(fn, repeat: int):
-    best = float('inf')
-    result = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, result
 
 
 def main() -> None:

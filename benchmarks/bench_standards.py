@@ -16,10 +16,10 @@ C_cy, C_cz, N_MV every 5 min). Samples are time samples of one channel (as in
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 import scipy.signal
+from timing import timed
 
 from trc_monitor.comfort.en12299 import En12299Stream
 from trc_monitor.comfort.filters import weighting_sos
@@ -47,16 +47,6 @@ def reference(x: np.ndarray) -> dict[str, object]:
     run = np.sqrt(np.convolve(yk ** 2, np.ones(int(FS)) / FS, mode='valid'))
     return {'cc': cc, 'wz': wz, 'aw': aw, 'mtvv': float(run.max()),
             'vdv': float(np.sum(yk ** 4) / FS) ** 0.25, 'peak': float(np.max(np.abs(yk)))}
-
-
-def timed(fn, repeat: int):
-    best = float('inf')
-    result = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, result
 
 
 def main() -> None:
