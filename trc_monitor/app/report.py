@@ -9,6 +9,7 @@ from trc_monitor.app.replay import ReplayResult
 from trc_monitor.app.rows import (
     REPORT_SEGMENT_FIELDS,
     REPORT_WINDOW_FIELDS,
+    block_values,
     segment_values,
     window_values,
 )
@@ -34,14 +35,9 @@ def window_row(w: IndexRecord) -> dict[str, Any]:
 
 
 def block_row(b: BlockRecord) -> dict[str, Any]:
-    """One EN 12299 5 s block as a row: C_c per axis (None where not measured), N_MV / N_VD
-    on the block that closes a 5 min period."""
-    k = b.block
-    return clean({'t_start_ns': k.t_start_ns, 't_end_ns': k.t_end_ns, 'valid': b.valid,
-                  'reason': '' if b.valid else 'gap', 'cc_z_mps2': k.cc_z_mps2,
-                  'cc_y_mps2': k.cc_y_mps2 if b.lateral else None,
-                  'cc_x_mps2': k.cc_x_mps2 if b.lateral else None,
-                  'nmv': k.nmv, 'nmv_class': k.nmv_class, 'nvd': k.nvd})
+    """One EN 12299 5 s block as a report row (:data:`~trc_monitor.app.rows.BLOCK_TABLE`): C_c
+    per axis (None where not measured), N_MV / N_VD on the block that closes a 5 min period."""
+    return block_values(b)
 
 
 def iso_row(r: Iso2631Result | None) -> dict[str, Any] | None:

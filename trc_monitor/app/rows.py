@@ -2,12 +2,13 @@
 
 Every column is named and typed once, here: :data:`WINDOW_TABLE` for a rolling window
 (:class:`~trc_monitor.monitor.core.IndexRecord`), :data:`SEGMENT_TABLE` for a segment
-traverse (:class:`~trc_monitor.monitor.core.SegmentRecord`). :func:`window_values` and
-:func:`segment_values` give every column of one record under the output rule (no NaN or inf:
-``None``; a non-finite W_z makes the row not valid). Each output then picks its columns:
-:data:`REPORT_WINDOW_FIELDS` and :data:`REPORT_SEGMENT_FIELDS` for ``trc replay --json/--csv``,
-:data:`FLEET_WINDOW_FIELDS` and :data:`FLEET_TRAVERSE_FIELDS` for the fleet dataset
-(docs/fleet.md), whose Arrow schema :func:`arrow_schema` builds from the same table.
+traverse (:class:`~trc_monitor.monitor.core.SegmentRecord`), :data:`BLOCK_TABLE` for an
+EN 12299 5 s block (:class:`~trc_monitor.monitor.core.BlockRecord`). :func:`window_values`,
+:func:`segment_values` and :func:`block_values` give every column of one record under the
+output rule (no NaN or inf: ``None``; a non-finite W_z makes the row not valid). Each output
+then picks its columns: the ``REPORT_*_FIELDS`` for ``trc replay --json/--csv``, the
+``FLEET_*_FIELDS`` for the fleet dataset (docs/fleet.md), whose Arrow schema
+:func:`arrow_schema` builds from the same table.
 
 The speed is one quantity with two public spellings that docs and users rely on: the report's
 ``speed_kmh`` (the paper's unit) and the fleet's SI ``speed_mps`` / ``speed_mean_mps``; each is
@@ -19,7 +20,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from trc_monitor.monitor.core import IndexRecord, SegmentRecord
+from trc_monitor.monitor.core import BlockRecord, IndexRecord, SegmentRecord
 from trc_monitor.monitor.outputs import finite_or_none
 from trc_monitor.monitor.predictions import SOURCE_NAMES, Lookup
 
@@ -112,6 +113,30 @@ SEGMENT_TABLE: dict[str, Column] = {c.name: c for c in (
 )}
 
 #: the columns that say which bag, vehicle and run a fleet row came from (all strings)
+def _b(name: str, kind: ColumnKind, get: Callable[[BlockRecord], Any]) -> Column:
+    return Column(name=name, kind=kind, get=get)
+
+
+#: an EN 12299 block: C_c per axis (None where the axis is not measured: no lateral axis),
+#: N_MV, its class and N_VD on the block that closes a 5 min period
+BLOCK_TABLE: dict[str, Column] = {c.name: c for c in (
+    _b('t_start_ns', 'int', lambda b: b.block.t_start_ns),
+    _b('t_end_ns', 'int', lambda b: b.block.t_end_ns),
+    _b('valid', 'bool', lambda b: b.valid),
+    _b('reason', 'str', lambda b: '' if b.valid else 'gap'),
+    _b('cc_x_mps2', 'float', lambda b: b.block.cc_x_mps2 if b.lateral else None),
+    _b('cc_y_mps2', 'float', lambda b: b.block.cc_y_mps2 if b.lateral else None),
+    _b('cc_z_mps2', 'float', lambda b: b.block.cc_z_mps2),
+    _b('nmv', 'float', lambda b: b.block.nmv),
+    _b('nmv_class', 'str', lambda b: b.block.nmv_class),
+    _b('nvd', 'float', lambda b: b.block.nvd),
+)}
+#: the block fields of the fleet's ``blocks`` table, and of the report (JSON, --blocks-csv)
+FLEET_BLOCK_FIELDS = tuple(BLOCK_TABLE)
+REPORT_BLOCK_FIELDS = ('t_start_ns', 't_end_ns', 'valid', 'reason', 'cc_z_mps2', 'cc_y_mps2',
+                       'cc_x_mps2', 'nmv', 'nmv_class', 'nvd')
+
+
 IDENTITY_FIELDS = ('bag', 'vehicle_id', 'run_id')
 
 #: ``trc replay --json``: the keys of a window and of a segment, in order
@@ -172,6 +197,12 @@ def segment_values(s: SegmentRecord, fields: Sequence[str] = REPORT_SEGMENT_FIEL
     row.setdefault('wz_measured', s.traverse.wz)
     out = _rule(row, 'wz_measured')
     return {f: out[f] for f in fields}
+
+
+def block_values(b: BlockRecord, fields: Sequence[str] = REPORT_BLOCK_FIELDS
+                 ) -> dict[str, Any]:
+    """The ``fields`` of one EN 12299 block (keys in that order); no NaN or inf (None)."""
+    return {f: finite_or_none(BLOCK_TABLE[f].get(b)) for f in fields}
 
 
 def arrow_schema(columns: dict[str, Column], fields: Sequence[str]) -> Any:

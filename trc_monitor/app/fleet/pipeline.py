@@ -38,14 +38,17 @@ from trc_monitor.app.cluster import dask_results
 from trc_monitor.app.fleet.lock import dataset_lock
 from trc_monitor.app.fleet.sources import BagIdentity, content_hash, identify
 from trc_monitor.app.replay import ReplayResult, replay_bag
-from trc_monitor.app.report import block_row, standards_json
+from trc_monitor.app.report import standards_json
 from trc_monitor.app.rows import (
+    BLOCK_TABLE,
+    FLEET_BLOCK_FIELDS,
     FLEET_TRAVERSE_FIELDS,
     FLEET_WINDOW_FIELDS,
     IDENTITY_FIELDS,
     SEGMENT_TABLE,
     WINDOW_TABLE,
     arrow_schema,
+    block_values,
     segment_values,
     window_values,
 )
@@ -102,8 +105,7 @@ class BagOutput:
 WINDOW_COLUMNS = IDENTITY_FIELDS + FLEET_WINDOW_FIELDS
 TRAVERSE_COLUMNS = IDENTITY_FIELDS + FLEET_TRAVERSE_FIELDS
 
-BLOCK_COLUMNS = ('bag', 'vehicle_id', 'run_id', 't_start_ns', 't_end_ns', 'valid', 'reason',
-                 'cc_x_mps2', 'cc_y_mps2', 'cc_z_mps2', 'nmv', 'nmv_class', 'nvd')
+BLOCK_COLUMNS = IDENTITY_FIELDS + FLEET_BLOCK_FIELDS
 _ISO_KEYS = ('aw_mps2', 'mtvv_mps2', 'vdv_mps175', 'crest_factor', 'basic_method_sufficient')
 RUN_COLUMNS = ('bag', 'vehicle_id', 'run_id', 't_start_ns', 't_end_ns',
                *(f'iso_{d}_{k}' for d in ('vertical', 'lateral') for k in _ISO_KEYS),
@@ -115,7 +117,7 @@ def _standard_rows(res: ReplayResult, common: dict[str, Any], first: int, last: 
     """The blocks table's rows and the runs table's one row of a replay."""
     blk: dict[str, list[Any]] = {c: [] for c in BLOCK_COLUMNS}
     for b in res.blocks:
-        row = dict(common, **block_row(b))
+        row = dict(common, **block_values(b, FLEET_BLOCK_FIELDS))
         for c in BLOCK_COLUMNS:
             blk[c].append(row[c])
     st = standards_json(res)
@@ -185,10 +187,7 @@ def _schemas() -> tuple[Any, Any, Any, Any]:
     f64, i64, s, b = pa.float64(), pa.int64(), pa.string(), pa.bool_()
     windows = arrow_schema(WINDOW_TABLE, FLEET_WINDOW_FIELDS)
     traverses = arrow_schema(SEGMENT_TABLE, FLEET_TRAVERSE_FIELDS)
-    blocks = pa.schema([('bag', s), ('vehicle_id', s), ('run_id', s), ('t_start_ns', i64),
-                        ('t_end_ns', i64), ('valid', b), ('reason', s), ('cc_x_mps2', f64),
-                        ('cc_y_mps2', f64), ('cc_z_mps2', f64), ('nmv', f64),
-                        ('nmv_class', s), ('nvd', f64)])
+    blocks = arrow_schema(BLOCK_TABLE, FLEET_BLOCK_FIELDS)
     kinds = {'basic_method_sufficient': b}
     runs = pa.schema([('bag', s), ('vehicle_id', s), ('run_id', s), ('t_start_ns', i64),
                       ('t_end_ns', i64),
