@@ -3,10 +3,12 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Iterable
 from typing import Any
 
 from trc_monitor.app.replay import ReplayResult
 from trc_monitor.app.rows import (
+    FLEET_BLOCK_FIELDS,
     REPORT_SEGMENT_FIELDS,
     REPORT_WINDOW_FIELDS,
     block_values,
@@ -99,28 +101,28 @@ def replay_json(res: ReplayResult) -> dict[str, Any]:
     })
 
 
-def segments_csv(res: ReplayResult) -> str:
-    """The ``--csv`` table: a header of :data:`SEGMENT_FIELDS`, one row per traverse."""
+def _csv(fields: tuple[str, ...], rows: Iterable[dict[str, Any]]) -> str:
+    """A CSV table of ``rows`` under a header of ``fields``; a missing value is an empty field."""
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=SEGMENT_FIELDS, lineterminator='\n')
+    w = csv.DictWriter(buf, fieldnames=fields, lineterminator='\n')
     w.writeheader()
-    for s in res.segments:
-        w.writerow({k: ('' if v is None else v) for k, v in segment_row(s).items()})
+    for row in rows:
+        w.writerow({k: ('' if v is None else v) for k, v in row.items()})
     return buf.getvalue()
 
 
-BLOCK_FIELDS = ('t_start_ns', 't_end_ns', 'valid', 'reason', 'cc_x_mps2', 'cc_y_mps2',
-                'cc_z_mps2', 'nmv', 'nmv_class', 'nvd')
+def segments_csv(res: ReplayResult) -> str:
+    """The ``--csv`` table: a header of :data:`SEGMENT_FIELDS`, one row per traverse."""
+    return _csv(SEGMENT_FIELDS, (segment_row(s) for s in res.segments))
+
+
+#: the ``--blocks-csv`` header: the fleet blocks table's order (C_c x, y, z)
+BLOCK_FIELDS = FLEET_BLOCK_FIELDS
 
 
 def blocks_csv(res: ReplayResult) -> str:
     """The EN 12299 blocks as CSV (``block_row``); a missing value is an empty field."""
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=BLOCK_FIELDS, lineterminator='\n')
-    w.writeheader()
-    for b in res.blocks:
-        w.writerow({k: ('' if v is None else v) for k, v in block_row(b).items()})
-    return buf.getvalue()
+    return _csv(BLOCK_FIELDS, (block_row(b) for b in res.blocks))
 
 
 def _fmt(v: float | None, spec: str) -> str:
