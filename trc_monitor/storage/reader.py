@@ -39,10 +39,14 @@ from trc_monitor.storage.records import (
     ReadReport,
     TopicInfo,
 )
+from trc_monitor.storage.sqlite_pages import NotDirect, SqlitePages, streams_of
 
 DECODERS: tuple[Decoder, ...] = get_args(Decoder)
 SQLITE_ROWS = 65536
 _ID_MAX = (1 << 63) - 1       # sqlite3's largest integer
+#: what SQLite raises on a damaged file; Python's module raises UnicodeDecodeError where a
+#: damaged schema or error text is not UTF-8
+SQLITE_ERRORS = (sqlite3.Error, UnicodeDecodeError)
 IMU, ODOM = 0, 1
 
 
@@ -99,7 +103,7 @@ def _sqlite_topics(f: Path) -> list[TopicInfo]:
                                'FROM topics t ORDER BY t.id').fetchall()
         finally:
             con.close()
-    except sqlite3.Error as err:
+    except SQLITE_ERRORS as err:
         raise BagError(f'{f}: not a readable rosbag2 sqlite3 file: {err}') from err
     return [TopicInfo(name=n, msgtype=t, encoding=e, count=c) for n, t, e, c in rows]
 
@@ -258,8 +262,8 @@ def _stored_in_time_order(con: sqlite3.Connection) -> bool:
     ``ORDER BY timestamp, id``, at a third of its cost.
     """
     lo, hi, n = con.execute('SELECT MIN(id), MAX(id), COUNT(*) FROM messages').fetchone()
-    if not n or hi - lo + 1 != n:
-        return False
+    if not n or not isinstance(lo, int) or not isinstance(hi, int) or hi - lo + 1 != n:
+        return False        # (a damaged schema can leave ids that are not integers)
     (falls,) = con.execute('SELECT COUNT(*) FROM messages a JOIN messages b ON b.id = a.id + 1 '
                            'WHERE b.timestamp < a.timestamp').fetchone()
     return bool(falls == 0)
@@ -274,19 +278,24 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Itera
         raise BagError(f'{f}: not a regular file')
     try:
         con = sqlite3.connect(f'file:{f}?mode=ro', uri=True)
-    except sqlite3.Error as err:
+    except SQLITE_ERRORS as err:
         raise BagError(f'{f}: cannot open: {err}') from err
     try:
         ids = {n: i for n, i in con.execute('SELECT name, id FROM topics').fetchall()}
         want = {ids[name]: s for name, s in topics.items() if name in ids}
         if not want or any(not isinstance(i, int) or i < 0 for i in want):
             return
+        direct = _direct(f, con)
+        if direct is not None:
+            with direct:
+                yield from direct.blocks(want, report)
+            return
         marks = ','.join('?' * len(want))
         try:
             (bad,) = con.execute(f'SELECT COUNT(*) FROM messages WHERE topic_id IN ({marks}) '
                                  f'AND NOT ({_GOOD_ROW})', list(want)).fetchone()
             ordered = _stored_in_time_order(con)
-        except sqlite3.DatabaseError as err:        # a damaged or cut file: read in id order
+        except SQLITE_ERRORS as err:        # a damaged or cut file: read in id order
             report.problem(f'{f.name}: damaged ({err}); read in id order as far as it goes')
             bad, ordered = 0, True
         if bad:
@@ -296,10 +305,28 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Itera
             yield from _sqlite_by_id(con, f, want, report)
         else:
             yield from _sqlite_sorted(con, f, want, report)
-    except sqlite3.DatabaseError as err:
+    except SQLITE_ERRORS as err:
         raise BagError(f'{f}: not a readable rosbag2 sqlite3 file: {err}') from err
     finally:
         con.close()
+
+
+def _direct(f: Path, con: sqlite3.Connection) -> SqlitePages | None:
+    """The file's pages, checked, when it is in the layout :mod:`.sqlite_pages` reads; else None.
+
+    Anything else (WAL mode, overflow pages, rows out of time order, a damaged tree) is read
+    by SQLite below, with the same rows.
+    """
+    try:
+        pages = SqlitePages(f, con)
+    except (NotDirect, OSError, *SQLITE_ERRORS):
+        return None
+    try:
+        pages.check()
+    except (NotDirect, OSError):
+        pages.close()
+        return None
+    return pages
 
 
 def _block(stream: list[int] | Any, log: Any, lens: Any, data: bytes,
@@ -307,10 +334,9 @@ def _block(stream: list[int] | Any, log: Any, lens: Any, data: bytes,
     lens = np.asarray(lens, np.int64)
     offs = np.zeros(lens.size, np.int64)
     np.cumsum(lens[:-1], out=offs[1:])
-    table = np.full(max(want) + 1, -1, np.int64)
-    table[list(want)] = list(want.values())
-    return RawBlock(stream=table[np.asarray(stream, np.int64)], log_ns=np.asarray(log, np.int64),
-                    buf=np.frombuffer(data, np.uint8), offsets=offs, lengths=lens)
+    return RawBlock(stream=streams_of(np.asarray(stream, np.int64), want),
+                    log_ns=np.asarray(log, np.int64), buf=np.frombuffer(data, np.uint8),
+                    offsets=offs, lengths=lens)
 
 
 def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
@@ -318,10 +344,14 @@ def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
     """Rows in id order, a block at a time: the bytes joined inside SQLite, one blob a block."""
     try:
         lo, hi = con.execute('SELECT MIN(id), MAX(id) FROM messages').fetchone()
-    except sqlite3.DatabaseError as err:
+    except SQLITE_ERRORS as err:
         report.problem(f'{f.name}: unreadable ({err}); nothing read', stopped_at=0)
         return
     if lo is None:
+        return
+    if not isinstance(lo, int) or not isinstance(hi, int):
+        report.problem(f'{f.name}: row ids that are not integers ({lo!r}, {hi!r}); nothing '
+                       'read', stopped_at=0)
         return
     marks = ','.join('?' * len(want))
     where = f'id >= ? AND id < ? AND topic_id IN ({marks}) AND {_GOOD_ROW}'
@@ -340,7 +370,7 @@ def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
                 (a,) = con.execute('SELECT MIN(id) FROM messages WHERE id >= ?',
                                    (min(a + SQLITE_ROWS, _ID_MAX),)).fetchone()
                 continue
-        except sqlite3.DatabaseError as err:
+        except SQLITE_ERRORS as err:
             report.problem(f'{f.name}: unreadable from row id {a} ({err}); read up to there',
                            stopped_at=a)
             return
@@ -376,7 +406,7 @@ def _sqlite_sorted(con: sqlite3.Connection, f: Path, want: dict[int, int],
     while True:
         try:
             rows = cur.fetchmany(SQLITE_ROWS)
-        except sqlite3.DatabaseError as err:
+        except SQLITE_ERRORS as err:
             report.problem(f'{f.name}: unreadable after {read} messages ({err}); read up '
                            'to there', stopped_at=read)
             return

@@ -1,0 +1,376 @@
+"""The sqlite3 page reader (storage/sqlite_pages.py) against SQLite's own reading of the file.
+
+The oracle is SQLite: ``SELECT topic_id, timestamp, data FROM messages ORDER BY id`` on the
+same file. Databases are written in tmp_path by the project's writer, by rosbags' Writer and
+by the sqlite3 module with the rosbag2 schema (page sizes, integer widths, deleted rows), and
+the layouts the page reader leaves to SQLite are each checked to be refused and read through
+SQLite with the same arrays.
+"""
+import os
+import random
+import sqlite3
+import struct
+
+import numpy as np
+import pytest
+from bag_data import sine_recording
+
+from trc_monitor.storage import reader as rd
+from trc_monitor.storage import sqlite_pages as sp
+from trc_monitor.storage.reader import open_bag, read_streams
+from trc_monitor.storage.records import ReadReport
+from trc_monitor.storage.sqlite_pages import NotDirect, SqlitePages, streams_of, varints
+from trc_monitor.storage.writer import write_recording
+
+SCHEMA = ('CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL, '
+          'serialization_format TEXT NOT NULL, offered_qos_profiles TEXT NOT NULL);'
+          'CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL, '
+          'timestamp INTEGER NOT NULL, data BLOB NOT NULL);'
+          'CREATE INDEX timestamp_idx ON messages (timestamp ASC);')
+
+
+def make_db(path, rows, *, page_size=4096, schema=SCHEMA, journal='delete'):
+    """A rosbag2-shaped database holding ``rows`` (topic_id, timestamp, data) in that order."""
+    con = sqlite3.connect(path)
+    con.execute(f'PRAGMA page_size = {page_size}')
+    con.execute(f'PRAGMA journal_mode = {journal}')
+    con.executescript(schema)
+    con.executemany('INSERT INTO messages (id, topic_id, timestamp, data) VALUES (?, ?, ?, ?)',
+                    [(k + 1, *r) for k, r in enumerate(rows)])
+    con.commit()
+    con.close()
+    return path
+
+
+def oracle(db):
+    """SQLite's rows in id order: (topic_id, timestamp, data)."""
+    con = sqlite3.connect(f'file:{db}?mode=ro', uri=True)
+    con.text_factory = bytes
+    try:
+        return [(t, s, bytes(d)) for t, s, d in
+                con.execute('SELECT topic_id, timestamp, data FROM messages ORDER BY id')]
+    finally:
+        con.close()
+
+
+def direct(db):
+    """The page reader's rows of every topic id SQLite lists, or the reason it refuses."""
+    con = sqlite3.connect(f'file:{db}?mode=ro', uri=True)
+    raw = sqlite3.connect(f'file:{db}?mode=ro', uri=True)
+    raw.text_factory = bytes                # a mutant's text need not be UTF-8
+    try:
+        ids = {t for (t,) in raw.execute('SELECT DISTINCT topic_id FROM messages')
+               if isinstance(t, int)}
+        want = {t: k for k, t in enumerate(sorted(ids))} or {0: 0}
+        back = {k: t for t, k in want.items()}
+        with SqlitePages(db, con) as pages:
+            pages.check()
+            rep = ReadReport(problems=[])
+            rows = []
+            for b in pages.blocks(want, rep):
+                for s, log, at, n in zip(b.stream.tolist(), b.log_ns.tolist(),
+                                         b.offsets.tolist(), b.lengths.tolist()):
+                    rows.append((back[s], log, b.buf[at:at + n].tobytes()))
+            assert rep.problems == []
+            return rows
+    finally:
+        con.close()
+        raw.close()
+
+
+def blobs(n, size=40, seed=0):
+    rng = random.Random(seed)
+    return [rng.randbytes(size + rng.randrange(8)) for _ in range(n)]
+
+
+# -- read as SQLite reads ------------------------------------------------------------------
+def test_the_projects_bag_reads_as_sqlite_reads_it(tmp_path):
+    bag = write_recording(tmp_path / 'b', sine_recording(6.0), storage='sqlite3')
+    db = next(bag.glob('*.db3'))
+    assert direct(db) == oracle(db)
+
+
+def test_a_bag_by_rosbags_writer_reads_as_sqlite_reads_it(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+    ts = get_typestore(Stores.ROS2_KILTED)
+    data = blobs(3000, 300)
+    with Writer(tmp_path / 'r', version=9, storage_plugin=StoragePlugin.SQLITE3) as w:
+        c1 = w.add_connection('/imu/data', 'sensor_msgs/msg/Imu', typestore=ts)
+        c2 = w.add_connection('/odom', 'nav_msgs/msg/Odometry', typestore=ts)
+        for k, d in enumerate(data):
+            w.write(c2 if k % 13 == 0 else c1, 1_000 + 7 * k, d)
+    db = next((tmp_path / 'r').glob('*.db3'))
+    got = direct(db)
+    assert got == oracle(db) and len(got) == 3000
+
+
+@pytest.mark.parametrize('head', [sp.HEAD, 12])
+@pytest.mark.parametrize('page_size', [512, 1024, 65536])
+def test_page_sizes_and_deep_trees(tmp_path, page_size, head, monkeypatch):
+    """Also with the cells' headers parsed in place (``HEAD`` too short for any of them)."""
+    monkeypatch.setattr(sp, 'HEAD', head)
+    n = 6000 if page_size < 4096 else 1500
+    rows = [(1 + k % 3, 10 * k, d) for k, d in enumerate(blobs(n, 60))]
+    db = make_db(tmp_path / 'p.db3', rows, page_size=page_size)
+    with SqlitePages(db, sqlite3.connect(db)) as pages:
+        depth_ok = pages.layout.leaves.size > 1
+    assert depth_ok and direct(db) == oracle(db) == rows
+
+
+@pytest.mark.parametrize('head', [sp.HEAD, 12])
+def test_every_integer_width_and_the_constant_serial_types(tmp_path, head, monkeypatch):
+    """Serial types 1-6 (1, 2, 3, 4, 6, 8 bytes) and 8, 9 (the constants 0 and 1)."""
+    monkeypatch.setattr(sp, 'HEAD', head)
+    stamps = [-2 ** 62, -70_000, -129, -1, 0, 1, 5, 127, 128, 40_000, 2 ** 23, 2 ** 31,
+              2 ** 40, 2 ** 47 + 3, 2 ** 62]
+    topics = [0, 1, 2, 300, 70_000, 2 ** 30, 2 ** 45, 0, 1, 5, 9, 0, 1, 2 ** 40, 3]
+    rows = [(t, s, bytes([k]) * (k + 1)) for k, (t, s) in enumerate(zip(topics, stamps))]
+    db = make_db(tmp_path / 'w.db3', rows)
+    assert direct(db) == oracle(db) == rows
+
+
+def test_deleted_rows_and_an_empty_table(tmp_path):
+    rows = [(1, k, d) for k, d in enumerate(blobs(4000, 100))]
+    db = make_db(tmp_path / 'd.db3', rows)
+    con = sqlite3.connect(db)
+    con.execute('DELETE FROM messages WHERE id % 7 = 0 OR id BETWEEN 1000 AND 2500')
+    con.commit()
+    con.close()
+    got = direct(db)
+    assert got == oracle(db) and 0 < len(got) < 4000
+    empty = make_db(tmp_path / 'e.db3', [])
+    assert direct(empty) == [] == oracle(empty)
+
+
+# -- layouts left to SQLite ----------------------------------------------------------------
+def refused(db):
+    con = sqlite3.connect(f'file:{db}?mode=ro', uri=True)
+    try:
+        with SqlitePages(db, con) as pages:
+            pages.check()
+    except NotDirect as err:
+        return str(err)
+    finally:
+        con.close()
+    return None
+
+
+def test_layouts_it_does_not_read_are_refused(tmp_path):
+    ok = [(1, 10 * k, d) for k, d in enumerate(blobs(50))]
+    cases = {
+        'timestamps that fall': ok[:20] + [(1, 5, b'x')] + ok[20:],
+        'a row that is not': ok[:30] + [(1, 400, b'x' * 5000)] + ok[31:],      # overflow
+        'not (NULL, integer': ok[:10] + [(1, 95, 'text, not a blob')] + ok[11:],
+    }
+    for want, rows in cases.items():
+        assert want in refused(make_db(tmp_path / f'{len(want)}.db3', rows))
+    real = ok[:10] + [(1, 95.5, b'y')] + ok[11:]                # a REAL timestamp
+    assert 'a row that is not' in refused(make_db(tmp_path / 'real.db3', real))
+    assert 'rollback-journal' in refused(make_db(tmp_path / 'wal.db3', ok, journal='wal'))
+    extra = SCHEMA.replace('data BLOB NOT NULL', 'data BLOB NOT NULL, more INTEGER')
+    assert 'messages columns' in refused(make_db(tmp_path / 'x.db3', ok, schema=extra))
+    norowid = SCHEMA.replace('data BLOB NOT NULL);', 'data BLOB NOT NULL) WITHOUT ROWID;')
+    assert 'mixed or unknown' in refused(make_db(tmp_path / 'n.db3', ok, schema=norowid))
+    db = make_db(tmp_path / 'j.db3', ok)
+    (tmp_path / 'j.db3-journal').write_bytes(b'')
+    with pytest.raises(NotDirect, match='journal file is beside it'):
+        SqlitePages(db, sqlite3.connect(db))
+
+
+def _bag(tmp_path, rows):
+    """A bag folder of one database with the Imu and Odometry topics (ids 1 and 2)."""
+    bag = write_recording(tmp_path / 'src', sine_recording(1.0), storage='sqlite3')
+    db = next(bag.glob('*.db3'))
+    con = sqlite3.connect(db)
+    con.execute('DELETE FROM messages')
+    con.executemany('INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)', rows)
+    con.commit()
+    con.close()
+    return bag
+
+
+def _read(bag, monkeypatch=None):
+    rep = ReadReport(problems=[])
+    parts = list(read_streams(open_bag(bag), '/imu/data', '/odom', report=rep))
+    imu = np.concatenate([p[0].log_ns for p in parts])
+    odom = np.concatenate([p[1].log_ns for p in parts])
+    acc = np.concatenate([p[0].accel_mps2 for p in parts])
+    return imu, odom, acc, rep
+
+
+def test_a_refused_file_is_read_by_sqlite_with_the_same_arrays(tmp_path, monkeypatch):
+    """The reader's two routes give the same arrays, and a refused file goes the SQLite way."""
+    bag = write_recording(tmp_path / 'b', sine_recording(4.0), storage='sqlite3')
+    db = next(bag.glob('*.db3'))
+    raw = oracle(db)
+    fast = _read(bag)
+    used = []
+    real = rd._direct
+    monkeypatch.setattr(rd, '_direct', lambda *a: used.append(real(*a)) or None)
+    slow = _read(bag)
+    assert used and used[0] is not None          # the page reader took the file
+    for a, b in zip(fast[:3], slow[:3]):
+        assert np.array_equal(a, b)
+    assert fast[3].messages == slow[3].messages and fast[3].problems == slow[3].problems
+    monkeypatch.undo()
+    # stored out of time order: refused, then read by SQLite in time order
+    swapped = raw[:100] + [raw[101], raw[100]] + raw[102:]
+    back = _bag(tmp_path / 'o', swapped)
+    assert 'timestamps that fall' in refused(next(back.glob('*.db3')))
+    imu, odom, _, rep = _read(back)
+    assert np.all(np.diff(imu) >= 0) and imu.size + odom.size == len(raw)
+
+
+def test_a_file_that_changes_between_the_passes_is_read_up_to_there(tmp_path):
+    rows = [(1, 10 * k, d) for k, d in enumerate(blobs(3000, 200))]
+    db = make_db(tmp_path / 'c.db3', rows)
+    con = sqlite3.connect(f'file:{db}?mode=ro', uri=True)
+    with SqlitePages(db, con) as pages:
+        pages.check()
+        os.truncate(db, os.path.getsize(db) // 2)
+        rep = ReadReport(problems=[])
+        got = [int(n) for b in pages.blocks({1: 0}, rep) for n in b.lengths]
+    assert any('changed while read' in p for p in rep.problems) and rep.stopped_at is not None
+    assert len(got) < len(rows)
+
+
+# -- hostile files -------------------------------------------------------------------------
+def _mutant(data, rng, page):
+    b = bytearray(data)
+    op = rng.randrange(5)
+    if op == 0:
+        for _ in range(rng.randint(1, 6)):
+            i = rng.randrange(len(b))
+            b[i] ^= rng.randint(1, 255)
+    elif op == 1:
+        del b[rng.randrange(100, len(b)):]
+    elif op == 2:                       # a page header field: kind, cell count, right pointer
+        p = rng.randrange(1, len(b) // page)
+        at = p * page + rng.choice([0, 3, 4, 5, 8, 9, 10, 11])
+        b[at] = rng.randrange(256)
+    elif op == 3:                       # a cell pointer
+        p = rng.randrange(1, len(b) // page)
+        at = p * page + 8 + 2 * rng.randrange(6)
+        b[at:at + 2] = struct.pack('>H', rng.randrange(1 << 16))
+    else:                               # a byte of a cell's header (a varint, a serial type)
+        p = rng.randrange(1, len(b) // page)
+        (ptr,) = struct.unpack_from('>H', b, p * page + 8)
+        at = p * page + (ptr % page) + rng.randrange(12)
+        if at < len(b):
+            b[at] = rng.randrange(256)
+    return bytes(b)
+
+
+def test_mutants_are_refused_or_read_as_sqlite_reads_them(tmp_path):
+    """Flipped bytes, cut files and hostile header fields: never an exception; a file the page
+    reader takes gives SQLite's rows whenever SQLite can read them."""
+    rows = [(1 + k % 2, 100 * k, d) for k, d in enumerate(blobs(1500, 90))]
+    seed = make_db(tmp_path / 'seed.db3', rows, page_size=1024).read_bytes()
+    rng = random.Random(18)
+    taken = refused_n = agreed = 0
+    for k in range(150):
+        db = tmp_path / f'm{k}.db3'
+        db.write_bytes(_mutant(seed, rng, 1024))
+        try:
+            got = direct(db)
+        except (NotDirect, sqlite3.DatabaseError):
+            refused_n += 1
+            continue
+        taken += 1
+        try:
+            want = oracle(db)
+        except sqlite3.DatabaseError:
+            continue
+        assert got == want, f'mutant {k}'
+        agreed += 1
+    assert taken > 10 and refused_n > 10 and agreed > 10
+
+
+def test_varints_against_a_plain_encoder():
+    def encode(v):
+        v %= 1 << 64
+        if v >= 1 << 56:                # nine bytes: 8 x 7 bits, then 8 bits
+            out = [v & 0xFF]
+            v >>= 8
+            for _ in range(8):
+                out.append(0x80 | (v & 0x7F))
+                v >>= 7
+            return bytes(reversed(out))
+        out = [v & 0x7F]
+        v >>= 7
+        while v:
+            out.append(0x80 | (v & 0x7F))
+            v >>= 7
+        return bytes(reversed(out))
+
+    rng = random.Random(5)
+    values = [0, 1, 127, 128, 16_383, 16_384, 2 ** 56 - 1, 2 ** 56, 2 ** 63 - 1, -1, -2 ** 63]
+    values += [rng.getrandbits(rng.randint(1, 64)) - (1 << 63) for _ in range(2000)]
+    raw, at = b'', []
+    for v in values:
+        at.append(len(raw))
+        raw += encode(v)
+    got, size = varints(np.frombuffer(raw + bytes(9), np.uint8), np.array(at))
+    assert got.tolist() == [((v + (1 << 63)) % (1 << 64)) - (1 << 63) for v in values]
+    assert size.tolist() == [len(encode(v)) for v in values]
+
+
+def test_topic_ids_map_to_streams_without_a_table_as_long_as_the_largest():
+    topic = np.array([3, 2 ** 62, 7, -1, 3])
+    assert streams_of(topic, {2 ** 62: 1, 3: 0}).tolist() == [0, 1, -1, -1, 0]
+
+
+def test_lone_database_mutants_are_one_error_line_or_a_report(tmp_path):
+    """A lone .db3 (no metadata.yaml: the topics come from SQLite) through ``trc replay``.
+
+    Python's sqlite3 raises UnicodeDecodeError, not sqlite3.Error, where SQLite's message
+    quotes a damaged schema that is not UTF-8 (found by these mutants): it must be the
+    reader's error, not a traceback.
+    """
+    import contextlib
+    import io
+    import json
+
+    from trc_monitor.cli import main
+    bag = write_recording(tmp_path / 'b', sine_recording(3.0), storage='sqlite3')
+    seed = next(bag.glob('*.db3')).read_bytes()
+    rng = random.Random(512)
+    lone = tmp_path / 'lone.db3'
+    outcomes = set()
+    for k in range(300):
+        lone.write_bytes(_mutant(seed, rng, 4096))
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(['replay', str(lone), '--json'])
+        lines = err.getvalue().strip().splitlines()
+        if code == 0:
+            assert isinstance(json.loads(out.getvalue()), dict), k
+        else:
+            assert code == 2 and len(lines) == 1 and lines[0].startswith('error: '), (k, lines)
+        outcomes.add(code)
+    assert outcomes == {0, 2}
+
+
+def test_every_schema_byte_made_non_utf8_is_one_error_line_or_a_report(tmp_path):
+    """Each byte of the lone database's schema text (page 1) set to 0x86 in turn."""
+    import contextlib
+    import io
+
+    from trc_monitor.cli import main
+    bag = write_recording(tmp_path / 'b', sine_recording(1.0), storage='sqlite3')
+    seed = next(bag.glob('*.db3')).read_bytes()
+    page = int.from_bytes(seed[16:18], 'big')
+    first, last = seed[:page].index(b'CREATE'), page           # the schema cells: page 1's end
+    lone = tmp_path / 'lone.db3'
+    codes = []
+    for at in range(first, last, 2):
+        lone.write_bytes(seed[:at] + b'\x86' + seed[at + 1:])
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(['replay', str(lone), '--json'])
+        lines = err.getvalue().strip().splitlines()
+        assert code == 0 or (code == 2 and len(lines) == 1 and lines[0].startswith('error: ')), (
+            at, lines[-3:])
+        codes.append(code)
+    assert 0 in codes and 2 in codes

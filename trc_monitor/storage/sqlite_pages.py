@@ -1,0 +1,341 @@
+"""The ``messages`` table of a rosbag2 sqlite3 file read from its pages, without SQLite's VM.
+
+SQLite hands a caller one row at a time; for a bag of small messages that costs more than the
+reading (about 1.7 s for 1.3 M rows of 350 B, against 0.1 s to read the 545 MB). This reader
+parses the table's b-tree pages itself, a block of leaf pages at a time, with numpy, following
+the file format (https://www.sqlite.org/fileformat2.html: the database header, b-tree pages,
+cells, varints and the record format). It serves only the layout it can read exactly; any file
+it does not is left to SQLite (:mod:`trc_monitor.storage.reader`), which gives the same rows:
+
+* the database header: the magic string, a page size that is a power of two from 512 to
+  65536, a rollback journal (not WAL: in WAL mode the newest rows may be in the ``-wal`` file)
+  and no ``-journal`` or ``-wal`` file next to the database;
+* ``messages`` is a rowid table with the columns ``id INTEGER PRIMARY KEY, topic_id,
+  timestamp, data`` in that order (rosbag2's schema and rosbags' Writer's);
+* the tree's pages are in the file, interior table pages (0x05) above leaf pages (0x0D), each
+  level of one kind, no page twice, at most :data:`MAX_DEPTH` levels;
+* every cell lies inside its page, its payload is whole on the page (no overflow pages), and
+  its record has exactly the four columns: a NULL for ``id`` (the rowid stands for it),
+  integers for ``topic_id`` and ``timestamp`` and a blob for ``data``;
+* the rowids rise and the timestamps never fall from one row to the next in rowid order (then
+  rowid order is rosbag2's play order, ``ORDER BY timestamp, id``).
+
+The file is checked in a first pass over all leaf pages (the cells' headers only), so a file
+that fails a check is handed to SQLite before one row is used; the second pass reads the same
+pages again and gathers the wanted rows. Reading uses ``os.preadv`` into buffers (never a
+memory map, which a file cut short while mapped would turn into a crash). Memory is one block
+of :data:`BLOCK_BYTES` at a time.
+"""
+from __future__ import annotations
+
+import os
+import sqlite3
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from trc_monitor.storage.cdr import gather
+from trc_monitor.storage.records import RawBlock, ReadReport
+
+MAGIC = b'SQLite format 3\x00'
+BLOCK_BYTES = 16 << 20        # leaf pages read and parsed together
+MAX_DEPTH = 40                # b-tree levels; a real tree of 2**32 pages has under 10
+LEAF, INTERIOR = 0x0D, 0x05   # table b-tree page kinds
+#: bytes of an integer of each serial type (types 8 and 9 are the constants 0 and 1)
+_INT_BYTES = np.array([-1, 1, 2, 3, 4, 6, 8, -1, 0, 0] + [-1] * 246, np.int64)
+_COLUMNS = (('id', 'INTEGER', 1), ('topic_id', None, 0), ('timestamp', None, 0),
+            ('data', None, 0))
+_PAD = 64                     # zero bytes after a block: a cell's header reads end inside
+HEAD = 40                     # bytes of each cell parsed together (see SqlitePages._cells)
+
+
+def streams_of(topic: NDArray[np.int64], want: dict[int, int]) -> NDArray[np.int64]:
+    """The stream of each row's topic id (``want``: topic id to stream), -1 if not wanted."""
+    ids = np.array(sorted(want), np.int64)
+    vals = np.array([want[i] for i in ids.tolist()], np.int64)
+    at = np.minimum(np.searchsorted(ids, topic), ids.size - 1)
+    return np.where(ids[at] == topic, vals[at], -1)
+
+
+class NotDirect(Exception):
+    """The file is not in the layout read here; SQLite reads it instead (the reason given)."""
+
+
+@dataclass(frozen=True)
+class _Layout:
+    page_bytes: int
+    usable: int               # page size less the reserved bytes at the end of each page
+    pages: int                # pages in the file
+    leaves: NDArray[np.int64]  # the table's leaf page numbers, in rowid order
+
+
+def _u16(b: NDArray[np.uint8], at: NDArray[np.int64]) -> NDArray[np.int64]:
+    return gather(b, '>u2', at).astype(np.int64)
+
+
+def _u32(b: NDArray[np.uint8], at: NDArray[np.int64]) -> NDArray[np.int64]:
+    return gather(b, '>u4', at).astype(np.int64)
+
+
+_HIGH = np.uint64(0x8080808080808080)
+
+
+def varints(b: NDArray[np.uint8], at: NDArray[np.int64]) -> tuple[NDArray[np.int64],
+                                                                   NDArray[np.int64]]:
+    """SQLite varints at the offsets ``at`` of ``b``: their values and byte counts.
+
+    A varint is 1 to 9 bytes, big-endian, 7 bits from each byte whose high bit says another
+    follows; a ninth byte gives all 8 bits. ``b`` must extend 9 bytes past every offset.
+    The count is found from the first byte whose high bit is clear in the 8 bytes read as one
+    big-endian word; the value is then put together once for each count present.
+    """
+    word = gather(b, '>u8', at).astype(np.uint64)
+    ends = ~word & _HIGH                           # the high bits of the bytes that end one
+    top = np.frexp(ends.astype(np.float64))[1]     # 1 + the index of the highest set bit
+    size = np.where(ends == 0, 9, (64 - top) // 8 + 1).astype(np.int64)
+    value = np.zeros(at.size, np.uint64)
+    counts = np.bincount(size, minlength=10)
+    for n in np.flatnonzero(counts).tolist():
+        sel = slice(None) if counts[n] == at.size else size == n
+        w = word[sel]
+        v = np.zeros(w.shape, np.uint64)
+        for i in range(min(n, 8)):
+            v = (v << np.uint64(7)) | ((w >> np.uint64(56 - 8 * i)) & np.uint64(0x7F))
+        if n == 9:
+            v = (v << np.uint64(8)) | b[at[sel] + 8].astype(np.uint64)
+        value[sel] = v
+    return value.view(np.int64), size
+
+
+def _integers(b: NDArray[np.uint8], at: NDArray[np.int64],
+              nbytes: NDArray[np.int64], types: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Big-endian two's-complement integers of ``nbytes`` (0-8) bytes at ``at``."""
+    raw = gather(b, '>i8', at).astype(np.int64)
+    if (nbytes == 8).all():
+        return raw
+    out = np.where(nbytes > 0, raw >> np.minimum(8 * (8 - nbytes), 63), 0)
+    return np.where(types == 9, 1, out)       # type 8 is 0 (above), type 9 is 1
+
+
+def _record(b: NDArray[np.uint8], at: NDArray[np.int64]) -> dict[str, NDArray[Any]]:
+    """The table-leaf cells at ``at`` of ``b``: rowid, the record's fields and checks.
+
+    Offsets are from each cell's start: ``rec`` the record, ``end`` the end of the timestamp
+    (where the data begins). ``bad`` marks a cell that is not (NULL, integer, integer, blob)
+    with a header that adds up; the caller checks the payload against the page.
+    """
+    plen, n1 = varints(b, at)
+    rowid, n2 = varints(b, at + n1)
+    rec = n1 + n2
+    hlen, n3 = varints(b, at + rec)
+    types = at + rec + n3
+    t_id = b[types].astype(np.int64)
+    t_topic = b[types + 1].astype(np.int64)
+    t_log = b[types + 2].astype(np.int64)
+    t_data, n4 = varints(b, types + 3)
+    w_topic, w_log = _INT_BYTES[t_topic], _INT_BYTES[t_log]
+    length = (t_data - 12) // 2
+    bad = ((t_id != 0) | (w_topic < 0) | (w_log < 0) | (t_data < 12) | (t_data % 2 == 1)
+           | (hlen != n3 + 3 + n4) | (plen != hlen + w_topic + w_log + length))
+    body = rec + hlen
+    end = body + np.maximum(w_topic, 0) + np.maximum(w_log, 0)
+    if bad.any():           # no integers read where the header is not the one expected
+        zero = np.zeros(at.size, np.int64)
+        return {'bad': bad, 'plen': plen, 'rec': rec, 'end': np.where(bad, 0, end),
+                'rowid': rowid, 'topic': zero, 'log': zero, 'length': length}
+    topic = _integers(b, at + body, w_topic, t_topic)
+    log = _integers(b, at + body + w_topic, w_log, t_log)
+    return {'bad': bad, 'plen': plen, 'rec': rec, 'end': end, 'rowid': rowid, 'topic': topic,
+            'log': log, 'length': length}
+
+
+class SqlitePages:
+    """The ``messages`` table of one rosbag2 sqlite3 file, read from its pages.
+
+    Raises :class:`NotDirect` (from the constructor or :meth:`check`) when the file is not in
+    the layout described in the module's docstring.
+    """
+
+    def __init__(self, path: Path, con: sqlite3.Connection) -> None:
+        self.path = path
+        for side in ('-journal', '-wal'):
+            if Path(f'{path}{side}').exists():
+                raise NotDirect(f'a {side[1:]} file is beside it')
+        self._fd = os.open(path, os.O_RDONLY)
+        try:
+            self.layout = self._layout(con)
+        except BaseException:
+            os.close(self._fd)
+            raise
+
+    def close(self) -> None:
+        os.close(self._fd)
+
+    def __enter__(self) -> SqlitePages:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- the tree --------------------------------------------------------------------------
+    def _layout(self, con: sqlite3.Connection) -> _Layout:
+        head = os.pread(self._fd, 100, 0)
+        if len(head) < 100 or head[:16] != MAGIC:
+            raise NotDirect('no SQLite header')
+        size = int.from_bytes(head[16:18], 'big')
+        page = 65536 if size == 1 else size
+        if page < 512 or page & (page - 1):
+            raise NotDirect(f'page size {page}')
+        if head[18] != 1 or head[19] != 1:
+            raise NotDirect('not in rollback-journal mode')
+        usable = page - head[20]
+        if usable < 480:
+            raise NotDirect(f'usable page size {usable}')
+        pages = os.fstat(self._fd).st_size // page
+        try:
+            info = con.execute('PRAGMA table_info(messages)').fetchall()
+        except UnicodeDecodeError as err:           # a schema whose text is not UTF-8
+            raise NotDirect(f'schema text: {err}') from err
+        cols = [(r[1], str(r[2]).upper(), r[5]) for r in info]
+        if len(cols) != len(_COLUMNS) or any(
+                name != want[0] or (want[1] is not None and kind != want[1]) or pk != want[2]
+                for (name, kind, pk), want in zip(cols, _COLUMNS)):
+            raise NotDirect(f'messages columns {cols}')
+        rows = con.execute("SELECT rootpage FROM sqlite_master WHERE type = 'table' AND "
+                           "name = 'messages'").fetchall()
+        if len(rows) != 1 or not isinstance(rows[0][0], int) or not 2 <= rows[0][0] <= pages:
+            raise NotDirect(f'messages root page {rows}')
+        level = np.array([rows[0][0]], np.int64)
+        seen = 1
+        for _ in range(MAX_DEPTH):
+            # a level is leaves when its first page is one (each leaf's kind is checked when
+            # its cells are read); interior levels are read whole here
+            first = os.pread(self._fd, 1, (int(level[0]) - 1) * page)
+            if first == bytes([LEAF]):
+                return _Layout(page_bytes=page, usable=usable, pages=pages, leaves=level)
+            buf = self._read(level, page)
+            base = np.arange(level.size, dtype=np.int64) * page
+            if not (buf[base] == INTERIOR).all():
+                raise NotDirect('a tree level of mixed or unknown page kinds')
+            level = self._children(buf, base, usable, pages)
+            seen += level.size
+            if seen > pages:
+                raise NotDirect('more tree pages than the file holds')
+        raise NotDirect(f'a tree deeper than {MAX_DEPTH} levels')
+
+    def _children(self, buf: NDArray[np.uint8], base: NDArray[np.int64], usable: int,
+                  pages: int) -> NDArray[np.int64]:
+        """The child page numbers of interior pages, in order (the cells', then the right one)."""
+        ncell = _u16(buf, base + 3)
+        if (12 + 2 * ncell > usable).any():
+            raise NotDirect('an interior page with more cells than it holds')
+        per = ncell + 1
+        start = np.zeros(per.size, np.int64)
+        np.cumsum(per[:-1], out=start[1:])
+        page_of = np.repeat(np.arange(per.size), per)
+        j = np.arange(page_of.size) - start[page_of]
+        pb, n = base[page_of], ncell[page_of]
+        left = j < n
+        child = _u32(buf, pb + 8)                 # the right-most child, where j == n
+        ptr = _u16(buf, pb[left] + 12 + 2 * j[left])
+        if ((ptr < 12 + 2 * n[left]) | (ptr + 4 > usable)).any():
+            raise NotDirect('an interior cell outside its page')
+        child[left] = _u32(buf, pb[left] + ptr)
+        order = np.sort(child)
+        if ((child < 2) | (child > pages)).any() or (order[1:] == order[:-1]).any():
+            raise NotDirect('an interior page points outside the file or twice to a page')
+        return child
+
+    def _read(self, page_nos: NDArray[np.int64], page: int) -> NDArray[np.uint8]:
+        """The pages ``page_nos`` (1-based) side by side, and :data:`_PAD` zero bytes."""
+        out = np.zeros(page_nos.size * page + _PAD, np.uint8)
+        view = memoryview(out)
+        breaks = np.flatnonzero(np.diff(page_nos) != 1) + 1
+        starts = np.r_[0, breaks]
+        ends = np.r_[breaks, page_nos.size]
+        for a, e in zip(starts.tolist(), ends.tolist()):
+            want = (e - a) * page
+            got = os.preadv(self._fd, [view[a * page:e * page]], (int(page_nos[a]) - 1) * page)
+            if got != want:
+                raise NotDirect(f'page {int(page_nos[a])} is beyond the end of the file')
+        return out
+
+    # -- the cells -------------------------------------------------------------------------
+    def _cells(self, buf: NDArray[np.uint8], count: int) -> dict[str, NDArray[np.int64]]:
+        """Every cell of ``count`` leaf pages in ``buf``, checked: rowid, topic, log, data."""
+        lay = self.layout
+        base = np.arange(count, dtype=np.int64) * lay.page_bytes
+        if not (buf[base] == LEAF).all():
+            raise NotDirect('a leaf level of mixed or unknown page kinds')
+        ncell = _u16(buf, base + 3)
+        if (8 + 2 * ncell > lay.usable).any():
+            raise NotDirect('a leaf page with more cells than it holds')
+        page_of = np.repeat(np.arange(count), ncell)
+        start = np.zeros(count, np.int64)
+        np.cumsum(ncell[:-1], out=start[1:])
+        j = np.arange(page_of.size) - start[page_of]
+        pb = base[page_of]
+        ptr = _u16(buf, pb + 8 + 2 * j)
+        end = pb + lay.usable
+        if ((ptr < 8 + 2 * ncell[page_of]) | (ptr >= lay.usable)).any():
+            raise NotDirect('a cell outside its page')
+        cell = pb + ptr
+        # the cells' first HEAD bytes side by side: the record headers of most rows lie inside
+        # them, and parsing a small compact array is several times faster than parsing the
+        # scattered cells; a block with a longer header is parsed in place instead
+        head = np.zeros(cell.size * HEAD + _PAD, np.uint8)
+        head[:cell.size * HEAD] = gather(buf, f'V{HEAD}', cell).view(np.uint8)
+        f = _record(head, np.arange(cell.size, dtype=np.int64) * HEAD)
+        if (f['end'] > HEAD).any() or f['bad'].any():
+            f = _record(buf, cell)
+        bad = f['bad'] | (f['plen'] > lay.usable - 35) | (cell + f['rec'] + f['plen'] > end)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise NotDirect(f'a row that is not (NULL, integer, integer, blob) whole on its '
+                            f'page (cell {k} of the block)')
+        return {'rowid': f['rowid'], 'topic': f['topic'], 'log': f['log'],
+                'data': cell + f['end'], 'length': f['length']}
+
+    def _blocks(self) -> Iterator[tuple[NDArray[np.uint8], dict[str, NDArray[np.int64]]]]:
+        lay = self.layout
+        per = max(1, BLOCK_BYTES // lay.page_bytes)
+        last_row, last_log = -(1 << 63), -(1 << 63)
+        for a in range(0, lay.leaves.size, per):
+            nos = lay.leaves[a:a + per]
+            buf = self._read(nos, lay.page_bytes)
+            cells = self._cells(buf, nos.size)
+            r, g = cells['rowid'], cells['log']
+            if r.size:
+                if r[0] <= last_row or (r.size > 1 and (np.diff(r) <= 0).any()):
+                    raise NotDirect('rowids that do not rise')
+                if g[0] < last_log or (g.size > 1 and (np.diff(g) < 0).any()):
+                    raise NotDirect('timestamps that fall in rowid order')
+                last_row, last_log = int(r[-1]), int(g[-1])
+            yield buf, cells
+
+    def check(self) -> int:
+        """The first pass: every leaf page parsed and checked; the number of rows."""
+        return sum(cells['rowid'].size for _, cells in self._blocks())
+
+    def blocks(self, want: dict[int, int], report: ReadReport) -> Iterator[RawBlock]:
+        """The second pass: the rows of the topics ``want`` (topic id to stream), in order.
+
+        Call :meth:`check` first. A file that changes between the passes so that a check now
+        fails is read up to there, with a noted problem.
+        """
+        done = 0
+        try:
+            for buf, cells in self._blocks():
+                stream = streams_of(cells['topic'], want)
+                keep = stream >= 0
+                done += int(cells['rowid'].size)
+                if keep.any():
+                    yield RawBlock(stream=stream[keep], log_ns=cells['log'][keep], buf=buf,
+                                   offsets=cells['data'][keep], lengths=cells['length'][keep])
+        except NotDirect as err:
+            report.problem(f'{self.path.name}: changed while read ({err}); read up to row '
+                           f'{done}', stopped_at=done)
