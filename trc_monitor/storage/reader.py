@@ -355,7 +355,7 @@ def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
         return
     marks = ','.join('?' * len(want))
     where = f'id >= ? AND id < ? AND topic_id IN ({marks}) AND {_GOOD_ROW}'
-    a = lo
+    a: int | None = lo
     while a is not None and a <= hi:
         args = [a, min(a + SQLITE_ROWS, _ID_MAX), *want]
         try:

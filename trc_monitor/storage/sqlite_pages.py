@@ -253,7 +253,7 @@ class SqlitePages:
     def _read(self, page_nos: NDArray[np.int64], page: int) -> NDArray[np.uint8]:
         """The pages ``page_nos`` (1-based) side by side, and :data:`_PAD` zero bytes."""
         out = np.zeros(page_nos.size * page + _PAD, np.uint8)
-        view = memoryview(out)
+        view = out.data
         breaks = np.flatnonzero(np.diff(page_nos) != 1) + 1
         starts = np.r_[0, breaks]
         ends = np.r_[breaks, page_nos.size]
