@@ -42,7 +42,7 @@ from trc_monitor.storage.cdr import gather
 from trc_monitor.storage.records import RawBlock, ReadReport
 
 MAGIC = b'SQLite format 3\x00'
-BLOCK_BYTES = 16 << 20        # leaf pages read and parsed together
+BLOCK_BYTES = 4 << 20         # leaf pages read and parsed together
 MAX_DEPTH = 40                # b-tree levels; a real tree of 2**32 pages has under 10
 LEAF, INTERIOR = 0x0D, 0x05   # table b-tree page kinds
 #: bytes of an integer of each serial type (types 8 and 9 are the constants 0 and 1)
@@ -250,9 +250,18 @@ class SqlitePages:
             raise NotDirect('an interior page points outside the file or twice to a page')
         return child
 
-    def _read(self, page_nos: NDArray[np.int64], page: int) -> NDArray[np.uint8]:
-        """The pages ``page_nos`` (1-based) side by side, and :data:`_PAD` zero bytes."""
-        out = np.zeros(page_nos.size * page + _PAD, np.uint8)
+    def _read(self, page_nos: NDArray[np.int64], page: int,
+              into: NDArray[np.uint8] | None = None) -> NDArray[np.uint8]:
+        """The pages ``page_nos`` (1-based) side by side, and :data:`_PAD` zero bytes.
+
+        Read into ``into`` (its first bytes) when it is given and large enough.
+        """
+        size = page_nos.size * page + _PAD
+        if into is not None and into.size >= size:
+            out = into[:size]
+            out[-_PAD:] = 0
+        else:
+            out = np.zeros(size, np.uint8)
         view = out.data
         breaks = np.flatnonzero(np.diff(page_nos) != 1) + 1
         starts = np.r_[0, breaks]
@@ -300,13 +309,16 @@ class SqlitePages:
         return {'rowid': f['rowid'], 'topic': f['topic'], 'log': f['log'],
                 'data': cell + f['end'], 'length': f['length']}
 
-    def _blocks(self) -> Iterator[tuple[NDArray[np.uint8], dict[str, NDArray[np.int64]]]]:
+    def _blocks(self, reuse: bool = False
+                ) -> Iterator[tuple[NDArray[np.uint8], dict[str, NDArray[np.int64]]]]:
+        """Each block of leaf pages and its cells; one buffer for all when ``reuse``."""
         lay = self.layout
         per = max(1, BLOCK_BYTES // lay.page_bytes)
         last_row, last_log = -(1 << 63), -(1 << 63)
+        into = np.zeros(per * lay.page_bytes + _PAD, np.uint8) if reuse else None
         for a in range(0, lay.leaves.size, per):
             nos = lay.leaves[a:a + per]
-            buf = self._read(nos, lay.page_bytes)
+            buf = self._read(nos, lay.page_bytes, into)
             cells = self._cells(buf, nos.size)
             r, g = cells['rowid'], cells['log']
             if r.size:
@@ -319,7 +331,7 @@ class SqlitePages:
 
     def check(self) -> int:
         """The first pass: every leaf page parsed and checked; the number of rows."""
-        return sum(cells['rowid'].size for _, cells in self._blocks())
+        return sum(cells['rowid'].size for _, cells in self._blocks(reuse=True))
 
     def blocks(self, want: dict[int, int], report: ReadReport) -> Iterator[RawBlock]:
         """The second pass: the rows of the topics ``want`` (topic id to stream), in order.
