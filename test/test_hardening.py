@@ -104,6 +104,35 @@ def test_alias_count_file_size_and_unsafe_tags(tmp_path):
         load_yaml(evil, error=InputError)
 
 
+@pytest.mark.parametrize('loader', ['CSafeLoader', 'SafeLoader'])
+def test_both_yaml_loaders_keep_the_bounds_and_read_the_shipped_files_alike(tmp_path, loader,
+                                                                         monkeypatch):
+    """libyaml's loader (used where PyYAML has it) and PyYAML's own: the same documents for
+    every shipped YAML file, and the alias bounds counted the same way in both."""
+    import yaml
+
+    from trc_monitor.base import resources
+    root = Path(__file__).resolve().parents[1]
+    shipped = sorted(root.glob('config/*.yaml')) + sorted(root.glob('bags/*/metadata.yaml'))
+    assert len(shipped) >= 5
+    pure = [yaml.load(f.read_text(), Loader=yaml.SafeLoader) for f in shipped]
+    monkeypatch.setattr(resources, '_SafeLoader', getattr(yaml, loader))
+    resources._parsed.clear()
+    assert [load_yaml(f) for f in shipped] == pure
+    at = tmp_path / 'at.yaml'
+    at.write_text('a: &a [1]\nb: [' + ','.join(['*a'] * YAML_MAX_ALIASES) + ']\n')
+    assert len(load_yaml(at)['b']) == YAML_MAX_ALIASES
+    over = tmp_path / 'over.yaml'
+    over.write_text('a: &a [1]\nb: {x: [' + ','.join(['*a'] * YAML_MAX_ALIASES) + '], y: *a}\n')
+    with pytest.raises(InputError, match=f'more than {YAML_MAX_ALIASES} aliases'):
+        load_yaml(over, error=InputError)
+    loop = tmp_path / 'loop.yaml'
+    loop.write_text('a: &a [1, *a]\n')
+    with pytest.raises(InputError, match='recursive alias|not valid YAML'):
+        load_yaml(loop, error=InputError)
+    resources._parsed.clear()
+
+
 def test_the_yaml_parse_cache_never_answers_old_content(tmp_path):
     """A file rewritten with the same size and mtime is parsed again; every call a fresh copy."""
     p = tmp_path / 'c.yaml'

@@ -67,29 +67,28 @@ YAML_MAX_ALIASES = 1000           # alias (``*name``) events in one file
 YAML_MAX_NODES = 1_000_000        # nodes of the document with every alias expanded
 
 
-class _BoundedLoader(yaml.SafeLoader):
-    """PyYAML's safe loader (standard tags only) that counts alias events as it composes."""
-
-    def __init__(self, stream: str) -> None:
-        super().__init__(stream)
-        self.aliases = 0
-
-    def compose_node(self, parent: Any, index: Any) -> Any:
-        if self.check_event(yaml.AliasEvent):
-            self.aliases += 1
-            if self.aliases > YAML_MAX_ALIASES:
-                raise yaml.YAMLError(f'more than {YAML_MAX_ALIASES} aliases')
-        return super().compose_node(parent, index)
+#: libyaml's parser and composer (C) with PyYAML's safe constructor and resolver, where PyYAML
+#: was built with libyaml (its wheels are); else PyYAML's own, the same documents in Python
+_SafeLoader: Any = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 
 
 def _expanded_nodes(root: yaml.Node) -> int:
-    """Nodes of the document with aliases expanded (a shared node counts at every use)."""
+    """Nodes of the document with aliases expanded (a shared node counts at every use).
+
+    The aliases are counted here too: an alias is the only way a composed node is met again,
+    so every use of a node after its first is one alias (:data:`YAML_MAX_ALIASES`).
+    """
     sizes: dict[int, int] = {}
     busy: set[int] = set()
+    aliases = 0
 
     def size(node: yaml.Node) -> int:
+        nonlocal aliases
         key = id(node)
         if key in sizes:
+            aliases += 1
+            if aliases > YAML_MAX_ALIASES:
+                raise yaml.YAMLError(f'more than {YAML_MAX_ALIASES} aliases')
             return sizes[key]
         if key in busy:
             raise yaml.YAMLError('a recursive alias (a node that contains itself)')
@@ -180,7 +179,7 @@ def load_yaml(path: Path, *, error: type[TrcError] = CatalogError) -> Any:
 
 def _parse_yaml(path: Path, text: str, error: type[TrcError]) -> Any:
     try:
-        loader = _BoundedLoader(text)       # the reader checks the characters here
+        loader = _SafeLoader(text)          # the reader checks the characters here
     except yaml.YAMLError as err:
         raise error(f'{path}: not valid YAML: {_one_line(err)}') from err
     try:
