@@ -173,6 +173,7 @@ class SqlitePages:
             raise
 
     def close(self) -> None:
+        """Close the file."""
         os.close(self._fd)
 
     def __enter__(self) -> SqlitePages:
