@@ -282,6 +282,7 @@ class En12299Stream:
         self._filled = 0
         self._period: list[tuple[float, float, float]] = []
         self._period_bad = 0
+        self.weighted = np.zeros((3, 0))
 
     def _stamp(self, k: int) -> int:
         assert self._t0 is not None
@@ -303,13 +304,29 @@ class En12299Stream:
                else np.asarray(filled, dtype=bool))
         if gap.shape != chans[0].shape:
             raise InputError(f'filled has shape {gap.shape}; the chunk has {chans[0].shape}')
+        return self.push_grid(t_ns, chans[0], chans[1], chans[2], gap)
+
+    def push_grid(self, t_ns: int, x: NDArray[np.float64], y: NDArray[np.float64],
+                  z: NDArray[np.float64], filled: NDArray[np.bool_]) -> list[ComfortBlock]:
+        """:meth:`push` of a chunk the caller has validated: x, y, z finite float64, 1-D, of
+        one length, and ``filled`` a bool array of that length.
+
+        The weighted chunk (rows x, y, z, as the filters gave them) is left in
+        :attr:`weighted` until the next push, for a caller that needs the same weighting
+        (the ISO 2631-1 Wd lateral of the monitor core).
+        """
+        gap = filled
         t_ns = int(t_ns)
         if self._t0 is None:
             self._t0 = t_ns
         elif abs(t_ns - self._stamp(self._seen)) > 0.5e9 / self.fs:
             raise InputError(f'{t_ns=} is not the next grid stamp {self._stamp(self._seen)}; '
                              'reset() after a gap')
-        w = np.stack([f.push(c) for f, c in zip(self._filters, chans)])
+        if x.size == 0:
+            self.weighted = np.zeros((3, 0))
+            return []
+        w = np.stack([f.push_rows(c[None, :])[0] for f, c in zip(self._filters, (x, y, z))])
+        self.weighted = w
         out: list[ComfortBlock] = []
         i = 0
         m = w.shape[1]

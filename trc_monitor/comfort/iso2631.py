@@ -230,7 +230,18 @@ class Iso2631Stream:
             raise InputError(f'x must be 1-D, got shape {a.shape}')
         if a.size == 0:
             return
-        y = self._filter.push_rows(a[None, :])[0]
+        self.push_weighted(self._filter.push_rows(a[None, :])[0])
+
+    def push_weighted(self, y: NDArray[np.float64]) -> None:
+        """Add the next samples already weighted by :attr:`curve` (1-D, finite, validated).
+
+        For a caller that runs the same filter anyway (the monitor core takes the Wd lateral
+        of its EN 12299 stream): ``push_weighted(WeightingFilter(curve, fs).push(x))`` adds
+        what ``push(x)`` adds. Within one piece use one or the other: this does not move the
+        stream's own filter.
+        """
+        if y.size == 0:
+            return
         n = self._n_tau
         for i in range(0, y.size, self.PIECE):
             sq = y[i:i + self.PIECE] ** 2
@@ -242,7 +253,7 @@ class Iso2631Stream:
                 cs = np.concatenate([[0.0], np.cumsum(ext)])
                 self._best = max(self._best, float((cs[n:] - cs[:-n]).max()))
             self._tail = ext[ext.size - min(ext.size, n - 1):]
-        self._samples += a.size
+        self._samples += y.size
 
     def result(self) -> Iso2631Result | None:
         """The run so far; None before one running-RMS interval (``tau_s``) of samples."""

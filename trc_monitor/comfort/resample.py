@@ -8,7 +8,10 @@ contains one is reported invalid. A hole longer than ``restart_gap_s`` ends the 
 sample starts a new grid, so an hour without data never fills memory with interpolated values.
 
 The batch function and the stream call the same kernel (:func:`_grid_kernel`) on the same float
-operations, so they give the same numbers for the same data.
+operations, so they give the same numbers for the same data. Several channels sampled at the
+same stamps (the axes of one IMU) can go through one stream as rows
+(:meth:`UniformResampler.push_rows`): the stamps are worked out once, and each row's grid values
+are the same element-wise operations as for that channel alone, so the same numbers.
 """
 from __future__ import annotations
 
@@ -72,28 +75,30 @@ def _grid_kernel(
 
     ``off_ns`` are strictly increasing offsets from the piece origin; ``off_ns[0]`` is at or before
     the grid time of ``k_start`` (the previous sample, already used). A single sample brackets
-    nothing, so it yields no grid sample yet.
+    nothing, so it yields no grid sample yet. ``x`` has the samples along its last axis (one
+    channel, or rows of channels: the values then have the rows too).
     """
+    lead = x.shape[:-1]
     if off_ns.size < 2:
-        return np.empty(0), np.empty(0, dtype=bool)
+        return np.empty((*lead, 0)), np.empty(0, dtype=bool)
     n = off_ns.size
     k_end = int(_grid_counts(off_ns[-1:], period_ns)[0])
     if k_end <= k_start:
-        return np.empty(0), np.empty(0, dtype=bool)
-    vals = np.empty(k_end - k_start)
+        return np.empty((*lead, 0)), np.empty(0, dtype=bool)
+    vals = np.empty((*lead, k_end - k_start))
     gap = np.empty(k_end - k_start, dtype=bool)
     for a in range(1, n, _BLOCK):  # blocks keep the temporaries in cache
         b = min(a + _BLOCK, n)
-        o, v = off_ns[a - 1:b], x[a - 1:b]
+        o, v = off_ns[a - 1:b], x[..., a - 1:b]
         c = np.maximum(_grid_counts(o, period_ns), k_start)
         if a == 1:
             c[0] = k_start  # a grid sample on off[0] itself is bracketed by (off[0], off[1])
         # grid samples c[i-1] <= k < c[i] lie in (o[i-1], o[i]]: interval i brackets them
         i = np.repeat(np.arange(1, o.size), np.diff(c))
         g = np.arange(c[0], c[-1], dtype=np.float64) * period_ns
-        o0, x0 = o[i - 1], v[i - 1]
+        o0, x0 = o[i - 1], v[..., i - 1]
         span = o[i] - o0
-        vals[c[0] - k_start:c[-1] - k_start] = x0 + (v[i] - x0) * ((g - o0) / span)
+        vals[..., c[0] - k_start:c[-1] - k_start] = x0 + (v[..., i] - x0) * ((g - o0) / span)
         gap[c[0] - k_start:c[-1] - k_start] = span > max_gap_ns
     return vals, gap
 
@@ -108,14 +113,16 @@ def _grid_counts(off_ns: NDArray[np.float64], period_ns: float) -> NDArray[np.in
 
 def _sorted_unique(t_ns: NDArray[np.int64], x: NDArray[np.float64]
                    ) -> tuple[NDArray[np.int64], NDArray[np.float64], int]:
-    """Stable sort by stamp, keep the first of equal stamps; return the number dropped."""
+    """Stable sort by stamp, keep the first of equal stamps; return the number dropped.
+
+    ``x`` has the samples along its last axis."""
     if t_ns.size < 2 or bool(np.all(t_ns[1:] > t_ns[:-1])):
         return t_ns, x, 0
     order = np.argsort(t_ns, kind='stable')
-    t, v = t_ns[order], x[order]
+    t, v = t_ns[order], x[..., order]
     keep = np.ones(t.size, dtype=bool)
     keep[1:] = t[1:] != t[:-1]
-    return t[keep], v[keep], int(t.size - keep.sum())
+    return t[keep], v[..., keep], int(t.size - keep.sum())
 
 
 def as_stamps(t_ns: ArrayLike, name: str = 't_ns') -> NDArray[np.int64]:
@@ -175,12 +182,12 @@ class UniformResampler:
 
     def __post_init__(self) -> None:
         self._pend_t = np.empty(0, dtype=np.int64)
-        self._pend_x = np.empty(0)
+        self._pend_x: NDArray[np.float64] | None = None    # (channels, held samples)
         self._newest: int | None = None
         self._piece = -1
         self._origin = 0
         self._prev_t = 0
-        self._prev_x = 0.0
+        self._prev_x = np.zeros(0)
         self._k_next = 0
 
     def push(self, t_ns: ArrayLike, x: ArrayLike) -> list[GridChunk]:
@@ -189,8 +196,26 @@ class UniformResampler:
         v = np.atleast_1d(finite_array('x', x))
         if t.shape != v.shape:
             raise InputError(f't_ns shape {t.shape} and x shape {v.shape} must be equal')
+        return [row_chunk(c, 0) for c in self.push_rows(t, v[None, :])]
+
+    def push_rows(self, t: NDArray[np.int64], rows: NDArray[np.float64]) -> list[GridChunk]:
+        """:meth:`push` of several channels at the same stamps: ``rows`` (channels, n).
+
+        ``t`` must be 1-D int64 stamps and ``rows`` finite float64 (the caller validates); the
+        chunks' values are (channels, m), row ``j`` the grid of channel ``j`` as :meth:`push`
+        of that channel alone would give it (:func:`row_chunk`). A resampler keeps the number
+        of channels of its first call.
+        """
+        if rows.ndim != 2 or rows.shape[1] != t.size:
+            raise InputError(f'rows of shape {rows.shape} do not match {t.size} stamps')
+        if self._pend_x is None:
+            self._pend_x = np.empty((rows.shape[0], 0))
+        elif rows.shape[0] != self._pend_x.shape[0]:
+            raise InputError(f'{rows.shape[0]} channels pushed to a resampler of '
+                             f'{self._pend_x.shape[0]}')
         if t.size == 0:
             return []
+        v = rows
         # late: older by more than reorder_s than a stamp that arrived before it. Decided per
         # sample in arrival order, so the result does not depend on how samples are batched.
         reorder = round(self.settings.reorder_s * NS_PER_S)
@@ -199,21 +224,29 @@ class UniformResampler:
         late = t < seen - reorder
         if late.any():
             self.counters.late += int(np.count_nonzero(late))
-            t, v = t[~late], v[~late]
+            t, v = t[~late], v[:, ~late]
             if t.size == 0:
                 return []
         newest = int(t.max())
         self._newest = newest if self._newest is None else max(self._newest, newest)
         pt = np.concatenate((self._pend_t, t))
-        px = np.concatenate((self._pend_x, v))
+        px = np.concatenate((self._pend_x, v), axis=1)
         ready = pt <= self._newest - round(self.settings.reorder_s * NS_PER_S)
-        self._pend_t, self._pend_x = pt[~ready], px[~ready]
-        return self._release(pt[ready], px[ready])
+        self._pend_t, self._pend_x = pt[~ready], px[:, ~ready]
+        return self._release(pt[ready], px[:, ready])
 
     def flush(self) -> list[GridChunk]:
         """Release every held sample (end of stream)."""
+        if self._pend_x is not None and self._pend_x.shape[0] != 1:
+            raise InputError('flush() of a resampler of several channels: use flush_rows()')
+        return [row_chunk(c, 0) for c in self.flush_rows()]
+
+    def flush_rows(self) -> list[GridChunk]:
+        """:meth:`flush` of a resampler fed by :meth:`push_rows` (values (channels, m))."""
         t, x = self._pend_t, self._pend_x
-        self._pend_t, self._pend_x = np.empty(0, dtype=np.int64), np.empty(0)
+        if x is None:
+            return []
+        self._pend_t, self._pend_x = np.empty(0, dtype=np.int64), np.empty((x.shape[0], 0))
         return self._release(t, x)
 
     def _release(self, t: NDArray[np.int64], x: NDArray[np.float64]) -> list[GridChunk]:
@@ -226,42 +259,48 @@ class UniformResampler:
             old = t <= self._prev_t
             self.counters.duplicate += int(np.count_nonzero(t == self._prev_t))
             self.counters.late += int(np.count_nonzero(t < self._prev_t))
-            t, x = t[~old], x[~old]
+            t, x = t[~old], x[:, ~old]
         if t.size == 0:
             return out
         restart_ns = self.settings.restart_gap_s * NS_PER_S
         i = 0
         if self._piece < 0:
-            self._start_piece(int(t[0]), float(x[0]))
+            self._start_piece(int(t[0]), x[:, 0])
             i = 1
         while i < t.size:
             steps = np.diff(t[i:], prepend=self._prev_t)
             big = np.flatnonzero(steps > restart_ns)
             if big.size and big[0] == 0:
                 self.counters.restarts += 1
-                self._start_piece(int(t[i]), float(x[i]))
+                self._start_piece(int(t[i]), x[:, i])
                 i += 1
                 continue
             b = i + int(big[0]) if big.size else t.size
             off = np.empty(b - i + 1)
             off[0] = self._prev_t - self._origin
             off[1:] = t[i:b] - self._origin
-            xs = np.empty(b - i + 1)
-            xs[0] = self._prev_x
-            xs[1:] = x[i:b]
+            xs = np.empty((x.shape[0], b - i + 1))
+            xs[:, 0] = self._prev_x
+            xs[:, 1:] = x[:, i:b]
             out.append(self._emit(off, xs))
-            self._prev_t, self._prev_x = int(t[b - 1]), float(x[b - 1])
+            self._prev_t, self._prev_x = int(t[b - 1]), x[:, b - 1].copy()
             i = b
-        return [c for c in out if c.values.size]
+        return [c for c in out if c.values.shape[-1]]
 
-    def _start_piece(self, t0: int, x0: float) -> None:
+    def _start_piece(self, t0: int, x0: NDArray[np.float64]) -> None:
         self._piece += 1
-        self._origin, self._prev_t, self._prev_x, self._k_next = t0, t0, x0, 0
+        self._origin, self._prev_t, self._prev_x, self._k_next = t0, t0, x0.copy(), 0
 
     def _emit(self, off: NDArray[np.float64], x: NDArray[np.float64]) -> GridChunk:
         vals, gap = _grid_kernel(off, x, self._k_next, self.settings.period_ns,
                                  self.settings.max_gap_s * NS_PER_S)
         chunk = GridChunk(piece=self._piece, origin_ns=self._origin, k0=self._k_next,
                           values=vals, gap=gap)
-        self._k_next += vals.size
+        self._k_next += vals.shape[-1]
         return chunk
+
+
+def row_chunk(chunk: GridChunk, row: int) -> GridChunk:
+    """Channel ``row`` of a chunk of :meth:`UniformResampler.push_rows` (its values 1-D)."""
+    return GridChunk(piece=chunk.piece, origin_ns=chunk.origin_ns, k0=chunk.k0,
+                     values=chunk.values[row], gap=chunk.gap)

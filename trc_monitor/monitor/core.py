@@ -21,7 +21,13 @@ from trc_monitor.comfort.distance import SegmentAccumulator, TraverseResult, Tra
 from trc_monitor.comfort.en12299 import BLOCK_S, ComfortBlock, En12299Stream
 from trc_monitor.comfort.filters import MIN_FS_HZ
 from trc_monitor.comfort.iso2631 import Iso2631Result, Iso2631Stream
-from trc_monitor.comfort.resample import GridChunk, UniformResampler, as_stamps, grid_time_ns
+from trc_monitor.comfort.resample import (
+    GridChunk,
+    UniformResampler,
+    as_stamps,
+    grid_time_ns,
+    row_chunk,
+)
 from trc_monitor.comfort.rolling import RollingComfort, WindowResult, WindowSettings
 from trc_monitor.monitor.alerts import Alert, AlertEngine, AlertSettings
 from trc_monitor.monitor.axes import AxisMap
@@ -256,15 +262,14 @@ class MonitorCore:
         """The IMU pipeline from nothing: at start and after a backward clock jump."""
         w = self.settings.window
         vset = replace(w, direction='vertical')
-        self._vres = UniformResampler(vset.grid)
+        # one resampler for every axis (rows: vertical, then lateral and longitudinal): the
+        # axes share their stamps, so their grids coincide
+        self._res = UniformResampler(vset.grid)
         self._vroll = RollingComfort(vset)
-        self._lres: UniformResampler | None = None
         self._lroll: RollingComfort | None = None
-        if self.settings.axes.lateral_enabled:
-            lset = replace(w, direction='lateral')
-            self._lres, self._lroll = UniformResampler(lset.grid), RollingComfort(lset)
-        # EN 12299 blocks: the filters run on the grid; the third axis has its own resampler
-        self._xres = UniformResampler(vset.grid) if self._lres is not None else None
+        self._lateral = self.settings.axes.lateral_enabled
+        if self._lateral:
+            self._lroll = RollingComfort(replace(w, direction='lateral'))
         self._en = (En12299Stream(w.fs_hz)
                     if w.fs_hz >= MIN_FS_HZ and _whole_block(w.fs_hz) else None)
         self._en_piece = -1
@@ -277,7 +282,7 @@ class MonitorCore:
     def _restart_stream(self, out: MonitorOutput) -> None:
         """A backward clock jump was confirmed: close the old stream, start a new one."""
         out.extend(self._finish_stream())
-        c = self._vres.counters
+        c = self._res.counters
         self._base['late'] += c.late
         self._base['duplicate'] += c.duplicate
         self._base['restarts'] += c.restarts + 1
@@ -314,14 +319,20 @@ class MonitorCore:
         """Accepted samples (in range, stamps checked) into the pipeline."""
         vertical, lateral = self.settings.axes.apply(a)
         self._raw.add(t_ok, vertical, np.empty(0, np.int64))
-        chunks = self._vres.push(t_ok, vertical)
-        vwin = self._vroll.consume_grid(chunks)
-        lchunks = (self._lres.push(t_ok, lateral)
-                   if self._lres is not None and lateral is not None else [])
-        lwin = self._lroll.consume_grid(lchunks) if self._lroll is not None else []
         longitudinal = self.settings.axes.longitudinal(a)
-        xchunks = (self._xres.push(t_ok, longitudinal)
-                   if self._xres is not None and longitudinal is not None else [])
+        if lateral is not None and longitudinal is not None:
+            rows = np.stack((vertical, lateral, longitudinal))
+        else:
+            rows = vertical[None, :]
+        self._grid(self._res.push_rows(t_ok, rows), out)
+
+    def _grid(self, grid: list[GridChunk], out: MonitorOutput) -> None:
+        """Grid chunks of every axis (rows) into the windows, blocks and traverses."""
+        chunks = [row_chunk(c, 0) for c in grid]
+        vwin = self._vroll.consume_grid(chunks)
+        lchunks = [row_chunk(c, 1) for c in grid] if self._lateral else []
+        lwin = self._lroll.consume_grid(lchunks) if self._lroll is not None else []
+        xchunks = [row_chunk(c, 2) for c in grid] if self._lateral else []
         trav = self._segacc.consume_grid(chunks)
         self._windows(vwin, lwin, out)
         self._blocks(chunks, lchunks, xchunks, out)
@@ -385,15 +396,8 @@ class MonitorCore:
 
     def _finish_stream(self) -> MonitorOutput:
         out = MonitorOutput()
-        chunks = self._vres.flush()
-        vwin = self._vroll.consume_grid(chunks)
-        lchunks = self._lres.flush() if self._lres is not None else []
-        lwin = self._lroll.consume_grid(lchunks) if self._lroll is not None else []
-        xchunks = self._xres.flush() if self._xres is not None else []
-        trav = self._segacc.consume_grid(chunks) + self._segacc.finish()
-        self._windows(vwin, lwin, out)
-        self._blocks(chunks, lchunks, xchunks, out)
-        self._traverses(trav, out)
+        self._grid(self._res.flush_rows(), out)
+        self._traverses(self._segacc.finish(), out)
         return out
 
     def _blocks(self, zc: list[GridChunk], yc: list[GridChunk], xc: list[GridChunk],
@@ -406,7 +410,7 @@ class MonitorCore:
         en = self._en
         if en is None:
             return
-        lateral = self._lres is not None
+        lateral = self._lateral
         period_ns = 1e9 / self.settings.window.fs_hz
         for i, z in enumerate(zc):
             y = yc[i] if lateral else None
@@ -423,12 +427,16 @@ class MonitorCore:
                 self._en_piece = z.piece
             if self._iso_v is not None:
                 self._iso_v.push(z.values)
+            if x is not None and y is not None:
+                xv, yv = x.values, y.values
+            else:
+                xv = yv = np.zeros(z.values.size)
+            done = en.push_grid(grid_time_ns(z.origin_ns, z.k0, period_ns), xv, yv, z.values,
+                                z.gap)
             if self._iso_l is not None and y is not None:
-                self._iso_l.push(y.values)
-            zeros = np.zeros(z.values.size)
-            done = en.push(grid_time_ns(z.origin_ns, z.k0, period_ns),
-                           x.values if x is not None else zeros,
-                           y.values if y is not None else zeros, z.values, filled=z.gap)
+                # the lateral Wd of the EN 12299 stream: the filter ISO 2631-1 runs on y (the
+                # same curve and start, restarted together above), so its very samples
+                self._iso_l.push_weighted(en.weighted[1])
             for blk in done:
                 if not lateral:
                     blk = replace(blk, nmv=None, nmv_class=None, nvd=None,
@@ -489,7 +497,7 @@ class MonitorCore:
 
     def counters(self) -> dict[str, int]:
         """What was counted instead of used: the sample and message tallies."""
-        c, b, ig, og = self._vres.counters, self._base, self._imu_guard, self._odom_guard
+        c, b, ig, og = self._res.counters, self._base, self._imu_guard, self._odom_guard
         return {'imu_samples': self.imu_samples, 'odom_samples': self.odom_samples,
                 'late_samples': b['late'] + c.late,
                 'duplicate_samples': b['duplicate'] + c.duplicate,

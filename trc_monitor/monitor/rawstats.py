@@ -2,15 +2,17 @@
 
 Samples are summed in buckets of ``bucket_s`` by stamp, so a window's mean and standard deviation
 cost one pass over a few dozen buckets, whatever the sample rate. Memory is bounded by
-``keep_s``.
+``keep_s``. The buckets are columns of one array (keys sorted), so adding a push and reading a
+window are a few array operations, not a Python loop per bucket.
 """
 from __future__ import annotations
 
 import math
-from collections import deque
 
 import numpy as np
 from numpy.typing import NDArray
+
+_N, _SUM, _SQ, _BAD = range(4)
 
 
 class RawStats:
@@ -22,7 +24,8 @@ class RawStats:
     def __init__(self, *, bucket_s: float = 0.1, keep_s: float = 30.0) -> None:
         self._b = int(bucket_s * 1e9)
         self._keep = int(keep_s / bucket_s)
-        self._buckets: deque[list[float]] = deque()   # [index, n, sum, sumsq, nonfinite]
+        self._keys = np.empty(0, np.int64)       # bucket index, increasing
+        self._cols = np.zeros((4, 0))            # n, sum, sum of squares, nonfinite
 
     def add(self, t_ns: NDArray[np.int64], x: NDArray[np.float64], nonfinite_t_ns:
             NDArray[np.int64]) -> None:
@@ -31,44 +34,44 @@ class RawStats:
             if ts.size == 0:
                 continue
             keys, inv = np.unique(ts // self._b, return_inverse=True)
+            at = self._columns(keys)
             count = np.bincount(inv, minlength=keys.size)
             if vals is None:
-                for k, c in zip(keys.tolist(), count.tolist()):
-                    self._bucket(k)[4] += c
+                self._cols[_BAD, at] += count
                 continue
-            total = np.bincount(inv, weights=vals, minlength=keys.size)
-            square = np.bincount(inv, weights=vals * vals, minlength=keys.size)
-            for k, c, a, q in zip(keys.tolist(), count.tolist(), total.tolist(),
-                                  square.tolist()):
-                b = self._bucket(k)
-                b[1] += c
-                b[2] += a
-                b[3] += q
-        while len(self._buckets) > self._keep:
-            self._buckets.popleft()
+            self._cols[_N, at] += count
+            self._cols[_SUM, at] += np.bincount(inv, weights=vals, minlength=keys.size)
+            self._cols[_SQ, at] += np.bincount(inv, weights=vals * vals, minlength=keys.size)
+        if self._keys.size > self._keep:
+            self._keys = self._keys[-self._keep:]
+            self._cols = self._cols[:, -self._keep:]
 
-    def _bucket(self, k: int) -> list[float]:
-        for b in reversed(self._buckets):
-            if b[0] == k:
-                return b
-            if b[0] < k:
-                break
-        new = [float(k), 0.0, 0.0, 0.0, 0.0]
-        self._buckets.append(new)
-        if len(self._buckets) > 1 and self._buckets[-2][0] > k:   # out of order: keep sorted
-            self._buckets = deque(sorted(self._buckets, key=lambda b: b[0]))
-        return new
+    def _columns(self, keys: NDArray[np.int64]) -> NDArray[np.intp]:
+        """The columns of ``keys`` (sorted, unique), made (zero) where they are new."""
+        at = np.searchsorted(self._keys, keys)
+        known = at < self._keys.size
+        known[known] = self._keys[at[known]] == keys[known]
+        if not known.all():
+            merged = np.union1d(self._keys, keys)
+            cols = np.zeros((4, merged.size))
+            cols[:, np.searchsorted(merged, self._keys)] = self._cols
+            self._keys, self._cols = merged, cols
+            at = np.searchsorted(merged, keys)
+        return at
 
     def window(self, t0_ns: int, t1_ns: int) -> tuple[int, float, float, int]:
         """(n, mean, std, nonfinite) of the buckets inside [t0, t1)."""
         k0, k1 = t0_ns // self._b, (t1_ns - 1) // self._b
-        n = s = ss = bad = 0.0
-        for b in reversed(self._buckets):          # sorted by key; windows are recent
-            if b[0] < k0:
-                break
-            if b[0] <= k1:
-                n, s, ss, bad = n + b[1], s + b[2], ss + b[3], bad + b[4]
+        a = int(np.searchsorted(self._keys, k0, side='left'))
+        b = int(np.searchsorted(self._keys, k1, side='right'))
+        if b <= a:
+            return 0, math.nan, math.nan, 0
+        part = self._cols[:, a:b]
+        n, bad = float(part[_N].sum()), int(part[_BAD].sum())    # whole numbers: exact
         if n == 0:
-            return 0, math.nan, math.nan, int(bad)
+            return 0, math.nan, math.nan, bad
+        # summed newest first, one bucket after another (the order of the loop this replaced)
+        s = float(np.cumsum(part[_SUM, ::-1])[-1]) + 0.0
+        ss = float(np.cumsum(part[_SQ, ::-1])[-1]) + 0.0
         mean = s / n
-        return int(n), mean, math.sqrt(max(ss / n - mean * mean, 0.0)), int(bad)
+        return int(n), mean, math.sqrt(max(ss / n - mean * mean, 0.0)), bad
