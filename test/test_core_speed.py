@@ -94,3 +94,127 @@ def test_raw_stats_equal_the_bucket_loop(seed, pushes, shuffle):
                 assert math.isnan(got[1]) and math.isnan(got[2])
             else:
                 assert got == want
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), sorted_=st.booleans(), n=st.integers(1, 300))
+def test_bucket_keys_equal_np_unique(seed, sorted_, n):
+    from trc_monitor.monitor.rawstats import _keys
+    k = np.random.default_rng(seed).integers(-5, 40, n)
+    if sorted_:
+        k = np.sort(k)
+    keys, inv = _keys(k)
+    want_keys, want_inv = np.unique(k, return_inverse=True)
+    assert np.array_equal(keys, want_keys) and np.array_equal(inv, want_inv.reshape(-1))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), pushes=st.integers(1, 6))
+def test_late_fixes_are_dropped_as_one_fix_after_another(seed, pushes):
+    """SegmentAccumulator.push_position keeps a fix only when later than every fix before it."""
+    from trc_monitor.base.interval import Interval
+    from trc_monitor.comfort.distance import SegmentAccumulator, TraverseSettings
+    from trc_monitor.comfort.resample import GridSettings
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.integers(-30, 60, 50 * pushes)) * 1_000_000 + 10 ** 12
+    c = rng.normal(size=t.size)
+    acc = SegmentAccumulator([Interval(segment_id='a', start_m=0.0, end_m=1.0)],
+                             TraverseSettings(grid=GridSettings(fs_hz=100.0)))
+    kept, last = [], None                      # one fix after another, as a loop
+    for tk, ck in zip(t.tolist(), c.tolist()):
+        if last is None or tk > last:
+            kept.append((tk, ck))
+            last = tk
+    for part in np.array_split(np.arange(t.size), pushes):
+        acc.push_position(t[part], c[part])
+    assert acc.late_fixes == t.size - len(kept)
+    got = list(zip(acc._fix_t.tolist(), acc._fix_c.tolist()))
+    assert got == kept[len(kept) - len(got):]
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 400))
+def test_window_speed_is_the_mean_min_max_of_the_fixes(seed, n):
+    from trc_monitor.monitor.position import PositionSettings, PositionTracker
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.integers(1, 40, n)) * 1_000_000
+    v = rng.uniform(0.0, 30.0, n)
+    pos = PositionTracker(PositionSettings(history_s=1e6))
+    pos.push_many(t, v, np.zeros(n))
+    for _ in range(20):
+        t0, t1 = np.sort(rng.integers(int(t[0]) - 10 ** 8, int(t[-1]) + 10 ** 8, 2))
+        inside = v[(t >= t0) & (t <= t1)]
+        got = pos.speed_over(int(t0), int(t1))
+        if inside.size:
+            assert got == (float(inside.mean()), float(inside.min()), float(inside.max()))
+        elif (t <= t1).any():
+            last = float(v[t <= t1][-1])
+            assert got == (last, last, last)
+        else:
+            assert got is None
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 700), min_size=1,
+                                                     max_size=8))
+def test_resampler_rows_equal_one_resampler_per_channel(seed, sizes):
+    """push_rows of three channels: each row is what a resampler of that channel alone gives
+    (the same numbers, counters and chunk boundaries), with jitter, reordering, duplicates,
+    late samples, gaps and a restart."""
+    from trc_monitor.comfort.resample import GridSettings, UniformResampler, row_chunk
+    rng = np.random.default_rng(seed)
+    n = sum(sizes)
+    t = (np.arange(n) * 1e9 / 640 + rng.normal(0, 2e5, n)).astype(np.int64)
+    t[n // 3:] += 120_000_000                          # a gap: filled samples
+    t[n // 2:] += 11_000_000_000                       # a restart
+    swap = rng.integers(0, n - 1, n // 20)
+    t[swap], t[swap + 1] = t[swap + 1], t[swap].copy()  # reordered
+    t[rng.integers(1, n, n // 50)] -= 200_000_000       # late
+    dup = rng.integers(1, n, n // 50)
+    t[dup] = t[dup - 1]                                 # repeated stamps
+    x = rng.normal(size=(3, n)) + np.array([[9.8], [0.0], [0.1]])
+    g = GridSettings(fs_hz=640.0)
+    multi, single = UniformResampler(g), [UniformResampler(g) for _ in range(3)]
+    got: list[list] = [[], [], []]
+    want: list[list] = [[], [], []]
+    a = 0
+    for size in sizes + [0]:
+        part = slice(a, a + size)
+        a += size
+        rows = multi.push_rows(t[part], x[:, part]) if size else multi.flush_rows()
+        for j in range(3):
+            got[j] += [row_chunk(c, j) for c in rows]
+            want[j] += single[j].push(t[part], x[j, part]) if size else single[j].flush()
+    for j in range(3):
+        assert single[j].counters == multi.counters
+        assert len(got[j]) == len(want[j])
+        for c, w in zip(got[j], want[j]):
+            assert (c.piece, c.origin_ns, c.k0) == (w.piece, w.origin_ns, w.k0)
+            assert np.array_equal(c.values, w.values) and np.array_equal(c.gap, w.gap)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 3000), min_size=1,
+                                                     max_size=6))
+def test_iso_of_weighted_samples_equals_iso_of_raw(seed, sizes):
+    """The core feeds its ISO 2631-1 lateral stream the Wd samples of the EN 12299 stream:
+    the same result as the stream filtering the raw samples itself."""
+    from trc_monitor.comfort.en12299 import En12299Stream
+    from trc_monitor.comfort.iso2631 import Iso2631Stream
+    rng = np.random.default_rng(seed)
+    x = rng.normal(0.0, 0.3, (3, sum(sizes))) + np.array([[0.0], [0.2], [9.8]])
+    own, shared = Iso2631Stream(640.0, curve='Wd'), Iso2631Stream(640.0, curve='Wd')
+    en, en_raw = En12299Stream(640.0), En12299Stream(640.0)
+    a, t0 = 0, 10 ** 15
+    blocks, blocks_raw = [], []
+    for size in sizes:
+        p = x[:, a:a + size]
+        stamp = t0 + int(round(a * 1e9 / 640.0))
+        blocks += en.push_grid(stamp, p[0].copy(), p[1].copy(), p[2].copy(),
+                               np.zeros(size, bool))
+        blocks_raw += en_raw.push(stamp, p[0], p[1], p[2])
+        own.push(p[1])
+        shared.push_weighted(en.weighted[1])
+        a += size
+    assert blocks == blocks_raw
+    assert own.result() == shared.result()

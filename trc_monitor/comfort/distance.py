@@ -150,13 +150,12 @@ class SegmentAccumulator:
         c = np.atleast_1d(finite_array('chainage_m', chainage_m))
         if t.shape != c.shape:
             raise InputError(f'position t_ns shape {t.shape} != chainage_m shape {c.shape}')
-        last = int(self._fix_t[-1]) if self._fix_t.size else None
-        keep = np.ones(t.size, dtype=bool)
-        for k, tk in enumerate(t.tolist()):
-            if last is not None and tk <= last:
-                keep[k] = False
-            else:
-                last = tk
+        # kept: later than every stamp before it (a dropped one is at or before one of those)
+        last = int(self._fix_t[-1]) if self._fix_t.size else np.iinfo(np.int64).min
+        before = np.maximum.accumulate(np.concatenate((np.array([last], np.int64), t[:-1])))
+        keep = t > before
+        if not self._fix_t.size and t.size:
+            keep[0] = True
         self.late_fixes += int((~keep).sum())
         if self._first_fix_ns is None and keep.any():
             self._first_fix_ns = int(t[keep][0])

@@ -231,7 +231,12 @@ class UniformResampler:
         self._newest = newest if self._newest is None else max(self._newest, newest)
         pt = np.concatenate((self._pend_t, t))
         px = np.concatenate((self._pend_x, v), axis=1)
-        ready = pt <= self._newest - round(self.settings.reorder_s * NS_PER_S)
+        cut = self._newest - reorder
+        if bool((pt[1:] >= pt[:-1]).all()):       # in order (the usual case): a prefix is ready
+            k = int(pt.searchsorted(cut, side='right'))
+            self._pend_t, self._pend_x = pt[k:], px[:, k:]
+            return self._release(pt[:k], px[:, :k])
+        ready = pt <= cut
         self._pend_t, self._pend_x = pt[~ready], px[:, ~ready]
         return self._release(pt[ready], px[:, ready])
 
@@ -255,11 +260,12 @@ class UniformResampler:
         t, x, dup = _sorted_unique(t, x)
         self.counters.duplicate += dup
         out: list[GridChunk] = []
-        if self._piece >= 0:
-            old = t <= self._prev_t
-            self.counters.duplicate += int(np.count_nonzero(t == self._prev_t))
-            self.counters.late += int(np.count_nonzero(t < self._prev_t))
-            t, x = t[~old], x[:, ~old]
+        if self._piece >= 0:                       # t is increasing: the old ones lead
+            before = int(t.searchsorted(self._prev_t, side='left'))
+            upto = int(t.searchsorted(self._prev_t, side='right'))
+            self.counters.duplicate += upto - before
+            self.counters.late += before
+            t, x = t[upto:], x[:, upto:]
         if t.size == 0:
             return out
         restart_ns = self.settings.restart_gap_s * NS_PER_S

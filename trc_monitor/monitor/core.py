@@ -300,16 +300,24 @@ class MonitorCore:
         a = np.asarray(accel_mps2, dtype=np.float64).reshape(-1, 3)
         if a.shape[0] != t.size:
             raise InputError(f'imu t_ns has {t.size} stamps but accel_mps2 {a.shape[0]} rows')
-        finite = np.asarray(np.isfinite(a).all(axis=1), dtype=bool)
-        ok = finite & (np.abs(np.where(np.isfinite(a), a, 0.0))
-                       <= self.settings.accel_limit_mps2).all(axis=1)
-        self.nonfinite += int(np.count_nonzero(~finite))
-        self.out_of_range += int(np.count_nonzero(finite & ~ok))
+        limit = self.settings.accel_limit_mps2
+        mag = np.abs(a)
+        if a.size and bool(mag.max() <= limit):   # the usual case: all finite and in range
+            n_finite = good = t.size               # (a NaN max fails the test)
+        else:
+            fin = np.isfinite(a)
+            finite = fin[:, 0] & fin[:, 1] & fin[:, 2]
+            mag = np.where(fin, mag, 0.0) <= limit
+            ok = finite & mag[:, 0] & mag[:, 1] & mag[:, 2]
+            n_finite, good = int(np.count_nonzero(finite)), int(np.count_nonzero(ok))
+        self.nonfinite += t.size - n_finite
+        self.out_of_range += n_finite - good
         out = MonitorOutput()
-        if not ok.all():
+        if good < t.size:
             self._raw.add(np.empty(0, np.int64), np.empty(0), t[~ok])
-        self.imu_samples += int(np.count_nonzero(ok))
-        for tr, ar, back in self._imu_guard.push(t[ok], a[ok]):
+            t, a = t[ok], a[ok]
+        self.imu_samples += good
+        for tr, ar, back in self._imu_guard.push(t, a):
             if back:
                 self._restart_stream(out)
             self._imu_run(tr, ar, out)

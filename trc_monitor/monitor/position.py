@@ -131,11 +131,13 @@ class PositionTracker:
 
     def speed_over(self, t0_ns: int, t1_ns: int) -> tuple[float, float, float] | None:
         """(mean, min, max) speed of the fixes in [t0, t1], else of the last one before t1."""
-        a = int(np.searchsorted(self._t, t0_ns, side='left'))
-        b = int(np.searchsorted(self._t, t1_ns, side='right'))
+        a = int(self._t.searchsorted(t0_ns, side='left'))
+        b = int(self._t.searchsorted(t1_ns, side='right'))
         if b > a:
             inside = self._v[a:b]
-            return float(inside.mean()), float(inside.min()), float(inside.max())
+            # the mean as ndarray.mean takes it: the (pairwise) sum divided by the count
+            return (float(np.add.reduce(inside)) / (b - a), float(np.minimum.reduce(inside)),
+                    float(np.maximum.reduce(inside)))
         k = self._last_before(t1_ns)
         if k is None:
             return None
@@ -143,5 +145,5 @@ class PositionTracker:
         return v, v, v
 
     def _last_before(self, t_ns: int) -> int | None:
-        k = int(np.searchsorted(self._t, t_ns, side='right')) - 1
+        k = int(self._t.searchsorted(t_ns, side='right')) - 1
         return k if k >= 0 else None

@@ -33,7 +33,7 @@ class RawStats:
         for ts, vals in ((t_ns, x), (nonfinite_t_ns, None)):
             if ts.size == 0:
                 continue
-            keys, inv = np.unique(ts // self._b, return_inverse=True)
+            keys, inv = _keys(ts // self._b)
             at = self._columns(keys)
             count = np.bincount(inv, minlength=keys.size)
             if vals is None:
@@ -48,6 +48,11 @@ class RawStats:
 
     def _columns(self, keys: NDArray[np.int64]) -> NDArray[np.intp]:
         """The columns of ``keys`` (sorted, unique), made (zero) where they are new."""
+        old = self._keys.size
+        if not old or keys[0] > self._keys[-1]:       # the usual case: all after the last
+            self._keys = np.concatenate((self._keys, keys))
+            self._cols = np.concatenate((self._cols, np.zeros((4, keys.size))), axis=1)
+            return np.arange(old, old + keys.size)
         at = np.searchsorted(self._keys, keys)
         known = at < self._keys.size
         known[known] = self._keys[at[known]] == keys[known]
@@ -75,3 +80,14 @@ class RawStats:
         ss = float(np.cumsum(part[_SQ, ::-1])[-1]) + 0.0
         mean = s / n
         return int(n), mean, math.sqrt(max(ss / n - mean * mean, 0.0)), bad
+
+
+def _keys(k: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.intp]]:
+    """``np.unique(k, return_inverse=True)``, without the sort when ``k`` is non-decreasing."""
+    if k.size > 1 and bool((k[1:] >= k[:-1]).all()):
+        new = np.empty(k.size, dtype=bool)
+        new[0] = True
+        np.not_equal(k[1:], k[:-1], out=new[1:])
+        return k[new], np.cumsum(new, dtype=np.intp) - 1
+    keys, inv = np.unique(k, return_inverse=True)
+    return keys, inv.reshape(-1)

@@ -90,11 +90,12 @@ class StampGuard:
 
     def _one(self, s: int, row: NDArray[np.float64],
              out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]) -> None:
+        # a held row is copied: ``row`` may be a view of the caller's array
         tol = self.tolerance_ns
         if self._held_t:
             if abs(s - self._held_max) <= tol:
                 self._held_t.append(s)
-                self._held_x.append(row)
+                self._held_x.append(row.copy())
                 self._held_max = max(self._held_max, s)
                 if len(self._held_t) > self.confirm:
                     self._accept_held(out)
@@ -106,18 +107,18 @@ class StampGuard:
                 return
             if self._ref is None:                           # no stream yet: start again
                 self.outliers += len(self._held_t)
-                self._held_t, self._held_x = [s], [row]
+                self._held_t, self._held_x = [s], [row.copy()]
                 self._held_max = s
                 return
             self.outliers += 1                              # neither: an outlier on its own
             return
         if self._ref is None:
-            self._held_t, self._held_x, self._held_max = [s], [row], s
+            self._held_t, self._held_x, self._held_max = [s], [row.copy()], s
             return
         if abs(s - self._ref) <= tol:
             self._regular(s, row, out)
             return
-        self._held_t, self._held_x, self._held_max = [s], [row], s
+        self._held_t, self._held_x, self._held_max = [s], [row.copy()], s
 
     def _regular(self, s: int, row: NDArray[np.float64],
                  out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]) -> None:
