@@ -8,7 +8,8 @@ from a bag: this times the core only.
 The baseline is another tree of this repository (default: a ``git worktree`` of ``main`` made
 in a temporary folder), run in a child process; the tree under test runs in another child.
 The two alternate, ``--rounds`` times, each child timing ``--repeat`` runs: the best of each
-side is reported, with msg/s, the ratio and the load average. Every child also prints a digest
+side is reported (wall time; the process's CPU time alongside, less disturbed by other load
+on a shared machine), with msg/s, the ratio and the load average. Every child also prints a digest
 of every record the core returned (windows, blocks, traverses, alerts, ISO 2631 results and
 counters, ``repr`` of floats, so to the last bit); the run fails unless both trees agree.
 """
@@ -56,17 +57,18 @@ def _child(n: int, repeat: int) -> None:
         return core, out
 
     go()                                   # caches, first calls
-    times = []
+    times, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         core, out = go()
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     h = hashlib.sha256()
     for part in (out.indices, out.blocks, out.segments, out.alerts,
                  sorted(core.iso2631().items()), sorted(core.counters().items())):
         for rec_ in part:
             h.update(repr(rec_).encode())
-    print(json.dumps({'times': times, 'digest': h.hexdigest(), 'windows': len(out.indices),
+    print(json.dumps({'times': times, 'cpu': cpu, 'digest': h.hexdigest(), 'windows': len(out.indices),
                       'blocks': len(out.blocks), 'segments': len(out.segments),
                       'messages': int(ti.size + to.size), 'imu': int(ti.size),
                       'package': str(Path(trc_monitor.__file__).parent)}))
@@ -124,6 +126,7 @@ def _compare(base: Path, n: int, rounds: int, repeat: int, label: str) -> None:
     print(f'core alone: {n} Imu messages at 640 Hz + odometry at 50 Hz, slices of 8 s; '
           f'{rounds} rounds x {repeat} runs; load {_load()}')
     best = {'baseline': float('inf'), 'this tree': float('inf')}
+    best_cpu = dict(best)
     info: dict[str, dict[str, Any]] = {}
     ratios = []
     for r in range(rounds):
@@ -133,6 +136,7 @@ def _compare(base: Path, n: int, rounds: int, repeat: int, label: str) -> None:
             info[name] = got
             pair[name] = min(got['times'])
             best[name] = min(best[name], pair[name])
+            best_cpu[name] = min(best_cpu[name], min(got['cpu']))
         ratios.append(pair['baseline'] / pair['this tree'])
         print(f'  round {r + 1}: baseline {pair["baseline"]:.3f} s, this tree '
               f'{pair["this tree"]:.3f} s, x{ratios[-1]:.2f}; load {_load()}')
@@ -142,9 +146,10 @@ def _compare(base: Path, n: int, rounds: int, repeat: int, label: str) -> None:
     for name in best:
         print(f'  {name:10s} ({label if name == "baseline" else "HEAD+work"}): best '
               f'{best[name]:.3f} s, {msgs / best[name] / 1e6:.2f} M msg/s, '
-              f'{best[name] / msgs * 1e6:.3f} us/msg')
+              f'{best[name] / msgs * 1e6:.3f} us/msg; CPU time best {best_cpu[name]:.3f} s')
     print(f'  ratio of bests x{best["baseline"] / best["this tree"]:.2f} '
-          f'(per round x{min(ratios):.2f}-x{max(ratios):.2f}); load {_load()}')
+          f'(per round x{min(ratios):.2f}-x{max(ratios):.2f}; of CPU times '
+          f'x{best_cpu["baseline"] / best_cpu["this tree"]:.2f}); load {_load()}')
     if old['digest'] != new['digest']:
         raise SystemExit('the two trees gave different records')
     print('  records identical (digest of every repr)')

@@ -326,6 +326,26 @@ class En12299Stream:
             self.weighted = np.zeros((3, 0))
             return []
         w = np.stack([f.push_rows(c[None, :])[0] for f, c in zip(self._filters, (x, y, z))])
+        return self._sums(w, gap)
+
+    @property
+    def filters(self) -> list[WeightingFilter]:
+        """The x (Wd), y (Wd) and z (Wb) filters, for :meth:`push_weighted`."""
+        return self._filters
+
+    def push_weighted(self, t_ns: int, w: NDArray[np.float64],
+                      filled: NDArray[np.bool_]) -> list[ComfortBlock]:
+        """:meth:`push_grid` of a chunk the caller has put through :attr:`filters` itself:
+        ``w`` (3, m) their outputs for x, y, z (as :meth:`push_grid` would compute them)."""
+        t_ns = int(t_ns)
+        if self._t0 is None:
+            self._t0 = t_ns
+        elif abs(t_ns - self._stamp(self._seen)) > 0.5e9 / self.fs:
+            raise InputError(f'{t_ns=} is not the next grid stamp {self._stamp(self._seen)}; '
+                             'reset() after a gap')
+        return self._sums(w, filled)
+
+    def _sums(self, w: NDArray[np.float64], gap: NDArray[np.bool_]) -> list[ComfortBlock]:
         self.weighted = w
         out: list[ComfortBlock] = []
         i = 0

@@ -306,8 +306,27 @@ class WeightingFilter:
 
     def push_rows(self, rows: NDArray[np.float64]) -> NDArray[np.float64]:
         """:meth:`push` of one channel given as a (1, n) array already validated (finite)."""
+        return push_shared([self], rows)[0]
+
+    def _start(self, rows: NDArray[np.float64]) -> NDArray[np.float64]:
         if self._zi is None:
             self._zi = (self._plan.steady[None, :] * rows[0, 0] if self.initial == 'steady'
                         else np.zeros((1, self._plan.steady.size)))   # balanced state
-        y, self._zi = iir.filter_rows(self._plan, rows, self._zi)
-        return y
+        return self._zi
+
+
+def push_shared(filters: list[WeightingFilter], rows: NDArray[np.float64]
+                ) -> list[NDArray[np.float64]]:
+    """:meth:`WeightingFilter.push_rows` of several filters fed the same (1, n) samples.
+
+    Returns one (1, n) array per filter.
+
+    Each output is what that filter's ``push_rows(rows)`` gives (and its state moves on the
+    same way); the blocks' forward transform is computed once for all of them
+    (:func:`~trc_monitor.comfort.iir.filter_rows_shared`).
+    """
+    states = [f._start(rows) for f in filters]
+    res = iir.filter_rows_shared([f._plan for f in filters], rows, states)
+    for f, (_, zi) in zip(filters, res):
+        f._zi = zi
+    return [y for y, _ in res]

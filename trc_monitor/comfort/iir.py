@@ -36,7 +36,7 @@ Why: ``sosfilt`` lives in :mod:`scipy.signal`, whose import costs 0.7-1 s, most 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -73,6 +73,18 @@ class BlockPlan:
     dc_gain: float
     t: NDArray[np.float64]
     t_inv: NDArray[np.float64]
+    powers: dict[int, NDArray[np.float64]] = field(default_factory=dict, repr=False)
+    """``A^r`` of the tails met so far (``np.linalg.matrix_power``, kept: the same matrix)."""
+
+    def power(self, r: int) -> NDArray[np.float64]:
+        """``A^r``, kept for the first 64 tail lengths ``r`` met (a stream meets a few)."""
+        p = self.powers.get(r)
+        if p is None:
+            p = np.linalg.matrix_power(self.a, r)
+            p.setflags(write=False)
+            if len(self.powers) < 64:
+                self.powers[r] = p
+        return p
 
     def to_state(self, zi: NDArray[np.float64]) -> NDArray[np.float64]:
         """Balanced states (k, m) from ``zi`` rows (k, m) in the sections' layout."""
@@ -211,18 +223,36 @@ def filter_rows(plan: BlockPlan, x: NDArray[np.float64],
     States are balanced (:meth:`BlockPlan.to_state`). ``x`` must be finite (the callers
     validate); ``state`` is not modified.
     """
+    return filter_rows_shared([plan], x, [state])[0]
+
+
+def filter_rows_shared(plans: list[BlockPlan], x: NDArray[np.float64],
+                       states: list[NDArray[np.float64]]
+                       ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """:func:`filter_rows` of several cascades on the same rows ``x``, one result per plan.
+
+    Each result is that of ``filter_rows(plan, x, state)`` (the same operations on the same
+    numbers); the forward transforms of the blocks, which depend on ``x`` alone, are computed
+    once for all the plans (they must have one block length).
+    """
     k, n = x.shape
     if n == 0:
-        return np.zeros((k, 0)), np.array(state, dtype=np.float64)
+        return [(np.zeros((k, 0)), np.array(st, dtype=np.float64)) for st in states]
     c = x[:, :1].copy()                 # the offset taken out (module text)
-    y, s = _rows(plan, x - c, np.asarray(state, dtype=np.float64) - c * plan.steady)
-    if plan.dc_gain != 0.0:
-        y += c * plan.dc_gain
-    return y, s + c * plan.steady
+    xc = x - c
+    spectra: dict[tuple[int, int], NDArray[np.complex128]] = {}
+    out = []
+    for plan, state in zip(plans, states):
+        y, s = _rows(plan, xc, np.asarray(state, dtype=np.float64) - c * plan.steady, spectra)
+        if plan.dc_gain != 0.0:
+            y += c * plan.dc_gain
+        out.append((y, s + c * plan.steady))
+    return out
 
 
-def _rows(plan: BlockPlan, x: NDArray[np.float64],
-          s: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _rows(plan: BlockPlan, x: NDArray[np.float64], s: NDArray[np.float64],
+          spectra: dict[tuple[int, int], NDArray[np.complex128]]
+          ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     k, n = x.shape
     big = plan.block
     y = np.empty((k, n))
@@ -230,8 +260,10 @@ def _rows(plan: BlockPlan, x: NDArray[np.float64],
     while n - done >= big:
         nb = min((n - done) // big, BLOCKS_AT_ONCE)
         xb = x[:, done:done + nb * big].reshape(k, nb, big)
-        yb = np.fft.irfft(np.fft.rfft(xb, 2 * big, axis=-1) * plan.h_f, 2 * big,
-                          axis=-1)[..., :big]
+        xf = spectra.get((done, big))
+        if xf is None:
+            xf = spectra[done, big] = np.fft.rfft(xb, 2 * big, axis=-1)
+        yb = np.fft.irfft(xf * plan.h_f, 2 * big, axis=-1)[..., :big]
         u = xb @ plan.g.T                                  # (k, nb, m)
         starts = np.empty_like(u)
         for b in range(nb):
@@ -244,7 +276,7 @@ def _rows(plan: BlockPlan, x: NDArray[np.float64],
     if r:
         xr = x[:, done:]
         y[:, done:] = _zero_state_tail(xr, plan.h) + s @ plan.ca[:r].T
-        s = s @ np.linalg.matrix_power(plan.a, r).T + xr @ plan.g[:, big - r:].T
+        s = s @ plan.power(r).T + xr @ plan.g[:, big - r:].T
     return y, s
 
 

@@ -232,6 +232,11 @@ class Iso2631Stream:
             return
         self.push_weighted(self._filter.push_rows(a[None, :])[0])
 
+    @property
+    def filter(self) -> WeightingFilter:
+        """The stream's weighting filter (of the current piece)."""
+        return self._filter
+
     def push_weighted(self, y: NDArray[np.float64]) -> None:
         """Add the next samples already weighted by :attr:`curve` (1-D, finite, validated).
 

@@ -19,7 +19,7 @@ from trc_monitor.base.validate import positive
 from trc_monitor.catalog.lines import Line
 from trc_monitor.comfort.distance import SegmentAccumulator, TraverseResult, TraverseSettings
 from trc_monitor.comfort.en12299 import BLOCK_S, ComfortBlock, En12299Stream
-from trc_monitor.comfort.filters import MIN_FS_HZ
+from trc_monitor.comfort.filters import MIN_FS_HZ, push_shared
 from trc_monitor.comfort.iso2631 import Iso2631Result, Iso2631Stream
 from trc_monitor.comfort.resample import (
     GridChunk,
@@ -412,8 +412,10 @@ class MonitorCore:
                 out: MonitorOutput) -> None:
         """The grid chunks (vertical, lateral, longitudinal) into the EN 12299 block stream.
 
-        The three resamplers see the same stamps, so their chunks coincide; a new grid piece
-        (a restart after a silence) restarts the filters and the 5 min period.
+        The axes share one resampler, so their chunks coincide; a new grid piece (a restart
+        after a silence) restarts the filters and the 5 min period. Each filter runs once: the
+        vertical Wb (EN 12299) and Wk (ISO 2631-1) share the forward transforms of their
+        blocks, and the lateral Wd serves both standards (the same curve, start and samples).
         """
         en = self._en
         if en is None:
@@ -423,28 +425,27 @@ class MonitorCore:
         for i, z in enumerate(zc):
             y = yc[i] if lateral else None
             x = xc[i] if lateral else None
-            for other in (y, x):
-                if other is not None and (other.piece, other.k0, other.values.size) != (
-                        z.piece, z.k0, z.values.size):
-                    raise RuntimeError('the axis resamplers went out of step')
             if z.piece != self._en_piece:
                 en.reset()
                 for iso in (self._iso_v, self._iso_l):
                     if iso is not None:
                         iso.restart()
                 self._en_piece = z.piece
-            if self._iso_v is not None:
-                self._iso_v.push(z.values)
             if x is not None and y is not None:
                 xv, yv = x.values, y.values
             else:
                 xv = yv = np.zeros(z.values.size)
-            done = en.push_grid(grid_time_ns(z.origin_ns, z.k0, period_ns), xv, yv, z.values,
-                                z.gap)
+            fx, fy, fz = en.filters
+            zv = z.values[None, :]
+            if self._iso_v is not None:
+                wz, wk = (r[0] for r in push_shared([fz, self._iso_v.filter], zv))
+                self._iso_v.push_weighted(wk)
+            else:
+                wz = fz.push_rows(zv)[0]
+            w = np.stack((fx.push_rows(xv[None, :])[0], fy.push_rows(yv[None, :])[0], wz))
+            done = en.push_weighted(grid_time_ns(z.origin_ns, z.k0, period_ns), w, z.gap)
             if self._iso_l is not None and y is not None:
-                # the lateral Wd of the EN 12299 stream: the filter ISO 2631-1 runs on y (the
-                # same curve and start, restarted together above), so its very samples
-                self._iso_l.push_weighted(en.weighted[1])
+                self._iso_l.push_weighted(w[1])
             for blk in done:
                 if not lateral:
                     blk = replace(blk, nmv=None, nmv_class=None, nvd=None,
