@@ -68,8 +68,9 @@ def _child(n: int, repeat: int) -> None:
                  sorted(core.iso2631().items()), sorted(core.counters().items())):
         for rec_ in part:
             h.update(repr(rec_).encode())
-    print(json.dumps({'times': times, 'cpu': cpu, 'digest': h.hexdigest(), 'windows': len(out.indices),
-                      'blocks': len(out.blocks), 'segments': len(out.segments),
+    print(json.dumps({'times': times, 'cpu': cpu, 'digest': h.hexdigest(),
+                      'windows': len(out.indices), 'blocks': len(out.blocks),
+                      'segments': len(out.segments),
                       'messages': int(ti.size + to.size), 'imu': int(ti.size),
                       'package': str(Path(trc_monitor.__file__).parent)}))
 

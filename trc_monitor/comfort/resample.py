@@ -96,9 +96,11 @@ def _grid_kernel(
         # grid samples c[i-1] <= k < c[i] lie in (o[i-1], o[i]]: interval i brackets them
         i = np.repeat(np.arange(1, o.size), np.diff(c))
         g = np.arange(c[0], c[-1], dtype=np.float64) * period_ns
-        o0, x0 = o[i - 1], v[..., i - 1]
-        span = o[i] - o0
-        vals[..., c[0] - k_start:c[-1] - k_start] = x0 + (v[..., i] - x0) * ((g - o0) / span)
+        im1 = i - 1
+        o0, x0 = o.take(im1), v.take(im1, axis=-1)
+        span = o.take(i) - o0
+        vals[..., c[0] - k_start:c[-1] - k_start] = x0 + (v.take(i, axis=-1) - x0) * (
+            (g - o0) / span)
         gap[c[0] - k_start:c[-1] - k_start] = span > max_gap_ns
     return vals, gap
 

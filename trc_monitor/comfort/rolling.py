@@ -245,6 +245,7 @@ class RollingComfort:
         self._piece = -1
         self._origin = 0
         self._last_end_ns: int | None = None
+        self._weightings = direction_weightings(settings.direction)
 
     @property
     def counters(self) -> StreamCounters:
@@ -303,13 +304,15 @@ class RollingComfort:
         first, last = self._count + 1, self._count + m  # counts after each new sample
         self._count = last
         # windows end when the count reaches n + j*h
-        j0 = max(0, -(-(first - n) // h))
-        ends = [n + j * h for j in range(j0, (last - n) // h + 1)] if last >= n else []
-        if not ends:
+        if last < n:
             return []
-        pos = [self._end - (last - e) for e in ends]
-        win = np.stack([self._buf[p - n:p] for p in pos])
-        gaps = np.array([self._gap[p - n:p].any() for p in pos])
-        ms = _window_block(win, s)
-        starts = np.array([e - n for e in ends], dtype=np.int64)
+        j0, j1 = max(0, -(-(first - n) // h)), (last - n) // h
+        if j1 < j0:
+            return []
+        starts = h * np.arange(j0, j1 + 1, dtype=np.int64)      # in the count of the piece
+        at = starts + (self._end - last)                                  # in the ring
+        win = np.lib.stride_tricks.sliding_window_view(self._buf[:self._end], n)[at]
+        gaps = np.lib.stride_tricks.sliding_window_view(self._gap[:self._end], n)[at].any(
+            axis=1)
+        ms = weighted_mean_squares(win, s.fs_hz, self._weightings, detrend_kind=s.detrend)
         return _series(ms, starts, gaps, self._origin, s).records()

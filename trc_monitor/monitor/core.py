@@ -378,7 +378,7 @@ class MonitorCore:
         self.odom_nonfinite += int(np.count_nonzero(~finite))
         self.odom_out_of_range += int(np.count_nonzero(finite & ~ok))
         out = MonitorOutput()
-        for tr, vx, back in self._odom_guard.push(t[ok], np.c_[v[ok], x[ok]]):
+        for tr, vx, back in self._odom_guard.push(t[ok], np.stack((v[ok], x[ok]), axis=1)):
             if back:
                 self._rejected_base += self._pos.rejected
                 self._pos = PositionTracker(self.settings.position)

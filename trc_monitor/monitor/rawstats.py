@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 _N, _SUM, _SQ, _BAD = range(4)
+_add = np.add.reduce
 
 
 class RawStats:
@@ -67,17 +68,17 @@ class RawStats:
     def window(self, t0_ns: int, t1_ns: int) -> tuple[int, float, float, int]:
         """(n, mean, std, nonfinite) of the buckets inside [t0, t1)."""
         k0, k1 = t0_ns // self._b, (t1_ns - 1) // self._b
-        a = int(np.searchsorted(self._keys, k0, side='left'))
-        b = int(np.searchsorted(self._keys, k1, side='right'))
+        a = int(self._keys.searchsorted(k0, side='left'))
+        b = int(self._keys.searchsorted(k1, side='right'))
         if b <= a:
             return 0, math.nan, math.nan, 0
         part = self._cols[:, a:b]
-        n, bad = float(part[_N].sum()), int(part[_BAD].sum())    # whole numbers: exact
+        n, bad = float(_add(part[_N])), int(_add(part[_BAD]))      # whole numbers: exact
         if n == 0:
             return 0, math.nan, math.nan, bad
         # summed newest first, one bucket after another (the order of the loop this replaced)
-        s = float(np.cumsum(part[_SUM, ::-1])[-1]) + 0.0
-        ss = float(np.cumsum(part[_SQ, ::-1])[-1]) + 0.0
+        s = float(part[_SUM, ::-1].cumsum()[-1]) + 0.0
+        ss = float(part[_SQ, ::-1].cumsum()[-1]) + 0.0
         mean = s / n
         return int(n), mean, math.sqrt(max(ss / n - mean * mean, 0.0)), bad
 
