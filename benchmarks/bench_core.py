@@ -7,11 +7,12 @@ from a bag: this times the core only.
 
 The baseline is another tree of this repository (default: a ``git worktree`` of ``main`` made
 in a temporary folder), run in a child process; the tree under test runs in another child.
-The two alternate, ``--rounds`` times, each child timing ``--repeat`` runs: the best of each
-side is reported (wall time; the process's CPU time alongside, less disturbed by other load
-on a shared machine), with msg/s, the ratio and the load average. Every child also prints a digest
-of every record the core returned (windows, blocks, traverses, alerts, ISO 2631 results and
-counters, ``repr`` of floats, so to the last bit); the run fails unless both trees agree.
+Both children build the slices and make one untimed run, then time one run each in turn,
+``--pairs`` times (so a change of load hits both alike): the best of each side is reported
+(wall time, the process's CPU time alongside), with msg/s, the ratio of the bests, the spread
+of the per-pair ratios and the load average. Each child then gives a digest of every record
+the core returned (windows, blocks, traverses, alerts, ISO 2631-1 results and counters,
+``repr`` of floats, so to the last bit); the run fails unless both trees agree.
 """
 from __future__ import annotations
 
@@ -31,8 +32,9 @@ REPO = HERE.parent
 SLICE_NS = 8_000_000_000
 
 
-def _child(n: int, repeat: int) -> None:
-    """In the child: build the slices, time the core ``repeat`` times, print JSON."""
+def _child(n: int) -> None:
+    """In a child: build the slices, then one timed run per ``run`` line read; ``info`` prints
+    the digest of the last run's records; JSON lines out."""
     import numpy as np
     from bench_replay import CFG, recording
 
@@ -56,36 +58,52 @@ def _child(n: int, repeat: int) -> None:
         out.extend(core.finish())
         return core, out
 
-    go()                                   # caches, first calls
-    times, cpu = [], []
-    for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
-        core, out = go()
-        times.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    h = hashlib.sha256()
-    for part in (out.indices, out.blocks, out.segments, out.alerts,
-                 sorted(core.iso2631().items()), sorted(core.counters().items())):
-        for rec_ in part:
-            h.update(repr(rec_).encode())
-    print(json.dumps({'times': times, 'cpu': cpu, 'digest': h.hexdigest(),
-                      'windows': len(out.indices), 'blocks': len(out.blocks),
-                      'segments': len(out.segments),
-                      'messages': int(ti.size + to.size), 'imu': int(ti.size),
-                      'package': str(Path(trc_monitor.__file__).parent)}))
+    core, out = go()                       # caches, first calls
+    print(json.dumps({'ready': True}), flush=True)
+    for line in sys.stdin:
+        if line.strip() == 'run':
+            t0, c0 = time.perf_counter(), time.process_time()
+            core, out = go()
+            print(json.dumps({'wall': time.perf_counter() - t0,
+                              'cpu': time.process_time() - c0}), flush=True)
+            continue
+        h = hashlib.sha256()
+        for part in (out.indices, out.blocks, out.segments, out.alerts,
+                     sorted(core.iso2631().items()), sorted(core.counters().items())):
+            for rec_ in part:
+                h.update(repr(rec_).encode())
+        print(json.dumps({'digest': h.hexdigest(), 'windows': len(out.indices),
+                          'blocks': len(out.blocks), 'segments': len(out.segments),
+                          'messages': int(ti.size + to.size),
+                          'package': str(Path(trc_monitor.__file__).parent)}), flush=True)
 
 
-def _run(tree: Path, n: int, repeat: int) -> dict[str, Any]:
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    res = subprocess.run([sys.executable, str(HERE / 'bench_core.py'), '--child', str(n),
-                          str(repeat)], env=env, cwd=str(tree), capture_output=True, text=True,
-                         check=False)
-    if res.returncode:
-        raise RuntimeError(f'{tree}: {res.stderr.strip().splitlines()[-1:]}')
-    got: dict[str, Any] = json.loads(res.stdout.strip().splitlines()[-1])
-    if not Path(got['package']).resolve().is_relative_to(tree.resolve()):
-        raise RuntimeError(f'{tree}: trc_monitor was imported from {got["package"]}')
-    return got
+class _Tree:
+    """A child process running the core of one tree (its ``trc_monitor`` first on the path)."""
+
+    def __init__(self, tree: Path, n: int) -> None:
+        self.tree = tree
+        env = dict(os.environ, PYTHONPATH=str(tree))
+        self.proc = subprocess.Popen([sys.executable, str(HERE / 'bench_core.py'), '--child',
+                                      str(n)], env=env, cwd=str(tree), text=True,
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+        self.ask(None)
+
+    def ask(self, line: str | None) -> dict[str, Any]:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        if line is not None:
+            self.proc.stdin.write(line + '\n')
+            self.proc.stdin.flush()
+        got = self.proc.stdout.readline()
+        if not got:
+            raise RuntimeError(f'{self.tree}: the child ended (rc {self.proc.wait()})')
+        answer: dict[str, Any] = json.loads(got)
+        return answer
+
+    def close(self) -> None:
+        if self.proc.stdin is not None:
+            self.proc.stdin.close()
+        self.proc.wait()
 
 
 def _load() -> str:
@@ -93,20 +111,20 @@ def _load() -> str:
 
 
 def main() -> None:
-    if len(sys.argv) == 4 and sys.argv[1] == '--child':
-        _child(int(sys.argv[2]), int(sys.argv[3]))
+    if len(sys.argv) == 3 and sys.argv[1] == '--child':
+        _child(int(sys.argv[2]))
         return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--messages', type=int, default=1_200_000, help='Imu messages (640 Hz)')
     ap.add_argument('--baseline', default='main',
                     help='git ref of the baseline (checked out in a temporary worktree), or '
                          'the path of a tree')
-    ap.add_argument('--rounds', type=int, default=3, help='alternations of the two trees')
-    ap.add_argument('--repeat', type=int, default=3, help='timed runs per child')
-    ap.add_argument('--quick', action='store_true', help='200 k messages, 2 rounds of 2')
+    ap.add_argument('--pairs', type=int, default=10,
+                    help='timed runs of each tree, alternating baseline / this tree')
+    ap.add_argument('--quick', action='store_true', help='200 k messages, 6 pairs')
     a = ap.parse_args()
     if a.quick:
-        a.messages, a.rounds, a.repeat = 200_000, 2, 2
+        a.messages, a.pairs = 200_000, 6
     with tempfile.TemporaryDirectory(prefix='bench-core-') as tmp:
         base = Path(a.baseline)
         made = False
@@ -116,42 +134,45 @@ def main() -> None:
                             str(base), a.baseline], check=True)
             made = True
         try:
-            _compare(base, a.messages, a.rounds, a.repeat, a.baseline)
+            _compare(base, a.messages, a.pairs, a.baseline)
         finally:
             if made:
                 subprocess.run(['git', '-C', str(REPO), 'worktree', 'remove', '--force',
                                 str(base)], check=False)
 
 
-def _compare(base: Path, n: int, rounds: int, repeat: int, label: str) -> None:
+def _compare(base: Path, n: int, pairs: int, label: str) -> None:
     print(f'core alone: {n} Imu messages at 640 Hz + odometry at 50 Hz, slices of 8 s; '
-          f'{rounds} rounds x {repeat} runs; load {_load()}')
-    best = {'baseline': float('inf'), 'this tree': float('inf')}
-    best_cpu = dict(best)
-    info: dict[str, dict[str, Any]] = {}
-    ratios = []
-    for r in range(rounds):
-        pair = {}
-        for name, tree in (('baseline', base), ('this tree', REPO)):
-            got = _run(tree, n, repeat)
-            info[name] = got
-            pair[name] = min(got['times'])
-            best[name] = min(best[name], pair[name])
-            best_cpu[name] = min(best_cpu[name], min(got['cpu']))
-        ratios.append(pair['baseline'] / pair['this tree'])
-        print(f'  round {r + 1}: baseline {pair["baseline"]:.3f} s, this tree '
-              f'{pair["this tree"]:.3f} s, x{ratios[-1]:.2f}; load {_load()}')
-    old, new = info['baseline'], info['this tree']
-    msgs = new['messages']
-    print(f'  {new["windows"]} windows, {new["blocks"]} blocks, {new["segments"]} traverses')
-    for name in best:
-        print(f'  {name:10s} ({label if name == "baseline" else "HEAD+work"}): best '
-              f'{best[name]:.3f} s, {msgs / best[name] / 1e6:.2f} M msg/s, '
-              f'{best[name] / msgs * 1e6:.3f} us/msg; CPU time best {best_cpu[name]:.3f} s')
-    print(f'  ratio of bests x{best["baseline"] / best["this tree"]:.2f} '
-          f'(per round x{min(ratios):.2f}-x{max(ratios):.2f}; of CPU times '
-          f'x{best_cpu["baseline"] / best_cpu["this tree"]:.2f}); load {_load()}')
-    if old['digest'] != new['digest']:
+          f'{pairs} runs of each tree, alternating; load {_load()}')
+    trees = {'baseline': _Tree(base, n), 'this tree': _Tree(REPO, n)}
+    try:
+        runs: dict[str, list[dict[str, float]]] = {k: [] for k in trees}
+        for _ in range(pairs):
+            for name, tree in trees.items():
+                runs[name].append(tree.ask('run'))
+        info = {name: tree.ask('info') for name, tree in trees.items()}
+    finally:
+        for tree in trees.values():
+            tree.close()
+    for name, got in info.items():
+        home = trees[name].tree.resolve()
+        if not Path(got['package']).resolve().is_relative_to(home):
+            raise RuntimeError(f'{name}: trc_monitor was imported from {got["package"]}')
+    msgs = info['this tree']['messages']
+    new = info['this tree']
+    print(f'  {new["windows"]} windows, {new["blocks"]} blocks, {new["segments"]} traverses, '
+          f'{msgs} messages')
+    best = {k: min(r['wall'] for r in v) for k, v in runs.items()}
+    cpu = {k: min(r['cpu'] for r in v) for k, v in runs.items()}
+    for name in runs:
+        print(f'  {name:10s} ({label if name == "baseline" else "working tree"}): best '
+              f'{best[name]:.3f} s (CPU {cpu[name]:.3f} s), {msgs / best[name] / 1e6:.2f} M '
+              f'msg/s, {best[name] / msgs * 1e6:.3f} us/msg')
+    ratios = sorted(b['wall'] / t['wall'] for b, t in zip(runs['baseline'], runs['this tree']))
+    print(f'  ratio of bests x{best["baseline"] / best["this tree"]:.2f}, of CPU times '
+          f'x{cpu["baseline"] / cpu["this tree"]:.2f}; per pair x{ratios[0]:.2f}-'
+          f'x{ratios[-1]:.2f}, median x{ratios[len(ratios) // 2]:.2f}; load {_load()}')
+    if info['baseline']['digest'] != new['digest']:
         raise SystemExit('the two trees gave different records')
     print('  records identical (digest of every repr)')
 

@@ -240,6 +240,11 @@ class RollingComfort:
         n = settings.window_n
         self._buf = np.empty(2 * n)
         self._gap = np.zeros(2 * n, dtype=bool)
+        # every window of the ring, as read-only views: row i is the window starting at i
+        self._buf_windows = np.lib.stride_tricks.as_strided(
+            self._buf, shape=(n + 1, n), strides=(self._buf.strides[0],) * 2, writeable=False)
+        self._gap_windows = np.lib.stride_tricks.as_strided(
+            self._gap, shape=(n + 1, n), strides=(self._gap.strides[0],) * 2, writeable=False)
         self._end = 0          # fill level of the ring
         self._count = 0        # grid samples of the current piece seen so far
         self._piece = -1
@@ -311,8 +316,7 @@ class RollingComfort:
             return []
         starts = h * np.arange(j0, j1 + 1, dtype=np.int64)      # in the count of the piece
         at = starts + (self._end - last)                                  # in the ring
-        win = np.lib.stride_tricks.sliding_window_view(self._buf[:self._end], n)[at]
-        gaps = np.lib.stride_tricks.sliding_window_view(self._gap[:self._end], n)[at].any(
-            axis=1)
+        win = self._buf_windows[at]                   # copies of the windows, (k, n)
+        gaps = self._gap_windows[at].any(axis=1)
         ms = weighted_mean_squares(win, s.fs_hz, self._weightings, detrend_kind=s.detrend)
         return _series(ms, starts, gaps, self._origin, s).records()
