@@ -317,6 +317,6 @@ class RollingComfort:
         starts = h * np.arange(j0, j1 + 1, dtype=np.int64)      # in the count of the piece
         at = starts + (self._end - last)                                  # in the ring
         win = self._buf_windows[at]                   # copies of the windows, (k, n)
-        gaps = self._gap_windows[at].any(axis=1)
+        gaps = np.asarray(self._gap_windows[at].any(axis=1), dtype=bool)
         ms = weighted_mean_squares(win, s.fs_hz, self._weightings, detrend_kind=s.detrend)
         return _series(ms, starts, gaps, self._origin, s).records()
