@@ -218,3 +218,99 @@ def test_iso_of_weighted_samples_equals_iso_of_raw(seed, sizes):
         a += size
     assert blocks == blocks_raw
     assert own.result() == shared.result()
+
+
+def _loop_append(self, v, g):
+    """RollingComfort._append before issue 18: one slice per window, stacked."""
+    from trc_monitor.comfort.rolling import _series, _window_block
+    s = self.settings
+    n, h, m = s.window_n, s.hop_n, v.size
+    if self._end + m > self._buf.size:
+        keep = min(self._end, n)
+        self._buf[:keep] = self._buf[self._end - keep:self._end]
+        self._gap[:keep] = self._gap[self._end - keep:self._end]
+        self._end = keep
+    self._buf[self._end:self._end + m] = v
+    self._gap[self._end:self._end + m] = g
+    self._end += m
+    first, last = self._count + 1, self._count + m
+    self._count = last
+    j0 = max(0, -(-(first - n) // h))
+    ends = [n + j * h for j in range(j0, (last - n) // h + 1)] if last >= n else []
+    if not ends:
+        return []
+    pos = [self._end - (last - e) for e in ends]
+    win = np.stack([self._buf[p - n:p] for p in pos])
+    gaps = np.array([self._gap[p - n:p].any() for p in pos])
+    ms = _window_block(win, s)
+    starts = np.array([e - n for e in ends], dtype=np.int64)
+    return _series(ms, starts, gaps, self._origin, s).records()
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 4000), min_size=1,
+                                                     max_size=8),
+       direction=st.sampled_from(['vertical', 'lateral']))
+def test_stream_windows_equal_the_window_by_window_form(seed, sizes, direction):
+    from trc_monitor.comfort.resample import GridSettings
+    from trc_monitor.comfort.rolling import RollingComfort, WindowSettings
+
+    class LoopRolling(RollingComfort):
+        _append = _loop_append
+
+    rng = np.random.default_rng(seed)
+    n = sum(sizes)
+    t = (np.arange(n) * 1e9 / 640 + rng.normal(0, 1e5, n)).astype(np.int64)
+    t[n // 2:] += rng.choice([0, 80_000_000])           # a gap, sometimes
+    x = rng.normal(0.0, 0.3, n) + 9.8
+    ws = WindowSettings(grid=GridSettings(fs_hz=640.0), direction=direction)
+    fast, slow = RollingComfort(ws), LoopRolling(ws)
+    got, want, a = [], [], 0
+    for size in sizes:
+        got += fast.push(t[a:a + size], x[a:a + size])
+        want += slow.push(t[a:a + size], x[a:a + size])
+        a += size
+    assert got + fast.flush() == want + slow.flush()
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 3000), min_size=1,
+                                                     max_size=6))
+def test_filters_sharing_transforms_equal_each_filter_alone(seed, sizes):
+    from trc_monitor.comfort.filters import WeightingFilter, push_shared
+    x = np.random.default_rng(seed).normal(0.0, 0.3, sum(sizes)) + 9.8
+    shared = [WeightingFilter('Wb', 640.0), WeightingFilter('Wk', 640.0)]
+    alone = [WeightingFilter('Wb', 640.0), WeightingFilter('Wk', 640.0)]
+    a = 0
+    for size in sizes:
+        rows = x[None, a:a + size]
+        got = push_shared(shared, rows)
+        for f, y in zip(alone, got):
+            assert np.array_equal(f.push_rows(rows), y)
+        a += size
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 300))
+def test_imu_samples_dropped_are_counted_as_by_the_row_masks(seed, n):
+    """MonitorCore.push_imu's non-finite and out-of-range counts, against the masks of
+    the form before issue 18 (isfinite rows, then |a| <= limit on the finite ones)."""
+    from test_monitor_core import make_core
+    rng = np.random.default_rng(seed)
+    a = rng.normal(0.0, 1.0, (n, 3)) + [0.0, 0.0, 9.8]
+    kinds = rng.random((n, 3))
+    a[kinds < 0.03] = np.nan
+    a[(kinds > 0.97) & (kinds < 0.98)] = np.inf
+    a[kinds > 0.98] = 1e4
+    if rng.random() < 0.3:
+        a = np.nan_to_num(np.clip(a, -50, 50))            # all good, sometimes
+    t = 10 ** 15 + (np.arange(n) * 1e9 / 640).astype(np.int64)
+    core = make_core()
+    core.push_imu(t, a)
+    finite = np.isfinite(a).all(axis=1)
+    ok = finite & (np.abs(np.where(np.isfinite(a), a, 0.0))
+                   <= core.settings.accel_limit_mps2).all(axis=1)
+    c = core.counters()
+    assert c['nonfinite_samples'] == int(np.count_nonzero(~finite))
+    assert c['out_of_range_samples'] == int(np.count_nonzero(finite & ~ok))
+    assert c['imu_samples'] == int(np.count_nonzero(ok))
