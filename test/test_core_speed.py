@@ -7,6 +7,7 @@ import math
 from collections import deque
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
@@ -314,3 +315,17 @@ def test_imu_samples_dropped_are_counted_as_by_the_row_masks(seed, n):
     assert c['nonfinite_samples'] == int(np.count_nonzero(~finite))
     assert c['out_of_range_samples'] == int(np.count_nonzero(finite & ~ok))
     assert c['imu_samples'] == int(np.count_nonzero(ok))
+
+
+@pytest.mark.parametrize('vertical, lateral', [('+z', '+y'), ('-x', '+z'), ('+y', '-x'),
+                                               ('-z', 'none'), ('+x', '')])
+def test_axis_rows_equal_apply_and_longitudinal(vertical, lateral):
+    from trc_monitor.monitor.axes import AxisMap
+    a = np.random.default_rng(3).normal(0.0, 3.0, (500, 3))
+    m = AxisMap(vertical=vertical, lateral=lateral)
+    v, lat = m.apply(a)
+    want = [v] if lat is None else [v, lat, m.longitudinal(a)]
+    got = m.rows(a)
+    assert got.shape == (len(want), 500)
+    for g, w in zip(got, want):
+        assert np.array_equal(g, w)

@@ -256,6 +256,7 @@ def _rows(plan: BlockPlan, x: NDArray[np.float64], s: NDArray[np.float64],
     k, n = x.shape
     big = plan.block
     y = np.empty((k, n))
+    a_block_t = plan.a_block.T
     done = 0
     while n - done >= big:
         nb = min((n - done) // big, BLOCKS_AT_ONCE)
@@ -268,9 +269,9 @@ def _rows(plan: BlockPlan, x: NDArray[np.float64], s: NDArray[np.float64],
         starts = np.empty_like(u)
         for b in range(nb):
             starts[:, b] = s
-            s = s @ plan.a_block.T + u[:, b]
-        yb += starts @ plan.ca.T
-        y[:, done:done + nb * big] = yb.reshape(k, nb * big)
+            s = s @ a_block_t + u[:, b]
+        # y = the zero-state part + the part from the block starts, written in place
+        np.add(yb, starts @ plan.ca.T, out=y[:, done:done + nb * big].reshape(k, nb, big))
         done += nb * big
     r = n - done
     if r:

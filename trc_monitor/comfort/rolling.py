@@ -31,6 +31,7 @@ from trc_monitor.comfort.resample import (
 from trc_monitor.comfort.spectral import (
     DETRENDS,
     Weighting,
+    spectral_plan,
     sperling_weighting,
     weighted_mean_squares,
 )
@@ -250,7 +251,8 @@ class RollingComfort:
         self._piece = -1
         self._origin = 0
         self._last_end_ns: int | None = None
-        self._weightings = direction_weightings(settings.direction)
+        self._spectral = spectral_plan(n, settings.fs_hz, direction_weightings(
+            settings.direction), settings.detrend)
 
     @property
     def counters(self) -> StreamCounters:
@@ -318,5 +320,5 @@ class RollingComfort:
         at = starts + (self._end - last)                                  # in the ring
         win = self._buf_windows[at]                   # copies of the windows, (k, n)
         gaps = np.asarray(self._gap_windows[at].any(axis=1), dtype=bool)
-        ms = weighted_mean_squares(win, s.fs_hz, self._weightings, detrend_kind=s.detrend)
+        ms = self._spectral.mean_squares(win)
         return _series(ms, starts, gaps, self._origin, s).records()

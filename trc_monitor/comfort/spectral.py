@@ -161,16 +161,43 @@ def weighted_mean_squares(
     ramp: by linearity that is the DFT of the detrended window. ``x`` must be finite; this inner
     routine, shared by batch and stream, does not validate.
     """
+    return spectral_plan(x.shape[-1], fs, weightings, detrend_kind).mean_squares(x)
+
+
+@dataclass(frozen=True, eq=False)
+class SpectralPlan:
+    """What :func:`weighted_mean_squares` needs for windows of one length: the ramp of the
+    linear detrend (None for 'constant'), its squared norm and rFFT, and the weight matrix.
+
+    A stream of windows of one length (the rolling windows) makes it once and calls
+    :meth:`mean_squares`, the same operations as :func:`weighted_mean_squares`.
+    """
+
+    ramp: NDArray[np.float64] | None
+    ramp_norm: float
+    ramp_spec: NDArray[np.float64] | None
+    weights: NDArray[np.float64]
+
+    def mean_squares(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:func:`weighted_mean_squares` of the rows of ``x`` (finite, not validated)."""
+        # numpy's pocketfft: the same numbers as scipy.fft's here, without its 0.3 s import
+        spec = np.fft.rfft(x, axis=-1).view(np.float64)
+        if self.ramp is not None and self.ramp_spec is not None:
+            slope = (x @ self.ramp) / self.ramp_norm
+            spec -= slope[..., None] * self.ramp_spec
+        np.multiply(spec, spec, out=spec)
+        return np.asarray(spec @ self.weights)
+
+
+def spectral_plan(n: int, fs: float, weightings: tuple[Weighting, ...],
+                  detrend_kind: str) -> SpectralPlan:
+    """The :class:`SpectralPlan` of windows of ``n`` samples (its arrays from the caches)."""
     choice('detrend', detrend_kind, DETRENDS)
-    n = x.shape[-1]
-    # numpy's pocketfft: the same numbers as scipy.fft's here, without its 0.3 s import
-    spec = np.fft.rfft(x, axis=-1).view(np.float64)
+    weights = _interleaved_weights(n, float(fs), weightings)
     if detrend_kind == 'linear' and n > 1:
         r, rr, rspec = _ramp(n)
-        slope = (x @ r) / rr
-        spec -= slope[..., None] * rspec
-    np.multiply(spec, spec, out=spec)
-    return np.asarray(spec @ _interleaved_weights(n, float(fs), weightings))
+        return SpectralPlan(ramp=r, ramp_norm=rr, ramp_spec=rspec, weights=weights)
+    return SpectralPlan(ramp=None, ramp_norm=0.0, ramp_spec=None, weights=weights)
 
 
 def weighted_rms(

@@ -7,6 +7,7 @@ upward axis (specific force), so ``gravity_mps2`` is subtracted from the mapped 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +26,13 @@ def parse_axis(name: str, spec: str) -> tuple[int, float]:
     if len(s) == 2 and s[0] in '+-' and s[1] in AXES:
         return AXES.index(s[1]), (1.0 if s[0] == '+' else -1.0)
     raise InputError(f'{name}={spec!r} must be a signed sensor axis: +x, -x, +y, -y, +z or -z')
+
+
+@lru_cache(maxsize=64)
+def _indices(vertical: str, lateral: str) -> tuple[tuple[int, float], tuple[int, float] | None]:
+    """The parsed vertical and lateral axes ('' for none), as :func:`parse_axis` gives them."""
+    return (parse_axis('vertical_axis', vertical),
+            parse_axis('lateral_axis', lateral) if lateral else None)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,6 +69,25 @@ class AxisMap:
             return vertical, None
         il, sl = parse_axis('lateral_axis', self.lateral)
         return vertical, sl * a[:, il]
+
+    def rows(self, acc: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The track axes as rows from an (n, 3) array of sensor axes: (3, n) vertical
+        without gravity, lateral and longitudinal, or (1, n) vertical without a lateral axis.
+
+        The same numbers as :meth:`apply` and :meth:`longitudinal`, in one array.
+        """
+        a = np.asarray(acc, dtype=np.float64)
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise InputError(f'acceleration must have shape (n, 3), got {a.shape}')
+        (iv, sv), lat = _indices(self.vertical, self.lateral if self.lateral_enabled else '')
+        out = np.empty((1 if lat is None else 3, a.shape[0]))
+        np.multiply(a[:, iv], sv, out=out[0])
+        out[0] -= self.gravity_mps2
+        if lat is not None:
+            il, sl = lat
+            np.multiply(a[:, il], sl, out=out[1])
+            out[2] = a[:, ({0, 1, 2} - {iv, il}).pop()]
+        return out
 
     def longitudinal(self, acc: NDArray[np.float64]) -> NDArray[np.float64] | None:
         """The third sensor axis (neither vertical nor lateral), or None without a lateral.

@@ -325,13 +325,8 @@ class MonitorCore:
 
     def _imu_run(self, t_ok: np.ndarray, a: np.ndarray, out: MonitorOutput) -> None:
         """Accepted samples (in range, stamps checked) into the pipeline."""
-        vertical, lateral = self.settings.axes.apply(a)
-        self._raw.add(t_ok, vertical, np.empty(0, np.int64))
-        longitudinal = self.settings.axes.longitudinal(a)
-        if lateral is not None and longitudinal is not None:
-            rows = np.stack((vertical, lateral, longitudinal))
-        else:
-            rows = vertical[None, :]
+        rows = self.settings.axes.rows(a)      # vertical (gravity removed), lateral, longitudinal
+        self._raw.add(t_ok, rows[0], np.empty(0, np.int64))
         self._grid(self._res.push_rows(t_ok, rows), out)
 
     def _grid(self, grid: list[GridChunk], out: MonitorOutput) -> None:
