@@ -198,10 +198,9 @@ class SegmentAccumulator:
         ft = (self._fix_t - base).astype(np.float64)
         while self._pending:
             tk, v, g, piece = self._pending[0]
-            rel = tk - base
-            ready = rel <= last
-            if not ready.all() and not final:
-                n = int(ready.sum())
+            rel = tk - base                          # increasing: the ready ones lead
+            if rel[-1] > last and not final:
+                n = int(rel.searchsorted(last, side='right'))
                 if n == 0:
                     break
                 self._pending[0] = (tk[n:], v[n:], g[n:], piece)
@@ -210,7 +209,8 @@ class SegmentAccumulator:
                 self._pending.pop(0)
             ch = np.interp(rel, ft, self._fix_c)
             idx = self._iv.index(ch)
-            idx[(rel < t_first) | (rel > last)] = UNKNOWN
+            if rel[0] < t_first or rel[-1] > last:
+                idx[(rel < t_first) | (rel > last)] = UNKNOWN
             out.extend(self._place(tk, v, g, piece, ch, idx))
             self._placed_until = float(tk[-1])
         # keep only the fixes still needed: from the last one at or before the last placed sample
