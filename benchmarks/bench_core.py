@@ -12,7 +12,8 @@ Both children build the slices and make one untimed run, then time one run each 
 (wall time, the process's CPU time alongside), with msg/s, the ratio of the bests, the spread
 of the per-pair ratios and the load average. Each child then gives a digest of every record
 the core returned (windows, blocks, traverses, alerts, ISO 2631-1 results and counters,
-``repr`` of floats, so to the last bit); the run fails unless both trees agree.
+``repr`` of floats, so to the last bit), and the same of a spoilt copy of the data pushed in
+random sizes (:func:`_messy`); the run fails unless both trees agree on both.
 """
 from __future__ import annotations
 
@@ -61,6 +62,9 @@ def _child(n: int) -> None:
     core, out = go()                       # caches, first calls
     print(json.dumps({'ready': True}), flush=True)
     for line in sys.stdin:
+        if line.strip() == 'messy':
+            print(json.dumps({'digest': _messy(rec)}), flush=True)
+            continue
         if line.strip() == 'run':
             t0, c0 = time.perf_counter(), time.process_time()
             core, out = go()
@@ -76,6 +80,65 @@ def _child(n: int) -> None:
                           'blocks': len(out.blocks), 'segments': len(out.segments),
                           'messages': int(ti.size + to.size),
                           'package': str(Path(trc_monitor.__file__).parent)}), flush=True)
+
+
+def _messy(rec: Any) -> str:
+    """The digest of every record of the core fed a spoilt copy of the first 300 k samples, in
+    pushes of random sizes, with a lateral axis and without one: jittered, swapped and
+    repeated stamps, NaN and out-of-range samples, outlier stamps, a gap, a hole, a restart and
+    a backward clock jump; odometry with NaN, out-of-range poses and swapped stamps."""
+    from dataclasses import replace
+
+    import numpy as np
+    from bench_replay import CFG
+
+    from trc_monitor.monitor.axes import AxisMap
+    from trc_monitor.monitor.config import make_store
+    from trc_monitor.monitor.core import MonitorCore
+
+    rng = np.random.default_rng(5)
+    n = min(300_000, rec.imu_stamp_ns.size)
+    ti, a = rec.imu_stamp_ns[:n].copy(), rec.accel_mps2[:n].copy()
+    ti += rng.normal(0, 3e5, n).astype(np.int64)
+    sw = rng.integers(0, n - 1, 300)
+    ti[sw], ti[sw + 1] = ti[sw + 1], ti[sw].copy()
+    d = rng.integers(1, n, 100)
+    ti[d] = ti[d - 1]
+    a[rng.integers(0, n, 50)] = np.nan
+    a[rng.integers(0, n, 50), 1] = 1e5
+    ti[rng.integers(0, n, 5)] += 10 ** 12                     # outlier stamps
+    ti[n // 3:] += 80_000_000                                 # a gap (filled samples)
+    ti[n // 2:] += 12_000_000_000                             # a restart of the grid
+    ti[5 * n // 6:] -= 60_000_000_000                         # a backward clock jump
+    keep = np.ones(n, bool)
+    keep[2 * n // 3:2 * n // 3 + 3000] = False                # a hole
+    ti, a = ti[keep], a[keep]
+    to, v, x = rec.odom_stamp_ns.copy(), rec.speed_mps.copy(), rec.pose_x_m.copy()
+    v[rng.integers(0, to.size, 20)] = np.nan
+    x[rng.integers(0, to.size, 5)] = 1e9
+    sw = rng.integers(0, to.size - 1, 30)
+    to[sw], to[sw + 1] = to[sw + 1], to[sw].copy()
+    h = hashlib.sha256()
+    for lateral in ('+y', 'none'):
+        settings = replace(CFG.settings, axes=AxisMap(vertical='+z', lateral=lateral))
+        core = MonitorCore(settings, CFG.line, make_store(CFG))
+        outs, i, j = [], 0, 0
+        for size in rng.integers(1, 9000, 2000).tolist():
+            if i >= ti.size:
+                break
+            outs.append(core.push_imu(ti[i:i + size], a[i:i + size]))
+            k = size // 12 + 1
+            outs.append(core.push_odometry_many(to[j:j + k], speed_mps=v[j:j + k],
+                                                pose_x_m=x[j:j + k]))
+            i, j = i + size, j + k
+        outs.append(core.finish())
+        for o in outs:
+            for part in (o.indices, o.blocks, o.segments, o.alerts):
+                for r in part:
+                    h.update(repr(r).encode())
+        h.update(repr(sorted(core.iso2631().items())).encode())
+        h.update(repr(sorted(core.counters().items())).encode())
+    return h.hexdigest()
 
 
 class _Tree:
@@ -151,6 +214,7 @@ def _compare(base: Path, n: int, pairs: int, label: str) -> None:
             for name, tree in trees.items():
                 runs[name].append(tree.ask('run'))
         info = {name: tree.ask('info') for name, tree in trees.items()}
+        messy = {name: tree.ask('messy')['digest'] for name, tree in trees.items()}
     finally:
         for tree in trees.values():
             tree.close()
@@ -174,7 +238,10 @@ def _compare(base: Path, n: int, pairs: int, label: str) -> None:
           f'x{ratios[-1]:.2f}, median x{ratios[len(ratios) // 2]:.2f}; load {_load()}')
     if info['baseline']['digest'] != new['digest']:
         raise SystemExit('the two trees gave different records')
-    print('  records identical (digest of every repr)')
+    if messy['baseline'] != messy['this tree']:
+        raise SystemExit('the two trees gave different records on the spoilt data')
+    print('  records identical (digest of every repr), and on the spoilt data (random pushes, '
+          'bad samples and stamps, gap, hole, restart, clock jump; with and without lateral)')
 
 
 if __name__ == '__main__':
