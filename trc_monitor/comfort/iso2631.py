@@ -255,7 +255,9 @@ class Iso2631Stream:
             self._peak_sq = max(self._peak_sq, float(sq.max()))
             ext = np.concatenate([self._tail, sq])
             if ext.size >= n:         # sums of every n consecutive squares of this piece
-                cs = np.concatenate([[0.0], np.cumsum(ext)])
+                cs = np.empty(ext.size + 1)
+                cs[0] = 0.0
+                np.cumsum(ext, out=cs[1:])
                 self._best = max(self._best, float((cs[n:] - cs[:-n]).max()))
             self._tail = ext[ext.size - min(ext.size, n - 1):]
         self._samples += y.size
