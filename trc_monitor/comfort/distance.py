@@ -150,13 +150,12 @@ class SegmentAccumulator:
         c = np.atleast_1d(finite_array('chainage_m', chainage_m))
         if t.shape != c.shape:
             raise InputError(f'position t_ns shape {t.shape} != chainage_m shape {c.shape}')
-        last = int(self._fix_t[-1]) if self._fix_t.size else None
-        keep = np.ones(t.size, dtype=bool)
-        for k, tk in enumerate(t.tolist()):
-            if last is not None and tk <= last:
-                keep[k] = False
-            else:
-                last = tk
+        # kept: later than every stamp before it (a dropped one is at or before one of those)
+        last = int(self._fix_t[-1]) if self._fix_t.size else np.iinfo(np.int64).min
+        before = np.maximum.accumulate(np.concatenate((np.array([last], np.int64), t[:-1])))
+        keep = t > before
+        if not self._fix_t.size and t.size:
+            keep[0] = True
         self.late_fixes += int((~keep).sum())
         if self._first_fix_ns is None and keep.any():
             self._first_fix_ns = int(t[keep][0])
@@ -199,10 +198,9 @@ class SegmentAccumulator:
         ft = (self._fix_t - base).astype(np.float64)
         while self._pending:
             tk, v, g, piece = self._pending[0]
-            rel = tk - base
-            ready = rel <= last
-            if not ready.all() and not final:
-                n = int(ready.sum())
+            rel = tk - base                          # increasing: the ready ones lead
+            if rel[-1] > last and not final:
+                n = int(rel.searchsorted(last, side='right'))
                 if n == 0:
                     break
                 self._pending[0] = (tk[n:], v[n:], g[n:], piece)
@@ -211,7 +209,8 @@ class SegmentAccumulator:
                 self._pending.pop(0)
             ch = np.interp(rel, ft, self._fix_c)
             idx = self._iv.index(ch)
-            idx[(rel < t_first) | (rel > last)] = UNKNOWN
+            if rel[0] < t_first or rel[-1] > last:
+                idx[(rel < t_first) | (rel > last)] = UNKNOWN
             out.extend(self._place(tk, v, g, piece, ch, idx))
             self._placed_until = float(tk[-1])
         # keep only the fixes still needed: from the last one at or before the last placed sample

@@ -230,7 +230,23 @@ class Iso2631Stream:
             raise InputError(f'x must be 1-D, got shape {a.shape}')
         if a.size == 0:
             return
-        y = self._filter.push_rows(a[None, :])[0]
+        self.push_weighted(self._filter.push_rows(a[None, :])[0])
+
+    @property
+    def filter(self) -> WeightingFilter:
+        """The stream's weighting filter (of the current piece)."""
+        return self._filter
+
+    def push_weighted(self, y: NDArray[np.float64]) -> None:
+        """Add the next samples already weighted by :attr:`curve` (1-D, finite, validated).
+
+        For a caller that runs the same filter anyway (the monitor core takes the Wd lateral
+        of its EN 12299 stream): ``push_weighted(WeightingFilter(curve, fs).push(x))`` adds
+        what ``push(x)`` adds. Within one piece use one or the other: this does not move the
+        stream's own filter.
+        """
+        if y.size == 0:
+            return
         n = self._n_tau
         for i in range(0, y.size, self.PIECE):
             sq = y[i:i + self.PIECE] ** 2
@@ -239,10 +255,12 @@ class Iso2631Stream:
             self._peak_sq = max(self._peak_sq, float(sq.max()))
             ext = np.concatenate([self._tail, sq])
             if ext.size >= n:         # sums of every n consecutive squares of this piece
-                cs = np.concatenate([[0.0], np.cumsum(ext)])
+                cs = np.empty(ext.size + 1)
+                cs[0] = 0.0
+                np.cumsum(ext, out=cs[1:])
                 self._best = max(self._best, float((cs[n:] - cs[:-n]).max()))
             self._tail = ext[ext.size - min(ext.size, n - 1):]
-        self._samples += a.size
+        self._samples += y.size
 
     def result(self) -> Iso2631Result | None:
         """The run so far; None before one running-RMS interval (``tau_s``) of samples."""

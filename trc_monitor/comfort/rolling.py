@@ -31,6 +31,7 @@ from trc_monitor.comfort.resample import (
 from trc_monitor.comfort.spectral import (
     DETRENDS,
     Weighting,
+    spectral_plan,
     sperling_weighting,
     weighted_mean_squares,
 )
@@ -240,11 +241,18 @@ class RollingComfort:
         n = settings.window_n
         self._buf = np.empty(2 * n)
         self._gap = np.zeros(2 * n, dtype=bool)
+        # every window of the ring, as read-only views: row i is the window starting at i
+        self._buf_windows = np.lib.stride_tricks.as_strided(
+            self._buf, shape=(n + 1, n), strides=(self._buf.strides[0],) * 2, writeable=False)
+        self._gap_windows = np.lib.stride_tricks.as_strided(
+            self._gap, shape=(n + 1, n), strides=(self._gap.strides[0],) * 2, writeable=False)
         self._end = 0          # fill level of the ring
         self._count = 0        # grid samples of the current piece seen so far
         self._piece = -1
         self._origin = 0
         self._last_end_ns: int | None = None
+        self._spectral = spectral_plan(n, settings.fs_hz, direction_weightings(
+            settings.direction), settings.detrend)
 
     @property
     def counters(self) -> StreamCounters:
@@ -303,13 +311,14 @@ class RollingComfort:
         first, last = self._count + 1, self._count + m  # counts after each new sample
         self._count = last
         # windows end when the count reaches n + j*h
-        j0 = max(0, -(-(first - n) // h))
-        ends = [n + j * h for j in range(j0, (last - n) // h + 1)] if last >= n else []
-        if not ends:
+        if last < n:
             return []
-        pos = [self._end - (last - e) for e in ends]
-        win = np.stack([self._buf[p - n:p] for p in pos])
-        gaps = np.array([self._gap[p - n:p].any() for p in pos])
-        ms = _window_block(win, s)
-        starts = np.array([e - n for e in ends], dtype=np.int64)
+        j0, j1 = max(0, -(-(first - n) // h)), (last - n) // h
+        if j1 < j0:
+            return []
+        starts = h * np.arange(j0, j1 + 1, dtype=np.int64)      # in the count of the piece
+        at = starts + (self._end - last)                                  # in the ring
+        win = self._buf_windows[at]                   # copies of the windows, (k, n)
+        gaps = np.asarray(self._gap_windows[at].any(axis=1), dtype=bool)
+        ms = self._spectral.mean_squares(win)
         return _series(ms, starts, gaps, self._origin, s).records()

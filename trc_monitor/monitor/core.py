@@ -19,9 +19,15 @@ from trc_monitor.base.validate import positive
 from trc_monitor.catalog.lines import Line
 from trc_monitor.comfort.distance import SegmentAccumulator, TraverseResult, TraverseSettings
 from trc_monitor.comfort.en12299 import BLOCK_S, ComfortBlock, En12299Stream
-from trc_monitor.comfort.filters import MIN_FS_HZ
+from trc_monitor.comfort.filters import MIN_FS_HZ, push_shared
 from trc_monitor.comfort.iso2631 import Iso2631Result, Iso2631Stream
-from trc_monitor.comfort.resample import GridChunk, UniformResampler, as_stamps, grid_time_ns
+from trc_monitor.comfort.resample import (
+    GridChunk,
+    UniformResampler,
+    as_stamps,
+    grid_time_ns,
+    row_chunk,
+)
 from trc_monitor.comfort.rolling import RollingComfort, WindowResult, WindowSettings
 from trc_monitor.monitor.alerts import Alert, AlertEngine, AlertSettings
 from trc_monitor.monitor.axes import AxisMap
@@ -256,15 +262,14 @@ class MonitorCore:
         """The IMU pipeline from nothing: at start and after a backward clock jump."""
         w = self.settings.window
         vset = replace(w, direction='vertical')
-        self._vres = UniformResampler(vset.grid)
+        # one resampler for every axis (rows: vertical, then lateral and longitudinal): the
+        # axes share their stamps, so their grids coincide
+        self._res = UniformResampler(vset.grid)
         self._vroll = RollingComfort(vset)
-        self._lres: UniformResampler | None = None
         self._lroll: RollingComfort | None = None
-        if self.settings.axes.lateral_enabled:
-            lset = replace(w, direction='lateral')
-            self._lres, self._lroll = UniformResampler(lset.grid), RollingComfort(lset)
-        # EN 12299 blocks: the filters run on the grid; the third axis has its own resampler
-        self._xres = UniformResampler(vset.grid) if self._lres is not None else None
+        self._lateral = self.settings.axes.lateral_enabled
+        if self._lateral:
+            self._lroll = RollingComfort(replace(w, direction='lateral'))
         self._en = (En12299Stream(w.fs_hz)
                     if w.fs_hz >= MIN_FS_HZ and _whole_block(w.fs_hz) else None)
         self._en_piece = -1
@@ -277,7 +282,7 @@ class MonitorCore:
     def _restart_stream(self, out: MonitorOutput) -> None:
         """A backward clock jump was confirmed: close the old stream, start a new one."""
         out.extend(self._finish_stream())
-        c = self._vres.counters
+        c = self._res.counters
         self._base['late'] += c.late
         self._base['duplicate'] += c.duplicate
         self._base['restarts'] += c.restarts + 1
@@ -295,16 +300,24 @@ class MonitorCore:
         a = np.asarray(accel_mps2, dtype=np.float64).reshape(-1, 3)
         if a.shape[0] != t.size:
             raise InputError(f'imu t_ns has {t.size} stamps but accel_mps2 {a.shape[0]} rows')
-        finite = np.asarray(np.isfinite(a).all(axis=1), dtype=bool)
-        ok = finite & (np.abs(np.where(np.isfinite(a), a, 0.0))
-                       <= self.settings.accel_limit_mps2).all(axis=1)
-        self.nonfinite += int(np.count_nonzero(~finite))
-        self.out_of_range += int(np.count_nonzero(finite & ~ok))
+        limit = self.settings.accel_limit_mps2
+        mag = np.abs(a)
+        if a.size and bool(mag.max() <= limit):   # the usual case: all finite and in range
+            n_finite = good = t.size               # (a NaN max fails the test)
+        else:
+            fin = np.isfinite(a)
+            finite = fin[:, 0] & fin[:, 1] & fin[:, 2]
+            mag = np.where(fin, mag, 0.0) <= limit
+            ok = finite & mag[:, 0] & mag[:, 1] & mag[:, 2]
+            n_finite, good = int(np.count_nonzero(finite)), int(np.count_nonzero(ok))
+        self.nonfinite += t.size - n_finite
+        self.out_of_range += n_finite - good
         out = MonitorOutput()
-        if not ok.all():
+        if good < t.size:
             self._raw.add(np.empty(0, np.int64), np.empty(0), t[~ok])
-        self.imu_samples += int(np.count_nonzero(ok))
-        for tr, ar, back in self._imu_guard.push(t[ok], a[ok]):
+            t, a = t[ok], a[ok]
+        self.imu_samples += good
+        for tr, ar, back in self._imu_guard.push(t, a):
             if back:
                 self._restart_stream(out)
             self._imu_run(tr, ar, out)
@@ -312,16 +325,17 @@ class MonitorCore:
 
     def _imu_run(self, t_ok: np.ndarray, a: np.ndarray, out: MonitorOutput) -> None:
         """Accepted samples (in range, stamps checked) into the pipeline."""
-        vertical, lateral = self.settings.axes.apply(a)
-        self._raw.add(t_ok, vertical, np.empty(0, np.int64))
-        chunks = self._vres.push(t_ok, vertical)
+        rows = self.settings.axes.rows(a)      # vertical (gravity removed), lateral, longitudinal
+        self._raw.add(t_ok, rows[0], np.empty(0, np.int64))
+        self._grid(self._res.push_rows(t_ok, rows), out)
+
+    def _grid(self, grid: list[GridChunk], out: MonitorOutput) -> None:
+        """Grid chunks of every axis (rows) into the windows, blocks and traverses."""
+        chunks = [row_chunk(c, 0) for c in grid]
         vwin = self._vroll.consume_grid(chunks)
-        lchunks = (self._lres.push(t_ok, lateral)
-                   if self._lres is not None and lateral is not None else [])
+        lchunks = [row_chunk(c, 1) for c in grid] if self._lateral else []
         lwin = self._lroll.consume_grid(lchunks) if self._lroll is not None else []
-        longitudinal = self.settings.axes.longitudinal(a)
-        xchunks = (self._xres.push(t_ok, longitudinal)
-                   if self._xres is not None and longitudinal is not None else [])
+        xchunks = [row_chunk(c, 2) for c in grid] if self._lateral else []
         trav = self._segacc.consume_grid(chunks)
         self._windows(vwin, lwin, out)
         self._blocks(chunks, lchunks, xchunks, out)
@@ -359,7 +373,7 @@ class MonitorCore:
         self.odom_nonfinite += int(np.count_nonzero(~finite))
         self.odom_out_of_range += int(np.count_nonzero(finite & ~ok))
         out = MonitorOutput()
-        for tr, vx, back in self._odom_guard.push(t[ok], np.c_[v[ok], x[ok]]):
+        for tr, vx, back in self._odom_guard.push(t[ok], np.stack((v[ok], x[ok]), axis=1)):
             if back:
                 self._rejected_base += self._pos.rejected
                 self._pos = PositionTracker(self.settings.position)
@@ -385,50 +399,48 @@ class MonitorCore:
 
     def _finish_stream(self) -> MonitorOutput:
         out = MonitorOutput()
-        chunks = self._vres.flush()
-        vwin = self._vroll.consume_grid(chunks)
-        lchunks = self._lres.flush() if self._lres is not None else []
-        lwin = self._lroll.consume_grid(lchunks) if self._lroll is not None else []
-        xchunks = self._xres.flush() if self._xres is not None else []
-        trav = self._segacc.consume_grid(chunks) + self._segacc.finish()
-        self._windows(vwin, lwin, out)
-        self._blocks(chunks, lchunks, xchunks, out)
-        self._traverses(trav, out)
+        self._grid(self._res.flush_rows(), out)
+        self._traverses(self._segacc.finish(), out)
         return out
 
     def _blocks(self, zc: list[GridChunk], yc: list[GridChunk], xc: list[GridChunk],
                 out: MonitorOutput) -> None:
         """The grid chunks (vertical, lateral, longitudinal) into the EN 12299 block stream.
 
-        The three resamplers see the same stamps, so their chunks coincide; a new grid piece
-        (a restart after a silence) restarts the filters and the 5 min period.
+        The axes share one resampler, so their chunks coincide; a new grid piece (a restart
+        after a silence) restarts the filters and the 5 min period. Each filter runs once: the
+        vertical Wb (EN 12299) and Wk (ISO 2631-1) share the forward transforms of their
+        blocks, and the lateral Wd serves both standards (the same curve, start and samples).
         """
         en = self._en
         if en is None:
             return
-        lateral = self._lres is not None
+        lateral = self._lateral
         period_ns = 1e9 / self.settings.window.fs_hz
         for i, z in enumerate(zc):
             y = yc[i] if lateral else None
             x = xc[i] if lateral else None
-            for other in (y, x):
-                if other is not None and (other.piece, other.k0, other.values.size) != (
-                        z.piece, z.k0, z.values.size):
-                    raise RuntimeError('the axis resamplers went out of step')
             if z.piece != self._en_piece:
                 en.reset()
                 for iso in (self._iso_v, self._iso_l):
                     if iso is not None:
                         iso.restart()
                 self._en_piece = z.piece
+            if x is not None and y is not None:
+                xv, yv = x.values, y.values
+            else:
+                xv = yv = np.zeros(z.values.size)
+            fx, fy, fz = en.filters
+            zv = z.values[None, :]
             if self._iso_v is not None:
-                self._iso_v.push(z.values)
+                wz, wk = (r[0] for r in push_shared([fz, self._iso_v.filter], zv))
+                self._iso_v.push_weighted(wk)
+            else:
+                wz = fz.push_rows(zv)[0]
+            w = np.stack((fx.push_rows(xv[None, :])[0], fy.push_rows(yv[None, :])[0], wz))
+            done = en.push_weighted(grid_time_ns(z.origin_ns, z.k0, period_ns), w, z.gap)
             if self._iso_l is not None and y is not None:
-                self._iso_l.push(y.values)
-            zeros = np.zeros(z.values.size)
-            done = en.push(grid_time_ns(z.origin_ns, z.k0, period_ns),
-                           x.values if x is not None else zeros,
-                           y.values if y is not None else zeros, z.values, filled=z.gap)
+                self._iso_l.push_weighted(w[1])
             for blk in done:
                 if not lateral:
                     blk = replace(blk, nmv=None, nmv_class=None, nvd=None,
@@ -489,7 +501,7 @@ class MonitorCore:
 
     def counters(self) -> dict[str, int]:
         """What was counted instead of used: the sample and message tallies."""
-        c, b, ig, og = self._vres.counters, self._base, self._imu_guard, self._odom_guard
+        c, b, ig, og = self._res.counters, self._base, self._imu_guard, self._odom_guard
         return {'imu_samples': self.imu_samples, 'odom_samples': self.odom_samples,
                 'late_samples': b['late'] + c.late,
                 'duplicate_samples': b['duplicate'] + c.duplicate,
