@@ -110,44 +110,70 @@ def decode_imu(buf: bytes | memoryview) -> tuple[int, float, float, float, str]:
     return sec * 1_000_000_000 + nsec, ax, ay, az, frame
 
 
-def gather(buf: NDArray[np.uint8], dtype: str, pos: NDArray[np.int64]) -> NDArray[Any]:
-    """Items of ``dtype`` (e.g. ``'<u4'``) starting at byte positions ``pos`` of ``buf``.
+def gather(buf: NDArray[np.uint8], dtype: Any, pos: NDArray[np.int64]) -> NDArray[Any]:
+    """Items of ``dtype`` (e.g. ``'<u4'``, or a structured dtype) starting at byte positions
+    ``pos`` of ``buf``.
 
     Read through a view whose items start at *every* byte (unaligned reads), so one fancy index
-    gathers a field of many messages. The caller bounds ``pos``: ``pos + itemsize <= buf.size``.
+    gathers a field of many messages. A structured dtype is gathered as raw bytes of its size
+    and viewed as its fields, so several fields of a message come in one gather. The caller
+    bounds ``pos``: ``pos + itemsize <= buf.size``.
     """
-    size = np.dtype(dtype).itemsize
-    view = np.ndarray((max(buf.size - size + 1, 0),), dtype=dtype, buffer=buf, strides=(1,))
-    return view[pos]
+    dt = np.dtype(dtype)
+    size = dt.itemsize
+    raw = dt if dt.fields is None else np.dtype((np.void, size))
+    view = np.ndarray((max(buf.size - size + 1, 0),), dtype=raw, buffer=buf, strides=(1,))
+    out = view[pos]
+    return out if raw is dt else out.view(dt)
+
+
+def _head(order: str) -> np.dtype[Any]:
+    return np.dtype([('zero', 'u1'), ('kind', 'u1'), ('options', order + 'u2'),
+                     ('sec', order + 'i4'), ('nsec', order + 'u4'), ('flen', order + 'u4')])
+
+
+#: The first :data:`HEADER_BYTES` of a message in each byte order: the encapsulation (a zero
+#: byte, then 0 big or 1 little endian), its options, the stamp and frame_id's length.
+HEAD = {'<': _head('<'), '>': _head('>')}
 
 
 def _read(buf: NDArray[np.uint8], kind: str, pos: NDArray[np.int64],
-          little: NDArray[np.bool_]) -> NDArray[Any]:
-    """Items of ``kind`` ('u4', 'i4', 'f8') at byte positions ``pos``, each in its byte order."""
-    out = gather(buf, '<' + kind, pos)
+          little: NDArray[np.bool_], count: int = 1) -> NDArray[Any]:
+    """``count`` consecutive items of ``kind`` ('u4', 'f8') at each byte position ``pos``, each
+    message in its byte order: an (n,) array, or (n, count) when ``count > 1``. One gather."""
+    raw = gather(buf, np.dtype((np.void, np.dtype(kind).itemsize * count)), pos)
+    out = raw.view('<' + kind).reshape(-1, count)
     if not little.all():
         big = ~little
-        out[big] = gather(buf, '>' + kind, pos[big])
-    return out
+        out[big] = raw[big].view('>' + kind).reshape(-1, count)
+    return out if count > 1 else out.reshape(-1)
 
 
-def _header(buf: NDArray[np.uint8], offs: NDArray[np.int64], lens: NDArray[np.int64],
-            status: NDArray[np.int8]) -> tuple[NDArray[np.intp], NDArray[np.bool_],
-                                               NDArray[np.int64], NDArray[np.int64]]:
-    """Messages with a whole plain-CDR header: their indices, byte order, stamp (ns) and the
-    position after frame_id (relative to the data start). ``status`` is set for the others."""
-    status[:] = OK
-    status[lens < HEADER_BYTES] = SHORT
-    k = np.flatnonzero(status == OK)
-    o = offs[k]
-    bad = (buf[o] != 0) | (buf[o + 1] > 1)
-    status[k[bad]] = ENCAPSULATION
-    k, o = k[~bad], o[~bad]
-    little = buf[o + 1] == 1
-    sec = _read(buf, 'i4', o + 4, little).astype(np.int64)
-    nsec = _read(buf, 'u4', o + 8, little).astype(np.int64)
-    after = 12 + _read(buf, 'u4', o + 12, little).astype(np.int64)
-    return k, little, sec * 1_000_000_000 + nsec, after
+def _header(buf: NDArray[np.uint8], o: NDArray[np.int64]
+            ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.int64], NDArray[np.int64]]:
+    """The headers of the messages at ``o`` (each at least :data:`HEADER_BYTES` long), in one
+    gather (:data:`HEAD`): which are not plain CDR, which are little endian, the stamps (ns) and
+    the positions after frame_id (relative to the data start)."""
+    raw = gather(buf, np.dtype((np.void, HEADER_BYTES)), o)
+    h = raw.view(HEAD['<'])
+    bad = (h['zero'] != 0) | (h['kind'] > 1)
+    little = h['kind'] == 1
+    sec, nsec = h['sec'].astype(np.int64), h['nsec'].astype(np.int64)
+    after = 12 + h['flen'].astype(np.int64)
+    if not little.all():                # big endian (or not CDR at all: dropped by the caller)
+        big = ~little
+        hb = raw[big].view(HEAD['>'])
+        sec[big], nsec[big], after[big] = hb['sec'], hb['nsec'], 12 + hb['flen'].astype(np.int64)
+    return bad, little, sec * 1_000_000_000 + nsec, after
+
+
+def _drop(status: NDArray[np.int8], k: NDArray[np.intp] | None, bad: NDArray[np.bool_],
+          code: int, *arrays: NDArray[Any]) -> tuple[NDArray[np.intp], list[NDArray[Any]]]:
+    """Give the ``bad`` ones of the messages still decoded (indices ``k``, None for all) the
+    status ``code``; the indices and the ``arrays`` (one item per message) of the others."""
+    keep = ~bad
+    status[np.flatnonzero(bad) if k is None else k[bad]] = code
+    return (np.flatnonzero(keep) if k is None else k[keep]), [a[keep] for a in arrays]
 
 
 def _doubles_at(after: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -161,28 +187,45 @@ def _check(buf: NDArray[np.uint8], offs: NDArray[np.int64], lens: NDArray[np.int
         raise InputError(f'a message lies outside the {buf.size}-byte buffer')
 
 
+def _headers(buf: NDArray[np.uint8], offs: NDArray[np.int64], lens: NDArray[np.int64],
+             status: NDArray[np.int8]) -> tuple[NDArray[np.intp] | None, list[NDArray[Any]]]:
+    """The messages with a whole plain-CDR header (their indices, None for all) and their
+    offsets, lengths, byte order (little), stamps and positions after frame_id."""
+    k = None
+    o, n = offs, lens
+    short = n < HEADER_BYTES
+    if short.any():
+        k, (o, n) = _drop(status, k, short, SHORT, o, n)
+    bad, little, t, after = _header(buf, o)
+    kept = [o, n, little, t, after]
+    if bad.any():
+        k, kept = _drop(status, k, bad, ENCAPSULATION, *kept)
+    return k, kept
+
+
 def decode_imu_bulk(buf: NDArray[np.uint8], offsets: NDArray[np.int64],
                     lengths: NDArray[np.int64]
                     ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int8]]:
     """Header stamps (ns), linear accelerations (n, 3) in m/s^2 and a status per message.
 
-    Vectorised numpy: every field is gathered for all messages at once from views that start
-    at every byte, so no per-message Python and no compiler.
+    Vectorised numpy: the header and the three accelerations are each gathered for all
+    messages at once (one gather each) from views that start at every byte, so no per-message
+    Python and no compiler. While every message decodes, nothing is indexed by message.
     """
     offs, lens = np.asarray(offsets, np.int64), np.asarray(lengths, np.int64)
     _check(buf, offs, lens)
     n = offs.size
-    stamp, acc = np.zeros(n, np.int64), np.full((n, 3), np.nan)
-    status = np.empty(n, np.int8)
-    k, little, t, after = _header(buf, offs, lens, status)
+    status = np.full(n, OK, np.int8)
+    k, (o, m, little, t, after) = _headers(buf, offs, lens, status)
     start = _doubles_at(after)
-    short = start + IMU_DOUBLES > lens[k]
-    status[k[short]] = SHORT
-    k, little, t, start = k[~short], little[~short], t[~short], start[~short]
-    q = offs[k] + start + IMU_ACCEL
-    for j in range(3):
-        acc[k, j] = _read(buf, 'f8', q + 8 * j, little)
-    stamp[k] = t
+    short = start + IMU_DOUBLES > m
+    if short.any():
+        k, (o, little, t, start) = _drop(status, k, short, SHORT, o, little, t, start)
+    got = _read(buf, 'f8', o + start + IMU_ACCEL, little, 3)
+    if k is None:                                   # every message decoded
+        return t, got, status
+    stamp, acc = np.zeros(n, np.int64), np.full((n, 3), np.nan)
+    stamp[k], acc[k] = t, got
     return stamp, acc, status
 
 
@@ -194,20 +237,21 @@ def decode_odometry_bulk(buf: NDArray[np.uint8], offsets: NDArray[np.int64],
     offs, lens = np.asarray(offsets, np.int64), np.asarray(lengths, np.int64)
     _check(buf, offs, lens)
     n = offs.size
-    stamp, x, v = np.zeros(n, np.int64), np.full(n, np.nan), np.full(n, np.nan)
-    status = np.empty(n, np.int8)
-    k, little, t, after = _header(buf, offs, lens, status)
+    status = np.full(n, OK, np.int8)
+    k, (o, m, little, t, after) = _headers(buf, offs, lens, status)
     p = ((after + 3) // 4) * 4                       # child_frame_id's length is a uint32
-    short = 4 + p + 4 > lens[k]
-    status[k[short]] = SHORT
-    k, little, t, p = k[~short], little[~short], t[~short], p[~short]
-    p = p + 4 + _read(buf, 'u4', offs[k] + 4 + p, little).astype(np.int64)
+    short = 4 + p + 4 > m
+    if short.any():
+        k, (o, m, little, t, p) = _drop(status, k, short, SHORT, o, m, little, t, p)
+    p = p + 4 + _read(buf, 'u4', o + 4 + p, little).astype(np.int64)
     start = _doubles_at(p)
-    short = start + ODOM_DOUBLES > lens[k]
-    status[k[short]] = SHORT
-    k, little, t, start = k[~short], little[~short], t[~short], start[~short]
-    q = offs[k] + start
-    x[k] = _read(buf, 'f8', q, little)
-    v[k] = _read(buf, 'f8', q + ODOM_TWIST, little)
-    stamp[k] = t
+    short = start + ODOM_DOUBLES > m
+    if short.any():
+        k, (o, little, t, start) = _drop(status, k, short, SHORT, o, little, t, start)
+    q = o + start
+    gx, gv = _read(buf, 'f8', q, little), _read(buf, 'f8', q + ODOM_TWIST, little)
+    if k is None:
+        return t, gx, gv, status
+    stamp, x, v = np.zeros(n, np.int64), np.full(n, np.nan), np.full(n, np.nan)
+    stamp[k], x[k], v[k] = t, gx, gv
     return stamp, x, v, status

@@ -27,8 +27,8 @@ import sys
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from io import BufferedReader
 from pathlib import Path
-from typing import BinaryIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,14 +42,20 @@ if sys.version_info >= (3, 14):
 else:  # the same module, from PyPI
     from backports import zstd
 
+#: a record's content: bytes, or a view of a reused chunk buffer
+Content = bytes | memoryview
 MAGIC = b'\x89MCAP0\r\n'
 OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END = 0x02, 3, 4, 5, 6, 0x0F
 OP_MESSAGE_INDEX = 0x07
 MAX_RECORD = 1 << 34          # a length beyond 16 GiB is corruption, not data
 MAX_GAPS = 1024               # non-message runs in an indexed chunk before walking it instead
+#: The fixed fields of a Message record: opcode, length, then its content's channel id,
+#: sequence, log and publish times (31 bytes; the serialized message follows).
+MESSAGE = np.dtype([('op', 'u1'), ('length', '<i8'), ('channel', '<u2'), ('sequence', '<u4'),
+                    ('log_time', '<i8'), ('publish_time', '<i8')])
 
 
-def _decompress(kind: str, data: memoryview, size: int) -> bytes | memoryview:
+def _decompress(kind: str, data: memoryview, size: int) -> Content:
     """The chunk's records; an uncompressed chunk is a view of the record read (no copy)."""
     if kind == '':
         return data
@@ -61,11 +67,11 @@ def _decompress(kind: str, data: memoryview, size: int) -> bytes | memoryview:
     raise BagError(f'chunk compression {kind!r} is not supported (none, zstd, lz4)')
 
 
-def _string(b: bytes, p: int) -> tuple[str, int]:
+def _string(b: Content, p: int) -> tuple[str, int]:
     (n,) = struct.unpack_from('<I', b, p)
     if p + 4 + n > len(b):
         raise struct.error(f'a string of {n} bytes runs past its record')
-    return b[p + 4:p + 4 + n].decode('utf-8', 'replace'), p + 4 + n
+    return bytes(b[p + 4:p + 4 + n]).decode('utf-8', 'replace'), p + 4 + n
 
 
 @dataclass
@@ -77,8 +83,10 @@ class McapScanner:
     schemas: dict[int, tuple[str, str]] = field(default_factory=dict)   # id -> (name, text)
     channels: dict[int, tuple[str, int, str]] = field(default_factory=dict)  # id -> topic ...
     walked: int = 0                 # chunks read by the record walk (no usable message index)
+    _tables: tuple[tuple[tuple[str, int], ...], NDArray[np.int64]] | None = field(
+        default=None, repr=False)     # the topics asked for, and the channel -> stream table
 
-    def _note_record(self, op: int, content: bytes) -> None:
+    def _note_record(self, op: int, content: Content) -> None:
         """Keep a Schema or Channel record; one shorter than its fields is skipped and noted."""
         try:
             self._parse_record(op, content)
@@ -87,7 +95,7 @@ class McapScanner:
             self.report.problem(f'{self.path.name}: a {kind} record of {len(content)} bytes is '
                                 f'shorter than its fields ({err}); skipped')
 
-    def _parse_record(self, op: int, content: bytes) -> None:
+    def _parse_record(self, op: int, content: Content) -> None:
         if op == OP_SCHEMA:
             (sid,) = struct.unpack_from('<H', content, 0)
             name, p = _string(content, 2)
@@ -95,12 +103,14 @@ class McapScanner:
             (n,) = struct.unpack_from('<I', content, p)
             if p + 4 + n > len(content):
                 raise struct.error(f'schema data of {n} bytes runs past its record')
-            self.schemas[sid] = (name, content[p + 4:p + 4 + n].decode('utf-8', 'replace'))
+            text = bytes(content[p + 4:p + 4 + n]).decode('utf-8', 'replace')
+            self.schemas[sid] = (name, text)
         elif op == OP_CHANNEL:
             cid, sid = struct.unpack_from('<HH', content, 0)
             topic, p = _string(content, 4)
             enc, _ = _string(content, p)
             self.channels[cid] = (topic, sid, enc)
+            self._tables = None
 
     def topics(self, counts: dict[int, int] | None = None) -> list[TopicInfo]:
         """The channels seen so far (by :meth:`blocks` or :meth:`scan_channels`)."""
@@ -155,40 +165,40 @@ class McapScanner:
             p += 9 + n
         return counts if self.channels else None
 
-    def _indexed(self, buf: NDArray[np.uint8], data: bytes | memoryview, want: dict[str, int],
-                 indexes: list[bytes]) -> RawBlock | None:
+    def _indexed(self, buf: NDArray[np.uint8], data: Content, want: dict[str, int],
+                 indexes: list[Content]) -> RawBlock | None:
         """The chunk's wanted messages found through its MessageIndex records, or None when
         the index is missing or does not account exactly for the chunk (module text)."""
         entries = _index_entries(indexes, buf.size)
         if entries is None:
             return None
-        order = np.argsort(entries[0], kind='stable')
-        off, ch = entries[0][order], entries[1][order]
-        if np.any(buf[off] != OP_MESSAGE):
-            return None
-        length = gather(buf, '<i8', off + 1)
-        if np.any(length < 22) or np.any(length > buf.size - 9 - off):
-            return None
-        if np.any(gather(buf, '<u2', off + 9).astype(np.int64) != ch):
+        off, ch = entries
+        if len(indexes) > 1:                             # the channels' entries in file order
+            order = off.argsort(kind='stable')
+            off, ch = off[order], ch[order]
+        rec = gather(buf, MESSAGE, off)                  # every record header, one gather
+        length = rec['length'].astype(np.int64)
+        if ((rec['op'] != OP_MESSAGE) | (length < 22) | (length > buf.size - 9 - off)
+                | (rec['channel'] != ch)).any():
             return None
         end = off + 9 + length
-        starts, stops = np.r_[0, end], np.r_[off, buf.size]
-        if np.any(stops < starts):                        # overlapping or repeated entries
+        if (off[1:] < end[:-1]).any():                   # overlapping or repeated entries
             return None
-        gaps = np.flatnonzero(stops > starts)
-        if gaps.size > MAX_GAPS:
+        gaps = _gaps(off, end, buf.size)
+        if len(gaps) > MAX_GAPS:
             return None
-        for g in gaps:
-            if not self._between(data, int(starts[g]), int(stops[g])):
+        for a, b in gaps:
+            if not self._between(data, a, b):
                 return None
-        wanted = self._wanted(want)
-        top = np.minimum(ch, wanted.size - 1)
-        keep = (ch < wanted.size) & (wanted[top] >= 0)
-        ko = off[keep]
-        return RawBlock(stream=wanted[ch[keep]], log_ns=gather(buf, '<i8', ko + 15), buf=buf,
-                        offsets=ko + 31, lengths=length[keep] - 22)
+        stream = self._table(want)[ch]
+        keep = stream >= 0
+        if keep.all():
+            return RawBlock(stream=stream, log_ns=rec['log_time'].astype(np.int64), buf=buf,
+                            offsets=off + 31, lengths=length - 22)
+        return RawBlock(stream=stream[keep], log_ns=rec['log_time'][keep].astype(np.int64),
+                        buf=buf, offsets=off[keep] + 31, lengths=length[keep] - 22)
 
-    def _between(self, data: bytes | memoryview, a: int, b: int) -> bool:
+    def _between(self, data: Content, a: int, b: int) -> bool:
         """Read the records in ``data[a:b]``: True if they are whole and none is a message."""
         p = a
         while p < b:
@@ -202,16 +212,26 @@ class McapScanner:
             p += 9 + n
         return True
 
-    def _wanted(self, topics: dict[str, int]) -> NDArray[np.int64]:
-        top = max(self.channels, default=-1) + 1
-        w = np.full(max(top, 1), -1, np.int64)
-        for cid, (topic, _sid, _enc) in self.channels.items():
-            if topic in topics:
-                w[cid] = topics[topic]
-        return w
+    def _table(self, topics: dict[str, int]) -> NDArray[np.int64]:
+        """Stream index (or -1) of every channel id 0-65535; made again when a channel or the
+        topics asked for change."""
+        key = tuple(topics.items())
+        if self._tables is None or self._tables[0] != key:
+            w = np.full(1 << 16, -1, np.int64)
+            for cid, (topic, _sid, _enc) in self.channels.items():
+                if topic in topics:
+                    w[cid] = topics[topic]
+            self._tables = (key, w)
+        return self._tables[1]
 
-    def blocks(self, topics: dict[str, int] | set[str]) -> Iterator[RawBlock]:
-        """Raw messages of ``topics`` (name -> stream index), one block per chunk."""
+    def blocks(self, topics: dict[str, int] | set[str], *,
+               reuse: bool = False) -> Iterator[RawBlock]:
+        """Raw messages of ``topics`` (name -> stream index), one block per chunk.
+
+        With ``reuse`` the chunks are read into two buffers kept from one chunk to the next
+        (no new memory per chunk): a block's bytes are then valid only until the iterator is
+        resumed, so the caller must decode each block before asking for the next.
+        """
         want = topics if isinstance(topics, dict) else {}
         try:
             fh = self.path.open('rb')
@@ -221,13 +241,14 @@ class McapScanner:
             head = fh.read(8)
             if head != MAGIC:
                 raise BagError(f'{self.path}: not an MCAP file (starts with {head[:8]!r})')
-            yield from self._records(fh, want)
+            yield from self._records(fh, want, reuse)
 
-    def _records(self, fh: BinaryIO, want: dict[str, int]) -> Iterator[RawBlock]:
-        loose: list[tuple[int, int, bytes]] = []    # top-level (unchunked) messages
+    def _records(self, fh: BufferedReader, want: dict[str, int], reuse: bool
+                 ) -> Iterator[RawBlock]:
+        loose: list[tuple[int, int, Content]] = []    # top-level (unchunked) messages
         # a chunk waits for the MessageIndex records that follow it: (content, position, index)
-        pending: tuple[bytes, int, list[bytes]] | None = None
-        for op, pos, content in self._top_level(fh):
+        pending: tuple[Content, int, list[Content]] | None = None
+        for op, pos, content in self._top_level(fh, reuse):
             if op == OP_MESSAGE_INDEX and pending is not None:
                 pending[2].append(content)
                 continue
@@ -256,9 +277,15 @@ class McapScanner:
         if loose:
             yield _loose_block(loose)
 
-    def _top_level(self, fh: BinaryIO) -> Iterator[tuple[int, int, bytes]]:
-        """(opcode, position, content) of each top-level record up to the footer."""
+    def _top_level(self, fh: BufferedReader, reuse: bool = False
+                   ) -> Iterator[tuple[int, int, Content]]:
+        """(opcode, position, content) of each top-level record up to the footer.
+
+        With ``reuse`` a chunk's content is read into one of two buffers taken in turn (a
+        chunk waits for its index records while the next one is read), as a view."""
         rep = self.report
+        spare = [bytearray(), bytearray()]
+        turn = 0
         size = self.path.stat().st_size
         pos = 8
         while True:
@@ -280,10 +307,17 @@ class McapScanner:
                 return
             if op == OP_FOOTER:
                 return
-            yield op, pos, fh.read(length)
+            if reuse and op == OP_CHUNK:
+                if len(spare[turn]) < length:   # a new buffer: a view of the old may live on
+                    spare[turn] = bytearray(length + length // 8)
+                view = memoryview(spare[turn])[:length]
+                turn ^= 1
+                yield op, pos, view[:fh.readinto(view) or 0]
+            else:
+                yield op, pos, fh.read(length)
             pos += 9 + length
 
-    def _chunk(self, content: bytes, pos: int, indexes: list[bytes],
+    def _chunk(self, content: Content, pos: int, indexes: list[Content],
                want: dict[str, int]) -> RawBlock | None:
         rep = self.report
         try:
@@ -315,7 +349,7 @@ class McapScanner:
         offs, lens = np.empty(cap, np.int64), np.empty(cap, np.int64)
         other = np.empty(2 * 256, np.int64)
         while True:
-            k, j, stop = _walk(buf, self._wanted(want), chan, log, offs, lens, other)
+            k, j, stop = _walk(buf, self._table(want), chan, log, offs, lens, other)
             if j < other.size // 2:
                 break
             other = np.empty(other.size * 4, np.int64)     # many schema/channel records
@@ -324,7 +358,7 @@ class McapScanner:
             a, n = int(other[2 * q]), int(other[2 * q + 1])
             self._note_record(int(buf[a]), bytes(data[a + 9:a + 9 + n]))
         if len(self.channels) != before:     # channels defined inside this chunk: walk again
-            k, j, stop = _walk(buf, self._wanted(want), chan, log, offs, lens, other)
+            k, j, stop = _walk(buf, self._table(want), chan, log, offs, lens, other)
         if stop != buf.size:
             rep.problem(f'{self.path.name}: chunk at byte {pos} is cut inside at record byte '
                         f'{stop}; its first {k} wanted messages kept', skipped_chunks=0)
@@ -333,10 +367,10 @@ class McapScanner:
                         lengths=lens[:k])
 
 
-def _index_entries(indexes: list[bytes], size: int
+def _index_entries(indexes: list[Content], size: int
                    ) -> tuple[NDArray[np.int64], NDArray[np.int64]] | None:
     """(offsets, channel ids) of every MessageIndex entry, or None if one is malformed."""
-    offs, chans = [], []
+    offs, chans, counts = [], [], []
     room = size // 31                                 # a message record has >= 31 bytes
     for rec in indexes:
         if len(rec) < 6:
@@ -348,14 +382,30 @@ def _index_entries(indexes: list[bytes], size: int
         e = np.frombuffer(rec, '<u8', count=nbytes // 8, offset=6)[1::2]
         if e.size and int(e.max()) > size - 31:
             return None
-        offs.append(e.astype(np.int64))
-        chans.append(np.full(e.size, cid, np.int64))
+        offs.append(e)
+        chans.append(cid)
+        counts.append(e.size)
     if not offs:
         return None
-    return np.concatenate(offs), np.concatenate(chans)
+    off = (offs[0] if len(offs) == 1 else np.concatenate(offs)).astype(np.int64)
+    return off, np.repeat(np.array(chans, np.int64), counts)
 
 
-def _loose_block(items: list[tuple[int, int, bytes]]) -> RawBlock:
+def _gaps(off: NDArray[np.int64], end: NDArray[np.int64], size: int) -> list[tuple[int, int]]:
+    """The byte ranges of a chunk that no indexed message covers (``off`` sorted, no overlap).
+    """
+    if off.size == 0:
+        return [(0, size)]
+    holes = (off[1:] > end[:-1]).nonzero()[0]
+    out = [(int(end[i]), int(off[i + 1])) for i in holes[:MAX_GAPS + 1]]
+    if off[0] > 0:
+        out.insert(0, (0, int(off[0])))
+    if end[-1] < size:
+        out.append((int(end[-1]), size))
+    return out
+
+
+def _loose_block(items: list[tuple[int, int, Content]]) -> RawBlock:
     lens = np.array([len(d) for _, _, d in items], np.int64)
     offs = np.r_[0, np.cumsum(lens)[:-1]].astype(np.int64)
     buf = np.frombuffer(b''.join(d for _, _, d in items), np.uint8)

@@ -414,7 +414,8 @@ def _fast(info: BagInfo, names: tuple[str, str],
     topics = {names[0]: IMU, names[1]: ODOM}
     for f in info.files:
         if info.storage == 'mcap':
-            blocks: Iterator[RawBlock] = McapScanner(f, report).blocks(topics)
+            # each block is decoded before the next is read: the chunk buffers are reused
+            blocks: Iterator[RawBlock] = McapScanner(f, report).blocks(topics, reuse=True)
         else:
             blocks = _sqlite_blocks(f, topics, report)
         for b in blocks:
