@@ -134,6 +134,12 @@ def blocks_csv(res: ReplayResult) -> str:
     return _csv(BLOCK_FIELDS, (block_row(b) for b in res.blocks))
 
 
+#: the columns of a traverse that the text report shows (the output rule needs wz_measured)
+TEXT_SEGMENT_FIELDS = ('segment_id', 'chainage_start_m', 'chainage_end_m', 'speed_kmh',
+                       'wz_measured', 'wz_predicted', 'deviation_ratio', 'valid', 'complete',
+                       'reason')
+
+
 def _fmt(v: float | None, spec: str) -> str:
     return '-' if v is None else format(v, spec)
 
@@ -147,7 +153,7 @@ def text_report(res: ReplayResult) -> list[str]:
     out.append(f'  {"segment":<8} {"chainage m":>17} {"km/h":>6} {"W_z meas":>8} '
                f'{"W_z pred":>8} {"dev %":>7}  status')
     for s in res.segments:
-        r = segment_row(s)
+        r = segment_values(s, TEXT_SEGMENT_FIELDS)      # those of segment_row, no others
         ratio = r['deviation_ratio']
         status = 'ok' if r['valid'] and r['complete'] else (
             r['reason'] or ('partial' if r['valid'] else 'invalid'))

@@ -37,11 +37,6 @@ from trc_monitor.base.errors import BagError
 from trc_monitor.storage.cdr import gather
 from trc_monitor.storage.records import RawBlock, ReadReport, TopicInfo
 
-if sys.version_info >= (3, 14):
-    from compression import zstd
-else:  # the same module, from PyPI
-    from backports import zstd
-
 #: a record's content: bytes, or a view of a reused chunk buffer
 Content = bytes | memoryview
 MAGIC = b'\x89MCAP0\r\n'
@@ -59,8 +54,15 @@ def _decompress(kind: str, data: memoryview, size: int) -> Content:
     """The chunk's records; an uncompressed chunk is a view of the record read (no copy)."""
     if kind == '':
         return data
-    if kind == 'zstd':
-        return bytes(zstd.decompress(data))
+    if kind == 'zstd':                 # imported only for a zstd chunk
+        if sys.version_info >= (3, 14):
+            from compression import zstd
+        else:  # the same module, from PyPI
+            from backports import zstd
+        try:
+            return bytes(zstd.decompress(data))
+        except zstd.ZstdError as err:
+            raise ValueError(str(err)) from err
     if kind == 'lz4':
         import lz4.frame
         return bytes(lz4.frame.decompress(data))
@@ -325,7 +327,7 @@ class McapScanner:
             kind, p = _string(content, 28)
             (clen,) = struct.unpack_from('<Q', content, p)
             data = _decompress(kind, memoryview(content)[p + 8:p + 8 + clen], usize)
-        except (struct.error, zstd.ZstdError, RuntimeError, ValueError, OSError) as err:
+        except (struct.error, RuntimeError, ValueError, OSError) as err:
             rep.problem(f'{self.path.name}: chunk at byte {pos} cannot be decompressed '
                         f'({err}); skipped', skipped_chunks=1)
             return None
