@@ -26,6 +26,12 @@ Per bag it measures, all in this one run:
 Then the per-message rosbags decoder of ``replay`` (``--decoder rosbags``, the first baseline),
 and the traced peak memory of fast replays of a quarter and of the whole recording.
 ``--quick`` runs 200 k messages, 50 k for the baselines, one repeat (a minute or so).
+
+``--against TREE`` also times ``trc replay`` of every bag from another checkout of the project
+(for instance the tree before a change: ``git worktree add --detach /tmp/before main``), run
+with this venv and ``PYTHONPATH=TREE``, interleaved with this tree's runs, best of
+``--repeat``: wall and CPU time of both, their ratios, and whether the two printed reports are
+identical.
 """
 from __future__ import annotations
 
@@ -199,6 +205,29 @@ def process_times(argv: list[str], repeat: int) -> tuple[float, float]:
     return best, best_cpu
 
 
+def process_ab(args: list[str], before: Path, repeat: int
+               ) -> tuple[tuple[float, float], tuple[float, float], bool]:
+    """(best wall, best CPU) of ``python -m trc_monitor.cli ARGS`` from this tree and from
+    ``before``, run in turn with the same interpreter, and whether their outputs agree."""
+    trees = {'now': str(Path(__file__).resolve().parents[1]), 'before': str(before)}
+    best = {k: [float('inf'), float('inf')] for k in trees}
+    outs: dict[str, set[bytes]] = {k: set() for k in trees}
+    for _ in range(repeat):
+        for name, tree in trees.items():
+            env = dict(os.environ, PYTHONPATH=tree)
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            out = subprocess.run([sys.executable, '-m', 'trc_monitor.cli', *args], env=env,
+                                 check=True, capture_output=True).stdout
+            wall = time.perf_counter() - t0
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
+            best[name] = [min(best[name][0], wall), min(best[name][1], cpu)]
+            outs[name].add(out)
+    same = len(outs['now']) == 1 and outs['now'] == outs['before']
+    return (best['now'][0], best['now'][1]), (best['before'][0], best['before'][1]), same
+
+
 def read_back(bag: Path) -> tuple[int, float]:
     """Bytes of the bag's files and the best of 3 read rates (B/s) from the page cache."""
     files = [f for f in bag.iterdir() if f.suffix in ('.mcap', '.db3')]
@@ -231,7 +260,11 @@ def main() -> int:
     ap.add_argument('--repeat', type=int, default=3)
     ap.add_argument('--quick', action='store_true',
                     help='200 k messages, 50 k for the baselines, one repeat')
+    ap.add_argument('--against', metavar='TREE', type=Path,
+                    help='another checkout whose trc replay is timed against this one')
     a = ap.parse_args()
+    if a.against and not (a.against / 'trc_monitor' / 'cli' / '__init__.py').is_file():
+        ap.error(f'--against {a.against}: not a checkout of trc_monitor')
     if a.quick:
         a.messages, a.baseline_messages, a.repeat = 200_000, 50_000, 1
     with tempfile.TemporaryDirectory(prefix='trc-bench-') as tmp:
@@ -276,6 +309,20 @@ def main() -> int:
         same = all([(s.traverse.segment_id, s.traverse.wz) for s in r.segments] == ref
                    for r in results.values())
         print(f'{len(ref)} traverses; the five reports identical: {same}')
+        if a.against:
+            print(f'\n`trc replay` from this tree and from {a.against} (same venv, '
+                  f'interleaved, best of {a.repeat}):\n')
+            print('| bag | before s | now s | wall ratio | before CPU s | now CPU s | '
+                  'CPU ratio | now M msg/s | reports identical |')
+            print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+            for name, bag in bags.items():
+                n = results[name].report.messages['/imu/data']
+                (tn, cn), (tb, cb), ident = process_ab(
+                    ['replay', str(bag), '--line', LINE, '--vehicle', VEHICLE], a.against,
+                    a.repeat)
+                print(f'| {name} | {tb:.2f} | {tn:.2f} | {tb / tn:.2f}x | {cb:.2f} | {cn:.2f} '
+                      f'| {cb / cn:.2f}x | {n / tn / 1e6:.2f} | {ident} |', flush=True)
+            print(f'load average {os.getloadavg()[0]:.1f} after the comparison')
         base, tb = run(d / 'base', 'rosbags')
         nb = base.report.messages['/imu/data']
         print(f'replay --decoder rosbags (project MCAP): {nb} Imu in {tb:.2f} s = '
