@@ -1,5 +1,5 @@
 """The text report of ``trc replay`` reads its values through the same output rule as the
-JSON and CSV rows, from only the columns it shows."""
+JSON and CSV rows, from only the columns it shows; the process's malloc setting."""
 import dataclasses
 import math
 
@@ -29,3 +29,11 @@ def test_text_report_values_are_those_of_the_report_rows(tmp_path):
     res.segments.append(broken)
     line = text_report(res)[2 + len(res.segments) - 1]
     assert line.split()[0] == first.traverse.segment_id and line.split()[-1] == 'non_finite'
+
+
+def test_a_replay_process_keeps_freed_heap_memory_on_glibc():
+    import platform
+
+    from trc_monitor.cli.replay import keep_heap_memory
+    libc, _ = platform.libc_ver()
+    assert keep_heap_memory() is (libc == 'glibc')
