@@ -361,3 +361,42 @@ def test_a_file_that_ends_while_it_is_read_is_noted(tmp_path):
         assert blocks == [] and rep.skipped_chunks == 1 and len(rep.problems) == 2
         assert any('without a footer' in p for p in rep.problems)
         assert any(f'chunk at byte {chunk}' in p and 'skipped' in p for p in rep.problems)
+
+
+def imu_only_mcap(path, rec):
+    """Only the Imu topic: one MessageIndex record per chunk."""
+    from mcap.writer import CompressionType
+    from mcap_ros2.writer import Writer
+    with path.open('wb') as fh:
+        w = Writer(fh, chunk_size=4000, compression=CompressionType.NONE)
+        imu = w.register_msgdef(IMU_TYPE, TS.generate_msgdef(IMU_TYPE, ros_version=2)[0])
+        for k, t in enumerate(rec.imu_stamp_ns.tolist()):
+            a = rec.accel_mps2[k]
+            w.write_message('/imu/data', imu, {
+                'header': {'stamp': {'sec': t // 10**9, 'nanosec': t % 10**9}},
+                'linear_acceleration': {'x': a[0], 'y': a[1], 'z': a[2]}}, log_time=t,
+                publish_time=t)
+        w.finish()
+    return path
+
+
+@pytest.mark.parametrize('topics', ['imu only', 'several'])
+def test_index_entries_in_log_time_order_are_read_in_file_order(tmp_path, topics):
+    """A MessageIndex lists (log time, offset) by log time, which need not be file order: two
+    entries of one channel swapped (as for two messages logged out of order) change nothing,
+    whether the chunk has one channel or several."""
+    rec = sine_recording(2.0)
+    path = (imu_only_mcap(tmp_path / 'a.mcap', rec) if topics == 'imu only'
+            else library_mcap(tmp_path / 'a.mcap', rec))
+    _scan, _rep, before = scan_blocks(path)
+    data = bytearray(path.read_bytes())
+    op, p, n = next(r for r in top_records(data) if r[0] == 0x07
+                    and struct.unpack_from('<I', data, r[1] + 9 + 2)[0] >= 32)
+    c = p + 9 + 6                                    # the first two (time, offset) entries
+    data[c:c + 32] = data[c + 16:c + 32] + data[c:c + 16]
+    path.write_bytes(bytes(data))
+    scan, rep, after = scan_blocks(path)
+    assert scan.walked == 0 and rep.problems == [] and len(after) == len(before) > 3
+    for a, b in zip(before, after):
+        for x, y in zip(a, b):
+            assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y

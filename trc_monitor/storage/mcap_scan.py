@@ -175,7 +175,7 @@ class McapScanner:
         if entries is None:
             return None
         off, ch = entries
-        if len(indexes) > 1:                             # the channels' entries in file order
+        if (off[1:] < off[:-1]).any():      # entries go by channel, then by log time: file order
             order = off.argsort(kind='stable')
             off, ch = off[order], ch[order]
         rec = gather(buf, MESSAGE, off)                  # every record header, one gather
