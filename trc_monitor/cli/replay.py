@@ -69,7 +69,7 @@ def keep_heap_memory() -> bool:
     try:
         import ctypes
         mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
+    except (OSError, AttributeError, TypeError):     # no C library by that name, or no mallopt
         return False
     return bool(mallopt(M_MMAP_THRESHOLD, HEAP_ARRAYS_BYTES)
                 and mallopt(M_TRIM_THRESHOLD, KEEP_FREED_BYTES))
