@@ -30,8 +30,15 @@ warm() {
   echo "$have" >"$VENV/.trc-numba"
 }
 
+# the package's bytecode, written even where PYTHONDONTWRITEBYTECODE is set (as on CI), so a
+# command does not compile its modules on every start (about 0.1 s of `trc replay`)
+bytecode() {
+  "$VENV/bin/python" -m compileall -q trc_monitor >/dev/null
+}
+
 if [ -x "$VENV/bin/python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
   warm
+  bytecode
   echo "bootstrap: $VENV is up to date" >&2
   exit 0
 fi
@@ -56,4 +63,5 @@ if [ -f msg_defs/CMakeLists.txt ]; then
 fi
 echo "$want" >"$stamp"
 warm
+bytecode
 echo "bootstrap: done" >&2
