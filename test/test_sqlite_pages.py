@@ -171,7 +171,10 @@ def test_layouts_it_does_not_read_are_refused(tmp_path):
     extra = SCHEMA.replace('data BLOB NOT NULL', 'data BLOB NOT NULL, more INTEGER')
     assert 'messages columns' in refused(make_db(tmp_path / 'x.db3', ok, schema=extra))
     norowid = SCHEMA.replace('data BLOB NOT NULL);', 'data BLOB NOT NULL) WITHOUT ROWID;')
-    assert 'mixed or unknown' in refused(make_db(tmp_path / 'n.db3', ok, schema=norowid))
+    assert 'id is not the rowid' in refused(make_db(tmp_path / 'n.db3', ok, schema=norowid))
+    desc = SCHEMA.replace('id INTEGER PRIMARY KEY, topic_id',
+                          'id INTEGER PRIMARY KEY DESC, topic_id')
+    assert 'id is not the rowid' in refused(make_db(tmp_path / 'desc.db3', ok, schema=desc))
     db = make_db(tmp_path / 'j.db3', ok)
     (tmp_path / 'j.db3-journal').write_bytes(b'')
     with pytest.raises(NotDirect, match='journal file is beside it'):
@@ -220,6 +223,98 @@ def test_a_refused_file_is_read_by_sqlite_with_the_same_arrays(tmp_path, monkeyp
     assert 'timestamps that fall' in refused(next(back.glob('*.db3')))
     imu, odom, _, rep = _read(back)
     assert np.all(np.diff(imu) >= 0) and imu.size + odom.size == len(raw)
+
+
+def _poke(db, at, value, width=2):
+    data = bytearray(db.read_bytes())
+    data[at:at + width] = value.to_bytes(width, 'big')
+    db.write_bytes(bytes(data))
+
+
+def test_trees_sqlite_calls_damaged_are_refused(tmp_path):
+    """A leaf without cells below the root, an interior page without cells, pages past the
+    header's page count: SQLite calls each file malformed, so the page reader refuses it
+    (found by a hostile review: it had read them, where SQLite reads nothing)."""
+    rows = [(1, 10 * k, d) for k, d in enumerate(blobs(1500, 60))]
+    no_index = SCHEMA.replace('CREATE INDEX timestamp_idx ON messages (timestamp ASC);', '')
+    seed = make_db(tmp_path / 'seed.db3', rows, page_size=512, schema=no_index)
+    with SqlitePages(seed, sqlite3.connect(seed)) as pages:
+        leaves = pages.layout.leaves.tolist()
+    (root,) = sqlite3.connect(seed).execute(
+        "SELECT rootpage FROM sqlite_master WHERE name = 'messages'").fetchone()
+    pages_in_file = seed.stat().st_size // 512
+    assert len(leaves) > 3 and leaves[-1] == pages_in_file
+    cases = {'empty leaf': ((leaves[1] - 1) * 512 + 3, 0, 2),
+             'empty interior root': ((root - 1) * 512 + 3, 0, 2),
+             'header page count short': (28, pages_in_file - 1, 4)}
+    for name, (at, value, width) in cases.items():
+        db = tmp_path / f'{name}.db3'
+        db.write_bytes(seed.read_bytes())
+        _poke(db, at, value, width)
+        with pytest.raises(sqlite3.DatabaseError, match='malformed'):
+            oracle(db)
+        assert refused(db) is not None, name
+
+
+def test_an_interior_page_claiming_many_cells_is_refused_before_allocating(tmp_path):
+    import tracemalloc
+    rows = [(1, 10 * k, d) for k, d in enumerate(blobs(1500, 600))]
+    db = make_db(tmp_path / 'i.db3', rows, page_size=65536)
+    (root,) = sqlite3.connect(db).execute(
+        "SELECT rootpage FROM sqlite_master WHERE name = 'messages'").fetchone()
+    for cells, why in ((10_921, 'more tree pages than the file holds'),
+                       (10_922, 'more cells than it holds')):       # (65536 - 8) // 6
+        _poke(db, (root - 1) * 65536 + 3, cells)
+        tracemalloc.start()
+        reason = refused(db)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        assert why in reason and peak < 2 * sp.BLOCK_BYTES
+
+
+def test_a_file_changed_after_its_check_is_read_by_sqlite(tmp_path, monkeypatch):
+    """An UPDATE committed between the check and the read moves SQLite's change counter: the
+    reader then leaves the file to SQLite and loses no row (found by a hostile review)."""
+    bag = write_recording(tmp_path / 'b', sine_recording(3.0), storage='sqlite3')
+    db = next(bag.glob('*.db3'))
+    before = _read(bag)
+    real = SqlitePages.check
+
+    def check_then_write(self):
+        n = real(self)
+        con = sqlite3.connect(db)
+        con.execute('UPDATE messages SET data = data || zeroblob(100) WHERE id = 7')
+        con.commit()
+        con.close()
+        return n
+
+    monkeypatch.setattr(SqlitePages, 'check', check_then_write)
+    monkeypatch.setattr(SqlitePages, 'blocks', lambda *a: pytest.fail('read from the pages'))
+    after = _read(bag)
+    monkeypatch.setattr(rd, '_direct', lambda *a: None)
+    by_sqlite = _read(bag)                    # the changed file, read by SQLite alone
+    for a, b in zip(after[:3], by_sqlite[:3]):
+        assert np.array_equal(a, b)
+    assert after[3].problems == by_sqlite[3].problems
+    assert after[0].size + after[1].size >= before[0].size + before[1].size - 1
+
+
+def test_the_largest_row_id_is_read_on_both_routes(tmp_path, monkeypatch):
+    """Row id 2**63 - 1 (SQLite's largest) was left out by the SQLite route's id ranges."""
+    bag = write_recording(tmp_path / 'b', sine_recording(1.0), storage='sqlite3')
+    db = next(bag.glob('*.db3'))
+    con = sqlite3.connect(db)
+    rows = con.execute('SELECT topic_id, timestamp, data FROM messages ORDER BY id').fetchall()
+    con.execute('DELETE FROM messages')
+    top = (1 << 63) - 1
+    con.executemany('INSERT INTO messages (id, topic_id, timestamp, data) VALUES (?, ?, ?, ?)',
+                    [(top - len(rows) + 1 + k, *r) for k, r in enumerate(rows)])
+    con.commit()
+    con.close()
+    fast = _read(bag)
+    monkeypatch.setattr(rd, '_direct', lambda *a: None)
+    slow = _read(bag)
+    assert fast[0].size + fast[1].size == len(rows) == slow[0].size + slow[1].size
 
 
 def test_a_file_that_changes_between_the_passes_is_read_up_to_there(tmp_path):
@@ -374,3 +469,19 @@ def test_every_schema_byte_made_non_utf8_is_one_error_line_or_a_report(tmp_path)
             at, lines[-3:])
         codes.append(code)
     assert 0 in codes and 2 in codes
+
+
+def test_sqlites_id_ranges_reach_the_largest_id_over_a_gap(tmp_path):
+    """Ids 1 and 2**63 - 1: the id-range reader (used for damaged files) reads both; it had
+    looped for ever on the empty range just below the largest id."""
+    top = (1 << 63) - 1
+    db = make_db(tmp_path / 'g.db3', [])
+    con = sqlite3.connect(db)
+    con.executemany('INSERT INTO messages (id, topic_id, timestamp, data) VALUES (?, ?, ?, ?)',
+                    [(1, 1, 10, b'a'), (top, 1, 20, b'bc')])
+    con.commit()
+    rep = ReadReport(problems=[])
+    got = [(int(lg), int(n)) for b in rd._sqlite_by_id(con, db, {1: 0}, rep)
+           for lg, n in zip(b.log_ns, b.lengths)]
+    con.close()
+    assert got == [(10, 1), (20, 2)] and rep.problems == []

@@ -288,8 +288,9 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Itera
         direct = _direct(f, con)
         if direct is not None:
             with direct:
-                yield from direct.blocks(want, report)
-            return
+                if not direct.changed():        # still as checked: read from the pages
+                    yield from direct.blocks(want, report)
+                    return
         marks = ','.join('?' * len(want))
         try:
             (bad,) = con.execute(f'SELECT COUNT(*) FROM messages WHERE topic_id IN ({marks}) '
@@ -314,8 +315,8 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Itera
 def _direct(f: Path, con: sqlite3.Connection) -> SqlitePages | None:
     """The file's pages, checked, when it is in the layout :mod:`.sqlite_pages` reads; else None.
 
-    Anything else (WAL mode, overflow pages, rows out of time order, a damaged tree) is read
-    by SQLite below, with the same rows.
+    Anything else (WAL mode, overflow pages, rows out of time order, a tree SQLite would call
+    damaged, a file changed while checked) is read by SQLite below.
     """
     try:
         pages = SqlitePages(f, con)
@@ -326,6 +327,9 @@ def _direct(f: Path, con: sqlite3.Connection) -> SqlitePages | None:
     except (NotDirect, OSError):
         pages.close()
         return None
+    except BaseException:
+        pages.close()
+        raise
     return pages
 
 
@@ -354,10 +358,11 @@ def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
                        'read', stopped_at=0)
         return
     marks = ','.join('?' * len(want))
-    where = f'id >= ? AND id < ? AND topic_id IN ({marks}) AND {_GOOD_ROW}'
+    where = f'id >= ? AND id <= ? AND topic_id IN ({marks}) AND {_GOOD_ROW}'
     a: int | None = lo
     while a is not None and a <= hi:
-        args = [a, min(a + SQLITE_ROWS, _ID_MAX), *want]
+        top = min(a + SQLITE_ROWS - 1, _ID_MAX)        # the block's last id, inclusive
+        args = [a, top, *want]
         try:
             # one pass over the block's rows: the (topic, timestamp, length) triples as one
             # text and the bytes as one blob, so no Python object is made per row
@@ -367,8 +372,8 @@ def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
                 f'(SELECT topic_id, timestamp, data FROM messages WHERE {where} ORDER BY id)',
                 args).fetchone()
             if text is None:        # sparse ids: go on from the next row there is
-                (a,) = con.execute('SELECT MIN(id) FROM messages WHERE id >= ?',
-                                   (min(a + SQLITE_ROWS, _ID_MAX),)).fetchone()
+                (a,) = ((None,) if top == _ID_MAX else con.execute(
+                    'SELECT MIN(id) FROM messages WHERE id > ?', (top,)).fetchone())
                 continue
         except SQLITE_ERRORS as err:
             report.problem(f'{f.name}: unreadable from row id {a} ({err}); read up to there',
@@ -379,7 +384,7 @@ def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
             report.problem(f'{f.name}: rows from id {a} do not add up; read up to there',
                            stopped_at=a)
             return
-        a = a + SQLITE_ROWS if a < _ID_MAX - SQLITE_ROWS else None
+        a = top + 1 if top < _ID_MAX else None
         yield _block(meta[:, 0], meta[:, 1], meta[:, 2], data, want)
 
 

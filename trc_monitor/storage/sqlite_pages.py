@@ -11,9 +11,12 @@ it does not is left to SQLite (:mod:`trc_monitor.storage.reader`), which gives t
   65536, a rollback journal (not WAL: in WAL mode the newest rows may be in the ``-wal`` file)
   and no ``-journal`` or ``-wal`` file next to the database;
 * ``messages`` is a rowid table with the columns ``id INTEGER PRIMARY KEY, topic_id,
-  timestamp, data`` in that order (rosbag2's schema and rosbags' Writer's);
-* the tree's pages are in the file, interior table pages (0x05) above leaf pages (0x0D), each
-  level of one kind, no page twice, at most :data:`MAX_DEPTH` levels;
+  timestamp, data`` in that order, ``id`` the rowid itself (no primary-key index: rosbag2's
+  schema and rosbags' Writer's);
+* the tree's pages are in the file and within the header's page count, interior table pages
+  (0x05) above leaf pages (0x0D), each level of one kind, no page twice, no page without cells
+  below the root and no interior page without cells (SQLite calls those damaged), at most
+  ``(page size - 8) / 6`` cells on a page, at most :data:`MAX_DEPTH` levels;
 * every cell lies inside its page, its payload is whole on the page (no overflow pages), and
   its record has exactly the four columns: a NULL for ``id`` (the rowid stands for it),
   integers for ``topic_id`` and ``timestamp`` and a blob for ``data``;
@@ -22,9 +25,14 @@ it does not is left to SQLite (:mod:`trc_monitor.storage.reader`), which gives t
 
 The file is checked in a first pass over all leaf pages (the cells' headers only), so a file
 that fails a check is handed to SQLite before one row is used; the second pass reads the same
-pages again and gathers the wanted rows. Reading uses ``os.preadv`` into buffers (never a
-memory map, which a file cut short while mapped would turn into a crash). Memory is one block
-of :data:`BLOCK_BYTES` at a time.
+pages again and gathers the wanted rows. The file change counter (header offset 24, which
+SQLite moves at every commit) is compared after the check and before every block: a file
+changed after its check goes to SQLite, one changed while read is read up to there with a
+noted problem. Reading uses ``os.preadv`` into buffers (never a memory map, which a file cut
+short while mapped would turn into a crash). Memory is one block of :data:`BLOCK_BYTES` of
+pages at a time, plus 8 bytes per leaf page for the list of leaves (0.2 % of a file of 4 KiB
+pages); a page's cell count is checked against the pages left before anything is allocated
+for its cells.
 """
 from __future__ import annotations
 
@@ -59,6 +67,11 @@ def streams_of(topic: NDArray[np.int64], want: dict[int, int]) -> NDArray[np.int
     vals = np.array([want[i] for i in ids.tolist()], np.int64)
     at = np.minimum(np.searchsorted(ids, topic), ids.size - 1)
     return np.where(ids[at] == topic, vals[at], -1)
+
+
+def _max_cells(page_bytes: int) -> int:
+    """The most cells SQLite accepts on a page (each takes at least 6 bytes with its pointer)."""
+    return (page_bytes - 8) // 6
 
 
 class NotDirect(Exception):
@@ -197,10 +210,18 @@ class SqlitePages:
         if usable < 480:
             raise NotDirect(f'usable page size {usable}')
         pages = os.fstat(self._fd).st_size // page
+        if head[24:28] == head[92:96]:             # the header's page count is valid: SQLite
+            pages = min(pages, int.from_bytes(head[28:32], 'big'))    # reads no page past it
         try:
             info = con.execute('PRAGMA table_info(messages)').fetchall()
+            pk_index = [r for r in con.execute('PRAGMA index_list(messages)').fetchall()
+                        if r[3] == 'pk']
         except UnicodeDecodeError as err:           # a schema whose text is not UTF-8
             raise NotDirect(f'schema text: {err}') from err
+        if pk_index:        # e.g. INTEGER PRIMARY KEY DESC: not the rowid, an index of its own
+            raise NotDirect('id is not the rowid')
+        self._pages = pages
+        self.stamp = head[24:28]                    # the file change counter
         cols = [(r[1], str(r[2]).upper(), r[5]) for r in info]
         if len(cols) != len(_COLUMNS) or any(
                 name != want[0] or (want[1] is not None and kind != want[1]) or pk != want[2]
@@ -214,26 +235,40 @@ class SqlitePages:
         seen = 1
         for _ in range(MAX_DEPTH):
             # a level is leaves when its first page is one (each leaf's kind is checked when
-            # its cells are read); interior levels are read whole here
+            # its cells are read)
             first = os.pread(self._fd, 1, (int(level[0]) - 1) * page)
             if first == bytes([LEAF]):
                 return _Layout(page_bytes=page, usable=usable, pages=pages, leaves=level)
-            buf = self._read(level, page)
-            base = np.arange(level.size, dtype=np.int64) * page
-            if not (buf[base] == INTERIOR).all():
-                raise NotDirect('a tree level of mixed or unknown page kinds')
-            level = self._children(buf, base, usable, pages)
-            seen += level.size
-            if seen > pages:
-                raise NotDirect('more tree pages than the file holds')
+            per = max(1, BLOCK_BYTES // page)     # an interior level read a block at a time
+            parts = []
+            for a in range(0, level.size, per):
+                nos = level[a:a + per]
+                buf = self._read(nos, page)
+                base = np.arange(nos.size, dtype=np.int64) * page
+                if not (buf[base] == INTERIOR).all():
+                    raise NotDirect('a tree level of mixed or unknown page kinds')
+                parts.append(self._children(buf, base, page, usable, pages - seen))
+                seen += parts[-1].size
+            level = np.concatenate(parts)
+            order = np.sort(level)
+            if (order[1:] == order[:-1]).any():
+                raise NotDirect('an interior page points twice to a page')
         raise NotDirect(f'a tree deeper than {MAX_DEPTH} levels')
 
-    def _children(self, buf: NDArray[np.uint8], base: NDArray[np.int64], usable: int,
-                  pages: int) -> NDArray[np.int64]:
-        """The child page numbers of interior pages, in order (the cells', then the right one)."""
+    def _children(self, buf: NDArray[np.uint8], base: NDArray[np.int64], page: int,
+                  usable: int, pages: int) -> NDArray[np.int64]:
+        """The child page numbers of interior pages, in order (the cells', then the right one).
+
+        ``pages`` is how many pages the children may be at most (each is a page of its own),
+        checked before anything is allocated for them.
+        """
         ncell = _u16(buf, base + 3)
-        if (12 + 2 * ncell > usable).any():
+        if (ncell > _max_cells(page)).any() or (12 + 2 * ncell > usable).any():
             raise NotDirect('an interior page with more cells than it holds')
+        if (ncell == 0).any():
+            raise NotDirect('an interior page without cells')      # SQLite: corrupt
+        if int(ncell.sum()) + ncell.size > pages:
+            raise NotDirect('more tree pages than the file holds')
         per = ncell + 1
         start = np.zeros(per.size, np.int64)
         np.cumsum(per[:-1], out=start[1:])
@@ -246,9 +281,8 @@ class SqlitePages:
         if ((ptr < 12 + 2 * n[left]) | (ptr + 4 > usable)).any():
             raise NotDirect('an interior cell outside its page')
         child[left] = _u32(buf, pb[left] + ptr)
-        order = np.sort(child)
-        if ((child < 2) | (child > pages)).any() or (order[1:] == order[:-1]).any():
-            raise NotDirect('an interior page points outside the file or twice to a page')
+        if ((child < 2) | (child > self._pages)).any():
+            raise NotDirect('an interior page points outside the file')
         return child
 
     def _read(self, page_nos: NDArray[np.int64], page: int,
@@ -282,8 +316,10 @@ class SqlitePages:
         if not (buf[base] == LEAF).all():
             raise NotDirect('a leaf level of mixed or unknown page kinds')
         ncell = _u16(buf, base + 3)
-        if (8 + 2 * ncell > lay.usable).any():
+        if (ncell > _max_cells(lay.page_bytes)).any() or (8 + 2 * ncell > lay.usable).any():
             raise NotDirect('a leaf page with more cells than it holds')
+        if lay.leaves.size > 1 and (ncell == 0).any():
+            raise NotDirect('a leaf page without cells below the root')   # SQLite: corrupt
         page_of = np.repeat(np.arange(count), ncell)
         start = np.zeros(count, np.int64)
         np.cumsum(ncell[:-1], out=start[1:])
@@ -330,9 +366,19 @@ class SqlitePages:
                 last_row, last_log = int(r[-1]), int(g[-1])
             yield buf, cells
 
+    def changed(self) -> bool:
+        """True when the file's change counter is no longer the one it had when opened.
+
+        SQLite adds one to it at every commit that changes a database in rollback-journal mode.
+        """
+        return os.pread(self._fd, 4, 24) != self.stamp
+
     def check(self) -> int:
         """The first pass: every leaf page parsed and checked; the number of rows."""
-        return sum(cells['rowid'].size for _, cells in self._blocks(reuse=True))
+        n = sum(cells['rowid'].size for _, cells in self._blocks(reuse=True))
+        if self.changed():
+            raise NotDirect('the file changed while it was checked')
+        return n
 
     def blocks(self, want: dict[int, int], report: ReadReport) -> Iterator[RawBlock]:
         """The second pass: the rows of the topics ``want`` (topic id to stream), in order.
@@ -343,6 +389,8 @@ class SqlitePages:
         done = 0
         try:
             for buf, cells in self._blocks():
+                if self.changed():
+                    raise NotDirect('its change counter moved')
                 stream = streams_of(cells['topic'], want)
                 keep = stream >= 0
                 done += int(cells['rowid'].size)
