@@ -195,3 +195,28 @@ def test_local_workers_start_without_a_malloc_trim_threshold(monkeypatch):
         env = client.run(_worker_settings)
     assert list(env.values()) == [(None, False)]      # neither the trim nor the profiler
     assert 'MALLOC_TRIM_THRESHOLD_' not in os.environ        # nor set in this process
+
+
+def _housekeeping():
+    import dask
+    return {k: dask.config.get(k) for k in ('distributed.admin.tick.interval',
+                                            'distributed.admin.system-monitor.interval',
+                                            'distributed.worker.memory.monitor-interval',
+                                            'distributed.scheduler.work-stealing')}
+
+
+def test_local_cluster_slows_down_its_housekeeping():
+    """The workers get the slower tick and monitors; the scheduler steals no work."""
+    import dask
+    from dask.distributed import Client
+    assert dask.config.get('distributed.scheduler.work-stealing')       # Dask's default
+    assert dask.config.get('distributed.admin.tick.interval') == '20ms'
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        env = client.run(_housekeeping)
+        plugins = client.run_on_scheduler(lambda dask_scheduler: sorted(dask_scheduler.extensions))
+    assert list(env.values()) == [{'distributed.admin.tick.interval': '1s',
+                                   'distributed.admin.system-monitor.interval': '10s',
+                                   'distributed.worker.memory.monitor-interval': '500ms',
+                                   'distributed.scheduler.work-stealing': False}]
+    assert 'stealing' not in plugins
+    assert dask.config.get('distributed.admin.tick.interval') == '20ms'   # not changed here

@@ -11,9 +11,12 @@ switches off glibc's dynamic mmap threshold, so every array above 128 KiB is map
 again, which made a replay take about 30 % more CPU (docs/fleet.md). The replay's memory is
 bounded per chunk, so the trimming buys nothing here. Its workers also run without Dask's
 statistical profiler (a stack sample every 10 ms for the dashboard): 3-8 ms of CPU per bag of
-the fleet benchmark. On a cluster started by hand, set
-``distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_: null`` and
-``distributed.worker.profile.enabled: false`` in its Dask configuration.
+the fleet benchmark. Its periodic housekeeping is slowed down (:data:`LOCAL_SETTINGS`): the
+event-loop tick of every server (20 ms by default, a watchdog for blocked loops), the system and
+memory monitors and the scheduler's work stealing (the fleet's tasks are alike, and queued on
+the scheduler until a worker is free). An idle 2-worker cluster then takes about 14 ms of CPU
+per second instead of about 110, on the cores the workers replay on (docs/fleet.md). On a
+cluster started by hand, set the same keys in its Dask configuration.
 """
 from __future__ import annotations
 
@@ -35,15 +38,26 @@ def connect(address: str, *, timeout_s: float = 10.0) -> Any:
                          f'({err})') from err
 
 
+#: the Dask configuration of :func:`local_cluster` (its scheduler, nannies and workers)
+LOCAL_SETTINGS: dict[str, Any] = {
+    'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None,
+    'distributed.worker.profile.enabled': False,
+    'distributed.admin.tick.interval': '1s',                  # Dask: 20 ms
+    'distributed.admin.system-monitor.interval': '10s',       # Dask: 500 ms (dashboard only)
+    'distributed.worker.memory.monitor-interval': '500ms',    # Dask: 100 ms
+    'distributed.scheduler.work-stealing': False,             # Dask: on
+}
+
+
 def local_cluster(workers: int) -> Any:
     """A local Dask cluster of ``workers`` single-threaded processes, malloc left to glibc.
 
-    The workers run without Dask's statistical profiler (the nanny hands them this config).
+    Configured by :data:`LOCAL_SETTINGS` (the nanny hands the workers this config): no
+    statistical profiler, no work stealing, housekeeping slowed down.
     """
     import dask
     from dask.distributed import LocalCluster
-    with dask.config.set({'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None,
-                          'distributed.worker.profile.enabled': False}):
+    with dask.config.set(LOCAL_SETTINGS):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                             dashboard_address=':0', silence_logs=logging.CRITICAL)
 
