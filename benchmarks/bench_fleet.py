@@ -45,7 +45,7 @@ def _cpu_s(pids: list[int]) -> float:
     return sum(sum(psutil.Process(p).cpu_times()[:2]) for p in pids)
 
 
-def throughput(bags: list[Path], out: Path, workers: int, batch: int
+def throughput(bags: list[Path], out: Path, workers: int, batch: int | None
                ) -> tuple[float, float, float]:
     """(wall s, the workers' CPU s, the driver's CPU s) of ``run_fleet`` over ``bags``.
 
@@ -140,7 +140,8 @@ def main() -> int:
     ap.add_argument('--rate', type=float, default=0.02)
     ap.add_argument('--fleet', default=None, metavar='DIR',
                     help='time the bags of this folder (e.g. from trc fleet-synth) instead')
-    ap.add_argument('--batch', type=int, default=1, help='bags per Dask task (1)')
+    ap.add_argument('--batch', type=int, default=None,
+                    help="bags per Dask task (default: run_fleet's, by the bags' sizes)")
     a = ap.parse_args()
     print(f'load average {os.getloadavg()[0]:.2f} at the start')
     with tempfile.TemporaryDirectory(prefix='trc-fleet-') as tmp:

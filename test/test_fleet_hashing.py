@@ -220,3 +220,61 @@ def test_local_cluster_slows_down_its_housekeeping():
                                    'distributed.scheduler.work-stealing': False}]
     assert 'stealing' not in plugins
     assert dask.config.get('distributed.admin.tick.interval') == '20ms'   # not changed here
+
+
+def _jobs(sizes):
+    from trc_monitor.app.fleet.pipeline import BagJob
+    return [BagJob(path=f'b{i}', stamp=json.dumps([f'/f/b{i}', [['x.mcap', n, 1]]]) if n else '')
+            for i, n in enumerate(sizes)]
+
+
+def test_batches_of_a_given_size_are_the_plain_slices():
+    """``batch=N``: the slicing run_fleet did before the default grouping."""
+    from trc_monitor.app.fleet.pipeline import batches
+    jobs = _jobs([5] * 11)
+    for n in (1, 2, 3, 4, 11, 20):
+        assert batches(jobs, n) == [tuple(jobs[i:i + n]) for i in range(0, len(jobs), n)]
+
+
+def test_default_batches_group_small_bags_within_the_byte_and_task_bounds():
+    from trc_monitor.app.fleet.pipeline import BATCH_BYTES, MIN_TASKS, batches
+    mb = 1 << 20
+    small = _jobs([4 * mb] * 64)                       # 64 bags: 4 per task (16 tasks, 16 MiB)
+    assert [len(t) for t in batches(small)] == [4] * 16
+    assert [len(t) for t in batches(small[:32])] == [2] * 16                 # 16 tasks kept
+    assert [len(t) for t in batches(small[:MIN_TASKS + 1])] == [1] * (MIN_TASKS + 1)
+    assert [len(t) for t in batches(small[:2])] == [1, 1]
+    big = _jobs([BATCH_BYTES, 3 * mb, 3 * mb, 20 * BATCH_BYTES, 0, 0] * 20)
+    tasks = batches(big)
+    assert [j for t in tasks for j in t] == big                              # all, in order
+    for t in tasks:
+        total = sum(int(json.loads(j.stamp)[1][0][1]) if j.stamp else 0 for j in t)
+        assert len(t) == 1 or total <= BATCH_BYTES
+        assert len(t) <= len(big) // MIN_TASKS
+    assert max(len(t) for t in tasks) > 1
+
+
+def test_default_batching_writes_the_same_dataset_as_one_bag_per_task(tmp_path, scheduler,
+                                                                     monkeypatch):
+    """Every file of the dataset byte for byte, and the state files but for the timing."""
+    from trc_monitor.app.fleet import pipeline
+    bags = [bag(tmp_path / f'bag{i}', seed=i) for i in range(3)]
+    monkeypatch.setattr(pipeline, 'MIN_TASKS', 1)           # the three small bags in one task
+    assert [len(t) for t in pipeline.batches([pipeline.BagJob(path=str(b), stamp=bag_stamp(b))
+                                              for b in bags])] == [3]
+    out = {}
+    for name, batch in (('one', 1), ('default', None)):
+        run_fleet(bags, tmp_path / name, mapping=[], default_line=None, scheduler=scheduler,
+                  batch=batch)
+        files = {}
+        for f in sorted((tmp_path / name).rglob('*')):
+            if f.is_file() and f.name != '.lock' and not f.name.startswith('.'):
+                data = f.read_bytes()
+                if f.suffix == '.json':
+                    doc = json.loads(data)
+                    doc.pop('wall_s')
+                    data = doc
+                files[str(f.relative_to(tmp_path / name))] = data
+        out[name] = files
+    assert len([f for f in out['one'] if f.endswith('.parquet')]) == 4 * 3
+    assert out['default'] == out['one']

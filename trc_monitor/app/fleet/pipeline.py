@@ -372,17 +372,18 @@ def replace_older(dataset: Path, state: dict[str, dict[str, Any]], out: BagOutpu
 def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
               default_line: str | None, params: dict[str, Any] | None = None,
               scheduler: str | None = None, workers: int | None = None,
-              max_bags: int | None = None, rehash: bool = False, batch: int = 1,
+              max_bags: int | None = None, rehash: bool = False, batch: int | None = None,
               progress: Callable[[int, int, str], None] | None = None) -> FleetSummary:
     """Process the bags not yet in ``dataset`` (by content hash and pipeline version).
 
     The driver stats the bags (:func:`bag_stamp`); the workers hash the ones whose stamp no
     state file records (all of them with ``rehash``) and replay those not in the dataset.
-    ``max_bags`` bounds the bags sent to the workers, ``batch`` the bags per Dask task. One
+    ``max_bags`` bounds the bags sent to the workers, ``batch`` the bags per Dask task (by
+    default small bags share a task: :func:`batches`). One
     driver at a time (:func:`~trc_monitor.app.fleet.lock.dataset_lock`); a bag rewritten with
     new content replaces its earlier rows (:func:`replace_older`).
     """
-    if batch < 1:
+    if batch is not None and batch < 1:
         raise InputError(f'{batch=} must be >= 1')
     try:
         (dataset / '_state').mkdir(parents=True, exist_ok=True)
@@ -392,6 +393,45 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
         return _run_locked(bags, dataset, mapping=mapping, default_line=default_line,
                            params=params, scheduler=scheduler, workers=workers,
                            max_bags=max_bags, rehash=rehash, batch=batch, progress=progress)
+
+
+#: a Dask task holds bags of at most this many bytes of files together (its first bag: any size)
+BATCH_BYTES = 16 << 20
+#: ... and no more bags than keep at least this many tasks (the workers share the last ones)
+MIN_TASKS = 16
+
+
+def _stamp_bytes(stamp: str) -> int:
+    """The bytes of a bag's files as its stamp lists them (0: no stamp)."""
+    if not stamp:
+        return 0
+    return sum(max(size, 0) for _, size, _ in json.loads(stamp)[1])
+
+
+def batches(jobs: Sequence[BagJob], batch: int | None = None) -> list[tuple[BagJob, ...]]:
+    """The jobs in order, ``batch`` per Dask task, or by default as small bags allow.
+
+    By default consecutive bags share a task while their files (by their stamps) stay within
+    :data:`BATCH_BYTES` and the tasks stay at least :data:`MIN_TASKS` (or one bag each): the
+    scheduler's and the driver's work per task is then shared by small bags, while a large bag
+    (a train-day is gigabytes) keeps a task of its own and the last tasks stay short.
+    """
+    if batch is not None:
+        return [tuple(jobs[i:i + batch]) for i in range(0, len(jobs), batch)]
+    most = max(1, len(jobs) // MIN_TASKS)
+    tasks: list[tuple[BagJob, ...]] = []
+    group: list[BagJob] = []
+    size = 0
+    for j in jobs:
+        n = _stamp_bytes(j.stamp)
+        if group and (len(group) >= most or size + n > BATCH_BYTES):
+            tasks.append(tuple(group))
+            group, size = [], 0
+        group.append(j)
+        size += n
+    if group:
+        tasks.append(tuple(group))
+    return tasks
 
 
 def _count_known(summary: FleetSummary, path: str, st: dict[str, Any]) -> None:
@@ -404,7 +444,7 @@ def _count_known(summary: FleetSummary, path: str, st: dict[str, Any]) -> None:
 def _run_locked(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
                 default_line: str | None, params: dict[str, Any] | None,
                 scheduler: str | None, workers: int | None, max_bags: int | None,
-                rehash: bool, batch: int,
+                rehash: bool, batch: int | None,
                 progress: Callable[[int, int, str], None] | None) -> FleetSummary:
     t0 = time.perf_counter()
     for stale in dataset.rglob('.*.tmp*'):     # left by a crash mid-write (one driver only)
@@ -436,7 +476,7 @@ def _run_locked(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]
         # snapshot makes its bag come back here, and it goes round again (rarely more than once)
         known = frozenset(k for k in state if k.endswith(tag))
         jobs = {j.path: j for j in todo}
-        tasks = [tuple(todo[i:i + batch]) for i in range(0, len(todo), batch)]
+        tasks = batches(todo, batch)
         todo = []
         for outs in dask_results(process_batch, tasks, scheduler=scheduler, workers=workers,
                                  shared={'known': known}):
