@@ -212,13 +212,20 @@ def process_ab(args: list[str], before: Path, repeat: int
     trees = {'now': str(Path(__file__).resolve().parents[1]), 'before': str(before)}
     best = {k: [float('inf'), float('inf')] for k in trees}
     outs: dict[str, set[bytes]] = {k: set() for k in trees}
+    for name, tree in trees.items():     # ``-m`` puts the working folder first on sys.path:
+        where = subprocess.run(               # each tree runs from its own, checked here
+            [sys.executable, '-c', 'import trc_monitor; print(trc_monitor.__file__)'],
+            env=dict(os.environ, PYTHONPATH=tree), cwd=tree, check=True,
+            capture_output=True, text=True).stdout.strip()
+        if not Path(where).resolve().is_relative_to(Path(tree).resolve()):
+            raise RuntimeError(f'{name} tree {tree}: trc_monitor imported from {where}')
     for _ in range(repeat):
         for name, tree in trees.items():
             env = dict(os.environ, PYTHONPATH=tree)
             r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             out = subprocess.run([sys.executable, '-m', 'trc_monitor.cli', *args], env=env,
-                                 check=True, capture_output=True).stdout
+                                 cwd=tree, check=True, capture_output=True).stdout
             wall = time.perf_counter() - t0
             r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpu = r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
