@@ -316,12 +316,7 @@ class En12299Stream:
         (the ISO 2631-1 Wd lateral of the monitor core).
         """
         gap = filled
-        t_ns = int(t_ns)
-        if self._t0 is None:
-            self._t0 = t_ns
-        elif abs(t_ns - self._stamp(self._seen)) > 0.5e9 / self.fs:
-            raise InputError(f'{t_ns=} is not the next grid stamp {self._stamp(self._seen)}; '
-                             'reset() after a gap')
+        self._follow(t_ns)
         if x.size == 0:
             self.weighted = np.zeros((3, 0))
             return []
@@ -337,13 +332,17 @@ class En12299Stream:
                       filled: NDArray[np.bool_]) -> list[ComfortBlock]:
         """:meth:`push_grid` of a chunk the caller has put through :attr:`filters` itself:
         ``w`` (3, m) their outputs for x, y, z (as :meth:`push_grid` would compute them)."""
+        self._follow(t_ns)
+        return self._sums(w, filled)
+
+    def _follow(self, t_ns: int) -> None:
+        """Take ``t_ns`` as the first stamp, or check that it is the next grid stamp."""
         t_ns = int(t_ns)
         if self._t0 is None:
             self._t0 = t_ns
         elif abs(t_ns - self._stamp(self._seen)) > 0.5e9 / self.fs:
             raise InputError(f'{t_ns=} is not the next grid stamp {self._stamp(self._seen)}; '
                              'reset() after a gap')
-        return self._sums(w, filled)
 
     def _sums(self, w: NDArray[np.float64], gap: NDArray[np.bool_]) -> list[ComfortBlock]:
         self.weighted = w
