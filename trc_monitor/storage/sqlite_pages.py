@@ -31,8 +31,9 @@ changed after its check goes to SQLite, one changed while read is read up to the
 noted problem. Reading uses ``os.preadv`` into buffers (never a memory map, which a file cut
 short while mapped would turn into a crash). Memory is one block of :data:`BLOCK_BYTES` of
 pages at a time, plus 8 bytes per leaf page for the list of leaves (0.2 % of a file of 4 KiB
-pages); a page's cell count is checked against the pages left before anything is allocated
-for its cells.
+pages), and the cells' arrays: their count is checked before they are allocated, at most
+``(page size - 8) / 6`` per page (about 700 k for a block, some 60 MB of arrays, at worst) and,
+on an interior page, no more than the pages left in the file.
 """
 from __future__ import annotations
 
