@@ -18,6 +18,8 @@ import pytest
 from bag_data import sine_recording
 from hypothesis import given
 from hypothesis import strategies as st
+from test_bags import odom_msg
+from test_mcap_index import records
 
 from trc_monitor.storage.cdr import decode_imu_bulk, decode_odometry_bulk
 from trc_monitor.storage.mcap_scan import MESSAGE, McapScanner
@@ -93,20 +95,8 @@ def imu_blob(stamp, acc, frame, little):
 
 
 def odom_blob(stamp, x, v, frame, child, little):
-    t = TS.types
-    vec = t['geometry_msgs/msg/Vector3']
-    msg = t[ODOM_TYPE](
-        header=t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](
-            sec=stamp // 10**9, nanosec=stamp % 10**9), frame_id=frame),
-        child_frame_id=child,
-        pose=t['geometry_msgs/msg/PoseWithCovariance'](pose=t['geometry_msgs/msg/Pose'](
-            position=t['geometry_msgs/msg/Point'](x=x, y=-1.0, z=-2.0),
-            orientation=t['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0)),
-            covariance=np.arange(36.0)),
-        twist=t['geometry_msgs/msg/TwistWithCovariance'](twist=t['geometry_msgs/msg/Twist'](
-            linear=vec(x=v, y=5.0, z=6.0), angular=vec(x=1.0, y=2.0, z=3.0)),
-            covariance=np.arange(36.0)))
-    return bytes(TS.serialize_cdr(msg, ODOM_TYPE, little_endian=little))
+    return bytes(TS.serialize_cdr(odom_msg(stamp, x, v, frame, child), ODOM_TYPE,
+                                  little_endian=little))
 
 
 def spoil(blob, how, data):
@@ -233,14 +223,7 @@ def library_mcap(path, rec, compression='NONE', chunk_size=3000, seed=5, crcs=Tr
 
 def top_records(data):
     """(opcode, start, length) of the top-level records after the magic."""
-    out, p = [], 8
-    while p + 9 <= len(data):
-        op, n = data[p], struct.unpack_from('<Q', data, p + 1)[0]
-        out.append((op, p, n))
-        if op == 0x02:
-            break
-        p += 9 + n
-    return out
+    return records(data)
 
 
 def unindexed(data):
