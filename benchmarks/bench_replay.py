@@ -18,13 +18,16 @@ Per bag it measures, all in this one run:
 * ``in process``: ``replay`` from opening the bag to the finished report (the configuration
   loaded once, as a fleet worker does), best of ``--repeat``;
 * ``process``: ``trc replay BAG`` run as a subprocess, wall time from start to exit (imports
-  and start-up included), best of ``--repeat``; ``python -c pass`` is timed alongside;
+  and start-up included), best of ``--repeat``; ``python -c pass`` is timed alongside. It reads
+  the bag in a child process on the second core (``--read-ahead``, the default where there are
+  two cores); ``one process`` is the same command with ``--no-read-ahead``, run in turn with it;
 * ``page cache``: the bag's files read back into one buffer (they are in the page cache after
   the runs): bytes per message and the read bandwidth, the rate at which reading alone would
   limit a replay.
 
 Then the per-message rosbags decoder of ``replay`` (``--decoder rosbags``, the first baseline),
-and the traced peak memory of fast replays of a quarter and of the whole recording.
+the traced peak memory of fast replays of a quarter and of the whole recording, and the largest
+resident set of a ``trc replay`` process or its reading child for the same two bags.
 ``--quick`` runs 200 k messages, 50 k for the baselines, one repeat (a minute or so).
 
 ``--against TREE`` also times ``trc replay`` of every bag from another checkout of the project
@@ -205,6 +208,16 @@ def process_times(argv: list[str], repeat: int) -> tuple[float, float]:
     return best, best_cpu
 
 
+def max_rss_mb(argv: list[str]) -> float:
+    """The largest resident set (MB) of ``argv`` or any process it started, run once."""
+    code = ('import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, '
+            'stdout=subprocess.DEVNULL); '
+            'print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)')
+    out = subprocess.run([sys.executable, '-c', code, *argv], check=True, capture_output=True,
+                         text=True).stdout
+    return int(out.split()[-1]) / 1024            # ru_maxrss is in KiB on Linux
+
+
 def process_ab(args: list[str], before: Path, repeat: int
                ) -> tuple[tuple[float, float], tuple[float, float], bool]:
     """(best wall, best CPU) of ``python -m trc_monitor.cli ARGS`` from this tree and from
@@ -296,21 +309,26 @@ def main() -> int:
         print(f'{env_n} cores; load average {os.getloadavg()[0]:.1f} at start')
         results = {}
         print('| bag | MB | B/msg | plain loop msg/s | in process msg/s | process s | '
-              'process msg/s | process / plain loop | process CPU s | page-cache GB/s | '
-              'read-limit msg/s |')
-        print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+              'process msg/s | process / plain loop | process CPU s | one process s | '
+              'one process msg/s | page-cache GB/s | read-limit msg/s |')
+        print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
         for name, bag in bags.items():
             plain = plain_loop(bag, min(a.baseline_messages, a.messages))
             res, tf = run(bag, 'fast', repeat=a.repeat)
             n = res.report.messages['/imu/data']
             results[name] = res
-            tp, cpu = process_times(cmd + ['replay', str(bag), '--line', LINE, '--vehicle',
-                                           VEHICLE], a.repeat)
+            argv = cmd + ['replay', str(bag), '--line', LINE, '--vehicle', VEHICLE]
+            tp = t1 = cpu = float('inf')
+            for _ in range(a.repeat):                 # the two ways in turn, best of each
+                w, c = process_times(argv, 1)
+                tp, cpu = min(tp, w), min(cpu, c)
+                t1 = min(t1, process_s(argv + ['--no-read-ahead'], 1))
             size, bw = read_back(bag)
             per_msg = size / (n + rec.odom_stamp_ns.size)
             print(f'| {name} | {size / 1e6:.0f} | {per_msg:.0f} | {plain:,.0f} | '
                   f'{n / tf:,.0f} | {tp:.2f} | {n / tp:,.0f} | {n / tp / plain:.1f}x | '
-                  f'{cpu:.2f} | {bw / 1e9:.1f} | {n * bw / size:,.0f} |', flush=True)
+                  f'{cpu:.2f} | {t1:.2f} | {n / t1:,.0f} | {bw / 1e9:.1f} | '
+                  f'{n * bw / size:,.0f} |', flush=True)
         ref = [(s.traverse.segment_id, s.traverse.wz) for s in
                results['project MCAP zstd'].segments]
         same = all([(s.traverse.segment_id, s.traverse.wz) for s in r.segments] == ref
@@ -337,6 +355,10 @@ def main() -> int:
         q, f = peak_mb(d / 'quarter'), peak_mb(bags['project MCAP zstd'])
         print(f'traced peak memory of fast replay: {q:.1f} MB ({a.messages // 4} msg), '
               f'{f:.1f} MB ({a.messages} msg)')
+        rss = [max_rss_mb(cmd + ['replay', str(b), '--line', LINE, '--vehicle', VEHICLE])
+               for b in (d / 'quarter', bags['project MCAP zstd'])]
+        print(f'largest resident set of trc replay or its reading child: {rss[0]:.0f} MB '
+              f'({a.messages // 4} msg), {rss[1]:.0f} MB ({a.messages} msg)')
     return 0
 
 

@@ -9,7 +9,8 @@ A slice must stay well inside the core's 30 s position history; it is capped at 
 """
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Generator, Iterator, Mapping
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,7 @@ from trc_monitor.monitor.core import (
     SegmentRecord,
 )
 from trc_monitor.monitor.predictions import PredictionStore
+from trc_monitor.storage import read_ahead as ahead
 from trc_monitor.storage.reader import BagInfo, bag_values, choose_topic, open_bag, read_streams
 from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE, ImuArrays, OdomArrays, ReadReport
 
@@ -109,7 +111,7 @@ def _cut_odom(a: OdomArrays, n: int) -> tuple[OdomArrays, OdomArrays]:
 
 
 def slices(blocks: Iterator[tuple[ImuArrays, OdomArrays]], slice_ns: int
-           ) -> Iterator[tuple[ImuArrays, OdomArrays]]:
+           ) -> Generator[tuple[ImuArrays, OdomArrays], None, None]:
     """Re-cut file-order blocks into consecutive slices of log time ``[T, T + slice_ns)``."""
     imu: list[ImuArrays] = []
     odom: list[OdomArrays] = []
@@ -142,23 +144,48 @@ def slices(blocks: Iterator[tuple[ImuArrays, OdomArrays]], slice_ns: int
         yield _cat_imu(imu), _cat_odom(odom)
 
 
+Slices = Generator[tuple[ImuArrays, OdomArrays], None, None]
+
+
+def _sliced(info: BagInfo, imu_topic: str, odom_topic: str, decoder: Decoder, slice_ns: int,
+            report: ReadReport, read_ahead: bool) -> Slices:
+    def make() -> Slices:
+        return slices(read_streams(info, imu_topic, odom_topic, decoder=decoder,
+                                   report=report), slice_ns)
+
+    if not read_ahead:
+        return make()
+
+    def restore(done: ReadReport) -> None:
+        vars(report).update(vars(done))
+
+    return ahead.read_ahead(make, what=str(info.path), state=lambda: report, restore=restore)
+
+
 def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_topic: str,
            odom_topic: str, decoder: Decoder = 'fast', slice_s: float = 8.0,
-           keep_indices: bool = True) -> ReplayResult:
-    """Run the monitor core over a bag; the per-window, per-segment and alert records."""
+           keep_indices: bool = True, read_ahead: bool = False) -> ReplayResult:
+    """Run the monitor core over a bag; the per-window, per-segment and alert records.
+
+    With ``read_ahead`` the bag is read and cut into slices by a child process while this one
+    runs the core (:mod:`trc_monitor.storage.read_ahead`; only where
+    :func:`~trc_monitor.storage.read_ahead.available`). The records are the same either way.
+    """
     if not 0 < slice_s <= MAX_SLICE_S:
         raise InputError(f'{slice_s=} must be > 0 and <= {MAX_SLICE_S:g} s')
     report = ReadReport(problems=list(info.notes))
     core = MonitorCore(cfg.settings, cfg.line, store)
     res = ReplayResult(bag=info.path, line=cfg.line.name, imu_topic=imu_topic,
                        odom_topic=odom_topic, decoder=decoder, report=report)
-    stream = read_streams(info, imu_topic, odom_topic, decoder=decoder, report=report)
-    for imu, odom in slices(stream, int(slice_s * 1e9)):
-        if odom.stamp_ns.size:
-            res.add(core.push_odometry_many(odom.stamp_ns, speed_mps=odom.speed_mps,
-                                            pose_x_m=odom.pose_x_m), keep_indices)
-        if imu.stamp_ns.size:
-            res.add(core.push_imu(imu.stamp_ns, imu.accel_mps2), keep_indices)
+    stream = _sliced(info, imu_topic, odom_topic, decoder, int(slice_s * 1e9), report,
+                     read_ahead and ahead.available())
+    with closing(stream):               # a child reading ahead is stopped if the core fails
+        for imu, odom in stream:
+            if odom.stamp_ns.size:
+                res.add(core.push_odometry_many(odom.stamp_ns, speed_mps=odom.speed_mps,
+                                                pose_x_m=odom.pose_x_m), keep_indices)
+            if imu.stamp_ns.size:
+                res.add(core.push_imu(imu.stamp_ns, imu.accel_mps2), keep_indices)
     res.add(core.finish(), keep_indices)
     for name in (imu_topic, odom_topic):
         if not report.messages.get(name):
@@ -278,7 +305,7 @@ def bag_settings(info: BagInfo, *, defaults: Mapping[str, Any] | None = None,
 def replay_bag(bag: str | Path | BagInfo, *, defaults: Mapping[str, Any] | None = None,
                params: Mapping[str, Any] | None = None, params_path: str | None = None,
                overrides: Mapping[str, Any] | None = None, decoder: Decoder = 'fast',
-               keep_indices: bool = True) -> BagReplay:
+               keep_indices: bool = True, read_ahead: bool = False) -> BagReplay:
     """Replay a bag the way ``trc replay``, the fleet pipeline and calibration all do.
 
     Parameters
@@ -293,6 +320,9 @@ def replay_bag(bag: str | Path | BagInfo, *, defaults: Mapping[str, Any] | None 
         The message decoder (:data:`~trc_monitor.storage.reader.DECODERS`).
     keep_indices : bool
         Keep the per-window records (a fleet keeps them; a long study may not).
+    read_ahead : bool
+        Read the bag in a child process on another core (:func:`replay`); ``trc replay`` does,
+        a fleet worker does not (its cores already run a worker each).
 
     Returns
     -------
@@ -310,5 +340,6 @@ def replay_bag(bag: str | Path | BagInfo, *, defaults: Mapping[str, Any] | None 
     values = bag_settings(info, defaults=defaults, params=layered, overrides=overrides)
     cfg = build_config(values)
     res = replay(info, cfg, make_store(cfg), imu_topic=values['imu_topic'],
-                 odom_topic=values['odom_topic'], decoder=decoder, keep_indices=keep_indices)
+                 odom_topic=values['odom_topic'], decoder=decoder, keep_indices=keep_indices,
+                 read_ahead=read_ahead)
     return BagReplay(info=info, config=cfg, result=res)

@@ -85,6 +85,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except BrokenPipeError:
         return 0
+    except KeyboardInterrupt:                  # Ctrl-C: one line, the shell's code for SIGINT
+        print('error: interrupted', file=sys.stderr)
+        return 130
 
 
 if __name__ == '__main__':  # pragma: no cover

@@ -1,0 +1,274 @@
+"""Reading in a child process (storage/read_ahead.py): the same items, errors and reports.
+
+The reference is the same iterator run in this process: every item must come back equal bit for
+bit, every error with its class and text, and a replay must give the same records both ways.
+"""
+import itertools
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import asdict
+
+import numpy as np
+import pytest
+from bag_data import sine_recording
+
+from trc_monitor.app.replay import replay_bag
+from trc_monitor.base.errors import BagError, InputError
+from trc_monitor.cli import main
+from trc_monitor.storage import read_ahead as ahead
+from trc_monitor.storage.read_ahead import read_ahead
+from trc_monitor.storage.writer import write_recording
+
+pytestmark = pytest.mark.skipif(not hasattr(os, 'fork'), reason='needs POSIX fork')
+
+CUSTOM = {'trc_monitor.line': 'tehran_line1', 'trc_monitor.vehicle': 'tehran_metro',
+          'trc_monitor.start_chainage_m': '0.0'}
+
+
+@pytest.fixture
+def forks(monkeypatch):
+    """Read ahead even where the test runner has threads; the pids of the children forked."""
+    pids = []
+    real = os.fork
+
+    def fork():
+        pid = real()
+        if pid:
+            pids.append(pid)
+        return pid
+    monkeypatch.setattr(ahead, 'available', lambda: True)
+    monkeypatch.setattr(os, 'fork', fork)
+    return pids
+
+
+def reaped(pids):
+    """True when children were forked and each has ended and been waited for (no zombie)."""
+    if not pids:
+        return False
+    for pid in pids:
+        try:
+            os.waitpid(pid, os.WNOHANG)
+        except ChildProcessError:
+            continue
+        return False
+    return True
+
+
+def items():
+    rng = np.random.default_rng(5)
+    big = rng.normal(size=(300_000, 3))                 # 7.2 MB: many pipe buffers
+    yield big
+    yield big[::2, 1]                                   # not contiguous: pickled in band
+    yield {'ints': np.arange(7, dtype=np.int64) * (1 << 60), 'empty': np.zeros((0, 3)),
+           'text': 'ä', 'nan': np.array([np.nan, -0.0, np.inf])}
+    yield (np.array([1.5]), None, 3)
+
+
+def test_items_come_back_bit_for_bit(forks):
+    got = list(read_ahead(items, what='test', state=lambda: None, restore=lambda s: None))
+    want = list(items())
+    assert len(got) == len(want)
+    assert got[0].tobytes() == want[0].tobytes() and got[0].shape == want[0].shape
+    assert got[1].tobytes() == want[1].tobytes()
+    for key in ('ints', 'empty', 'nan'):
+        assert got[2][key].tobytes() == want[2][key].tobytes()
+        assert got[2][key].dtype == want[2][key].dtype
+    assert got[2]['text'] == 'ä' and got[3][1:] == (None, 3)
+    assert reaped(forks)
+
+
+def test_the_state_of_the_child_is_restored_here():
+    box = {'n': 0}
+
+    def make():
+        for i in range(3):
+            box['n'] += 10          # in the child's copy only
+            yield i
+
+    seen = []
+    got = list(read_ahead(make, what='test', state=lambda: dict(box), restore=seen.append))
+    assert got == [0, 1, 2] and seen == [{'n': 30}] and box == {'n': 0}
+
+
+def test_an_error_in_the_child_is_raised_here_after_its_items(forks):
+    def make():
+        yield 1
+        yield 2
+        raise BagError('bad.mcap: chunk 3 is cut')
+
+    got = []
+    with pytest.raises(BagError, match='^bad.mcap: chunk 3 is cut$'):
+        for x in read_ahead(make, what='test', state=lambda: None, restore=lambda s: None):
+            got.append(x)
+    assert got == [1, 2] and reaped(forks)
+
+
+class Unpicklable(Exception):
+    def __init__(self):
+        super().__init__('cannot cross')
+        self.fn = lambda: None
+
+
+def test_an_error_that_cannot_be_pickled_is_named():
+    def make():
+        raise Unpicklable()
+        yield
+
+    with pytest.raises(BagError, match='reading failed: Unpicklable: cannot cross'):
+        list(read_ahead(make, what='test', state=lambda: None, restore=lambda s: None))
+
+
+def test_a_child_that_dies_gives_an_error_naming_how(forks):
+    def make():
+        yield 1
+        os.kill(os.getpid(), signal.SIGKILL)
+        yield 2
+
+    with pytest.raises(BagError, match=r'^x.db3: the reading process ended before the end '
+                                       r'\(killed by signal 9 \(SIGKILL\)\)$'):
+        list(read_ahead(make, what='x.db3', state=lambda: None, restore=lambda s: None))
+    assert reaped(forks)
+
+
+def test_stopping_early_kills_and_reaps_the_child(forks):
+    gen = read_ahead(lambda: itertools.count(), what='test', state=lambda: None,
+                     restore=lambda s: None)
+    assert [next(gen) for _ in range(3)] == [0, 1, 2]
+    gen.close()                             # the child would run for ever
+    assert reaped(forks)
+
+
+def test_the_child_runs_at_most_two_items_ahead(tmp_path):
+    log = tmp_path / 'made'
+    log.write_text('')
+    payload = np.zeros(1 << 15)             # 256 KiB: more than a pipe holds (64 KiB)
+
+    def make():
+        for i in range(12):
+            with log.open('a') as f:
+                f.write(f'{i}\n')
+            yield i, payload
+
+    worst = 0
+    for i, _ in read_ahead(make, what='test', state=lambda: None, restore=lambda s: None):
+        time.sleep(0.02)                    # time for a child without a bound to run ahead
+        made = max(int(x) for x in log.read_text().split())
+        worst = max(worst, made - i)
+    # one item being written into the pipe, the next one made: at most 2 beyond this one
+    assert worst <= 2
+
+
+def test_available_only_without_other_threads():
+    stop = threading.Event()
+    th = threading.Thread(target=stop.wait)
+    th.start()
+    try:
+        assert not ahead.available()
+    finally:
+        stop.set()
+        th.join()
+
+
+def test_a_bad_frame_header_is_refused(monkeypatch):
+    r, w = os.pipe()
+    os.write(w, ahead._HEAD.pack(ahead.ITEM, ahead.MAX_FRAME_BYTES + 1, 0))
+    os.close(w)
+    with pytest.raises(EOFError, match='bad frame header'):
+        ahead._receive(r)
+    os.close(r)
+
+
+@pytest.fixture(scope='module', params=['mcap', 'sqlite3'])
+def bag(request, tmp_path_factory):
+    path = tmp_path_factory.mktemp('ra') / 'sine'
+    return write_recording(path, sine_recording(40.0, custom=CUSTOM), storage=request.param)
+
+
+def records(done):
+    res = done.result
+    return ([asdict(x) for x in res.indices], [asdict(x) for x in res.segments],
+            [asdict(x) for x in res.alerts], [asdict(x) for x in res.blocks],
+            asdict(res.report), res.counters)
+
+
+def test_a_fork_that_fails_reads_here(monkeypatch):
+    def fail():
+        raise BlockingIOError(11, 'Resource temporarily unavailable')
+    monkeypatch.setattr(os, 'fork', fail)
+    assert list(read_ahead(lambda: iter(range(4)), what='test', state=lambda: None,
+                           restore=lambda s: None)) == [0, 1, 2, 3]
+
+
+def test_a_replay_gives_the_same_records_both_ways(bag, forks):
+    serial = records(replay_bag(bag, read_ahead=False))
+    assert not forks
+    ahead_ = records(replay_bag(bag, read_ahead=True))
+    assert len(forks) == 1
+    assert repr(ahead_) == repr(serial)           # repr: NaN fields compare equal as text
+    assert len(serial[0]) > 20 and serial[4]['messages']['/imu/data'] == 40 * 640
+    assert reaped(forks)
+
+
+def test_a_damaged_bag_reports_the_same_problems_both_ways(bag, tmp_path, forks):
+    data = next(p for p in bag.iterdir() if p.suffix in ('.mcap', '.db3')).read_bytes()
+    cut = tmp_path / 'cut'
+    cut.mkdir()
+    (cut / 'metadata.yaml').write_bytes((bag / 'metadata.yaml').read_bytes())
+    name = next(p.name for p in bag.iterdir() if p.suffix in ('.mcap', '.db3'))
+    (cut / name).write_bytes(data[:len(data) * 2 // 3])
+    outcomes = []
+    for flag in (False, True):
+        try:
+            outcomes.append(records(replay_bag(cut, read_ahead=flag)))
+        except BagError as err:
+            outcomes.append(('error', str(err)))
+    assert repr(outcomes[0]) == repr(outcomes[1]) and len(forks) == 1
+    assert reaped(forks)
+
+
+def test_the_core_failing_stops_the_child(bag, monkeypatch, forks):
+    from trc_monitor.monitor.core import MonitorCore
+
+    def boom(self, *a, **k):
+        raise InputError('core refused')
+    monkeypatch.setattr(MonitorCore, 'push_imu', boom)
+    with pytest.raises(InputError, match='core refused'):
+        replay_bag(bag, read_ahead=True)
+    assert len(forks) == 1 and reaped(forks)
+
+
+def test_the_command_prints_the_same_report_both_ways(bag, capsys, forks):
+    outs = []
+    for flag in ('--read-ahead', '--no-read-ahead'):
+        assert main(['replay', str(bag), flag, '--json']) == 0
+        outs.append(capsys.readouterr().out)
+    assert outs[0] == outs[1] and '"segments"' in outs[0] and len(forks) == 1
+
+
+@pytest.mark.skipif(not os.path.exists(f'/proc/self/task/{os.getpid()}/children'),
+                    reason='needs /proc/PID/task/TID/children')
+def test_ctrl_c_gives_one_line_and_stops_the_reading_child(tmp_path):
+    bag = write_recording(tmp_path / 'long', sine_recording(300.0, custom=CUSTOM))
+    p = subprocess.Popen([sys.executable, '-m', 'trc_monitor.cli', 'replay', str(bag),
+                          '--read-ahead'], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                         text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    child = None
+    deadline = time.monotonic() + 60
+    while child is None and p.poll() is None and time.monotonic() < deadline:
+        kids = []
+        for task in os.listdir(f'/proc/{p.pid}/task'):
+            with open(f'/proc/{p.pid}/task/{task}/children') as f:
+                kids += f.read().split()
+        child = int(kids[0]) if kids else None
+    assert child is not None, 'the replay ended before its reading child was seen'
+    os.kill(child, signal.SIGSTOP)          # the parent now waits on the pipe
+    time.sleep(0.2)
+    os.killpg(p.pid, signal.SIGINT)         # what Ctrl-C in a terminal sends
+    err = p.communicate(timeout=60)[1]
+    assert p.returncode == 130 and err == 'error: interrupted\n'
+    assert not os.path.exists(f'/proc/{child}')

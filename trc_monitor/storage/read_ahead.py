@@ -1,0 +1,219 @@
+"""Read a bag in a child process, on the second core, while this process runs the monitor.
+
+A replay is two loops in a row: read and decode a block of the bag, then push it through the
+monitor core. Threads cannot overlap them (both hold the GIL for most of their work), so
+:func:`read_ahead` forks a child that runs the reading loop and sends each item over a pipe
+while the parent consumes the one before it. The items are the same objects the serial loop
+makes, bit for bit: numpy arrays go through pickle protocol 5 as raw buffers.
+
+Bounds. The pipe holds at most 64 KiB, and a child blocks on it until the parent reads, so at
+most one item is in flight (about 0.3 MB for an 8 s slice of 640 Hz IMU data) and memory stays
+one slice deep, as in the serial loop. A frame's header is checked before its body is read:
+at most :data:`MAX_FRAME_BYTES` of pickle and :data:`MAX_BUFFERS` buffers.
+
+The report. The child fills its own copy of the reading report; its final state is sent at the
+end and copied into the parent's, which must not be written to meanwhile. An exception in the
+child is sent and raised again in the parent (a :class:`~trc_monitor.base.errors.TrcError`
+keeps its class and text, so the command prints the same ``error:`` line). A child that dies
+without a last frame (killed, out of memory) gives a :class:`~trc_monitor.base.errors.BagError`
+naming how it ended. When the parent stops early, the child is killed and reaped.
+
+Only where it is safe: POSIX ``fork``, at least two CPUs for this process and no other thread
+running (forking a threaded process can leave locks held in the child): :func:`available`.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import struct
+import threading
+from collections.abc import Callable, Generator, Iterator
+from typing import Any, TypeVar
+
+from trc_monitor.base.errors import BagError, TrcError
+
+T = TypeVar('T')
+
+#: frame kinds: an item, the last frame (the child's report), an exception raised in the child
+ITEM, END, FAILED = b'I', b'E', b'X'
+_HEAD = struct.Struct('<cQI')                 # kind, pickle bytes, number of raw buffers
+_LEN = struct.Struct('<Q')
+#: the largest pickle and number of raw buffers a frame may announce
+MAX_FRAME_BYTES, MAX_BUFFERS = 1 << 30, 64
+
+
+def available() -> bool:
+    """Whether :func:`read_ahead` can run here: ``fork``, two CPUs, a single thread."""
+    if not hasattr(os, 'fork') or threading.active_count() != 1:
+        return False
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):      # no affinity call on this platform
+        cpus = os.cpu_count() or 1
+    return cpus >= 2
+
+
+def _write_all(fd: int, parts: list[Any]) -> None:
+    views = [memoryview(p).cast('B') for p in parts]
+    views = [v for v in views if v.nbytes]
+    while views:
+        done = os.writev(fd, views)
+        while views and done >= views[0].nbytes:
+            done -= views[0].nbytes
+            views.pop(0)
+        if done:
+            views[0] = views[0][done:]
+
+
+def _send(fd: int, kind: bytes, obj: Any) -> None:
+    buffers: list[pickle.PickleBuffer] = []
+    data = pickle.dumps(obj, protocol=5, buffer_callback=buffers.append)
+    raws = [b.raw() for b in buffers]
+    head = _HEAD.pack(kind, len(data), len(raws)) + b''.join(_LEN.pack(r.nbytes) for r in raws)
+    _write_all(fd, [head, data, *raws])
+
+
+def _read_exact(fd: int, n: int) -> bytearray | None:
+    """``n`` bytes from ``fd``; None at end of file before the first byte; BagError if cut."""
+    out = bytearray(n)
+    view, got = memoryview(out), 0
+    while got < n:
+        k = os.readv(fd, [view[got:]])
+        if k == 0:
+            if got == 0:
+                return None
+            raise EOFError(f'a frame cut after {got} of {n} bytes')
+        got += k
+    return out
+
+
+def _receive(fd: int) -> tuple[bytes, Any] | None:
+    head = _read_exact(fd, _HEAD.size)
+    if head is None:
+        return None
+    kind, size, count = _HEAD.unpack(head)
+    if kind not in (ITEM, END, FAILED) or size > MAX_FRAME_BYTES or count > MAX_BUFFERS:
+        raise EOFError(f'a bad frame header ({kind=}, {size=}, {count=})')
+    lengths = _read_exact(fd, _LEN.size * count) if count else bytearray()
+    if lengths is None:
+        raise EOFError('a frame cut after its header')
+    sizes = [_LEN.unpack_from(lengths, i * _LEN.size)[0] for i in range(count)]
+    if sum(sizes) > MAX_FRAME_BYTES:
+        raise EOFError(f'a frame of {sum(sizes)} buffer bytes')
+    data = _read_exact(fd, size) if size else bytearray()
+    raws = [_read_exact(fd, s) if s else bytearray() for s in sizes]
+    if data is None or any(r is None for r in raws):
+        raise EOFError('a frame cut before its body')
+    return kind, pickle.loads(data, buffers=raws)
+
+
+def _child(fd: int, make: Callable[[], Iterator[Any]], state: Callable[[], Any]) -> int:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)       # the parent stops the child
+    try:
+        for item in make():
+            _send(fd, ITEM, item)
+        _send(fd, END, state())
+    except BrokenPipeError:                            # the parent has gone: nothing to tell
+        return 1
+    except BaseException as err:  # noqa: BLE001 - every failure goes to the parent
+        try:
+            try:
+                _send(fd, FAILED, err)
+            except (pickle.PicklingError, TypeError, AttributeError):
+                _send(fd, FAILED, BagError(f'reading failed: {type(err).__name__}: {err}'))
+        except OSError:
+            return 1
+        return 1
+    return 0
+
+
+def _ended(pid: int) -> str:
+    """Reap the child; how it ended, in words."""
+    try:
+        _, status = os.waitpid(pid, 0)
+    except ChildProcessError:
+        return 'already reaped'
+    if os.WIFSIGNALED(status):
+        sig = os.WTERMSIG(status)
+        return f'killed by signal {sig} ({signal.Signals(sig).name})'
+    return f'exit status {os.WEXITSTATUS(status)}'
+
+
+def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[], Any],
+               restore: Callable[[Any], None]) -> Generator[T, None, None]:
+    """The items of ``make()``, produced in a forked child while the caller consumes them.
+
+    Parameters
+    ----------
+    make : callable
+        Returns the iterator to run in the child; its items must pickle.
+    what : str
+        What is read (a bag's path), for the error of a child that died.
+    state, restore : callable
+        ``state()`` is called in the child after the last item, and ``restore(value)`` with its
+        result in the parent (the reading report's final state, copied back).
+
+    Yields
+    ------
+    object
+        The items, in order, equal to those of ``make()`` run here.
+
+    Raises
+    ------
+    BaseException
+        What the child's loop raised, raised again here.
+    BagError
+        The child ended without its last frame.
+
+    Notes
+    -----
+    Where ``fork`` fails (no process or memory to spare), ``make()`` runs here instead.
+    """
+    r, w = os.pipe()
+    try:
+        pid = os.fork()
+    except OSError:                                    # no process to spare: read here
+        os.close(r)
+        os.close(w)
+        yield from make()
+        return
+    if pid == 0:                                       # the child: never returns
+        code = 1
+        try:
+            os.close(r)
+            code = _child(w, make, state)
+        finally:
+            os._exit(code)
+    os.close(w)
+    finished = False
+    try:
+        while True:
+            try:
+                frame = _receive(r)
+            except EOFError as err:
+                raise BagError(f'{what}: the reading process sent {err} '
+                               f'({_ended(pid)})') from err
+            if frame is None:
+                raise BagError(f'{what}: the reading process ended before the end '
+                               f'({_ended(pid)})')
+            kind, obj = frame
+            if kind == ITEM:
+                yield obj
+            elif kind == END:
+                restore(obj)
+                finished = True
+                return
+            else:
+                finished = True
+                if isinstance(obj, BaseException):
+                    raise obj
+                raise TrcError(f'{what}: reading failed: {obj!r}')
+    finally:
+        os.close(r)
+        if not finished:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        _ended(pid)
