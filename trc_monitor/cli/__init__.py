@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Iterable, Sequence
 from types import ModuleType
@@ -32,6 +33,12 @@ COMMANDS = {
     'fleet-baseline': ('baseline', "each segment's normal W_z from a fleet dataset"),
     'calibrate': ('calibrate', 'fit the interaction model to measured W_z (Dask)'),
 }
+
+
+#: Commands whose process runs OpenBLAS on one thread, set before numpy is loaded (unless the
+#: environment sets it): ``trc replay`` forks its reading child from a process with no other
+#: thread (storage/read_ahead.py), and its core's matrices are below OpenBLAS's threading size.
+ONE_BLAS_THREAD = frozenset({'replay'})
 
 
 def command_module(command: str) -> ModuleType:
@@ -75,6 +82,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         cut = words.index('--ros-args')
         words, ros = words[:cut], words[cut:]
     command = _command_word(words)
+    if command in ONE_BLAS_THREAD and 'numpy' not in sys.modules:     # too late once loaded
+        os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
     args = _parser([COMMANDS[command][0]] if command else []).parse_args(words)
     args.ros_args = ros
     try:

@@ -19,7 +19,8 @@ without a last frame (killed, out of memory) gives a :class:`~trc_monitor.base.e
 naming how it ended. When the parent stops early, the child is killed and reaped.
 
 Only where it is safe: POSIX ``fork``, at least two CPUs for this process and no other thread
-running (forking a threaded process can leave locks held in the child): :func:`available`.
+running, the library threads included (forking a threaded process can leave locks held in the
+child): :func:`available`.
 """
 from __future__ import annotations
 
@@ -43,9 +44,22 @@ _LEN = struct.Struct('<Q')
 MAX_FRAME_BYTES, MAX_BUFFERS = 1 << 30, 64
 
 
+def threads() -> int:
+    """Threads of this process: the OS's count where /proc tells it, else Python's own."""
+    try:
+        return len(os.listdir('/proc/self/task'))
+    except OSError:
+        return threading.active_count()
+
+
 def available() -> bool:
-    """Whether :func:`read_ahead` can run here: ``fork``, two CPUs, a single thread."""
-    if not hasattr(os, 'fork') or threading.active_count() != 1:
+    """Whether :func:`read_ahead` can run here: ``fork``, two CPUs, a single thread.
+
+    The thread count is the operating system's where /proc gives it, as CPython counts before
+    warning that a fork may deadlock: a library's native thread (OpenBLAS starts one per core
+    unless ``OPENBLAS_NUM_THREADS=1``, which ``trc replay`` sets) counts too.
+    """
+    if not hasattr(os, 'fork') or threads() != 1:
         return False
     try:
         cpus = len(os.sched_getaffinity(0))
