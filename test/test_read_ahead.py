@@ -23,7 +23,8 @@ from trc_monitor.storage import read_ahead as ahead
 from trc_monitor.storage.read_ahead import read_ahead
 from trc_monitor.storage.writer import write_recording
 
-pytestmark = pytest.mark.skipif(not hasattr(os, 'fork'), reason='needs POSIX fork')
+pytestmark = pytest.mark.skipif(not sys.platform.startswith('linux'),
+                                reason='reads ahead on Linux only')
 
 CUSTOM = {'trc_monitor.line': 'tehran_line1', 'trc_monitor.vehicle': 'tehran_metro',
           'trc_monitor.start_chainage_m': '0.0'}
@@ -120,6 +121,33 @@ def test_an_error_that_cannot_be_pickled_is_named():
 
     with pytest.raises(BagError, match='reading failed: Unpicklable: cannot cross'):
         list(read_ahead(make, what='test', state=lambda: None, restore=lambda s: None))
+
+
+class NeedsTwo(Exception):
+    """Pickles, but cannot be rebuilt from its args (its __init__ takes two)."""
+
+    def __init__(self, a, b):
+        super().__init__(f'{a} and {b}')
+
+
+def test_an_error_that_cannot_be_rebuilt_is_named():
+    def make():
+        raise NeedsTwo(1, 2)
+        yield
+
+    with pytest.raises(BagError, match='reading failed: NeedsTwo: 1 and 2'):
+        list(read_ahead(make, what='test', state=lambda: None, restore=lambda s: None))
+
+
+def test_a_bug_in_the_child_keeps_its_class_and_traceback():
+    def make():
+        yield 1
+        {}['missing']
+
+    with pytest.raises(KeyError) as info:
+        list(read_ahead(make, what='test', state=lambda: None, restore=lambda s: None))
+    note = '\n'.join(info.value.__notes__)
+    assert note.startswith('in the reading process:') and "{}['missing']" in note
 
 
 def test_a_child_that_dies_gives_an_error_naming_how(forks):

@@ -18,9 +18,9 @@ keeps its class and text, so the command prints the same ``error:`` line). A chi
 without a last frame (killed, out of memory) gives a :class:`~trc_monitor.base.errors.BagError`
 naming how it ended. When the parent stops early, the child is killed and reaped.
 
-Only where it is safe: POSIX ``fork``, at least two CPUs for this process and no other thread
-running, the library threads included (forking a threaded process can leave locks held in the
-child): :func:`available`.
+Only where it is safe: Linux (``fork``; macOS's system libraries are not safe to use in a forked
+child), at least two CPUs for this process and no other thread running, the library threads
+included (forking a threaded process can leave locks held in the child): :func:`available`.
 """
 from __future__ import annotations
 
@@ -28,7 +28,9 @@ import os
 import pickle
 import signal
 import struct
+import sys
 import threading
+import traceback
 from collections.abc import Callable, Generator, Iterator
 from typing import Any, TypeVar
 
@@ -53,13 +55,13 @@ def threads() -> int:
 
 
 def available() -> bool:
-    """Whether :func:`read_ahead` can run here: ``fork``, two CPUs, a single thread.
+    """Whether :func:`read_ahead` can run here: Linux, two CPUs, a single thread.
 
     The thread count is the operating system's where /proc gives it, as CPython counts before
     warning that a fork may deadlock: a library's native thread (OpenBLAS starts one per core
     unless ``OPENBLAS_NUM_THREADS=1``, which ``trc replay`` sets) counts too.
     """
-    if not hasattr(os, 'fork') or threads() != 1:
+    if not sys.platform.startswith('linux') or threads() != 1:
         return False
     try:
         cpus = len(os.sched_getaffinity(0))
@@ -122,6 +124,22 @@ def _receive(fd: int) -> tuple[bytes, Any] | None:
     return kind, pickle.loads(data, buffers=raws)
 
 
+def _crossing(err: BaseException) -> BaseException:
+    """``err`` as it will arrive in the parent, or a BagError with its text where it can't.
+
+    Parent and child run the same code, so an exception that pickles and unpickles here
+    does there too. One that is not a TrcError (a bug) carries the child's traceback as a note.
+    """
+    if not isinstance(err, TrcError):
+        err.add_note('in the reading process:\n'
+                     + ''.join(traceback.format_exception(err)).rstrip())
+    try:
+        pickle.loads(pickle.dumps(err, protocol=5))
+    except Exception:  # noqa: BLE001 - any class that does not survive pickling
+        return BagError(f'reading failed: {type(err).__name__}: {err}')
+    return err
+
+
 def _child(fd: int, make: Callable[[], Iterator[Any]], state: Callable[[], Any]) -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)       # the parent stops the child
     try:
@@ -132,10 +150,7 @@ def _child(fd: int, make: Callable[[], Iterator[Any]], state: Callable[[], Any])
         return 1
     except BaseException as err:  # noqa: BLE001 - every failure goes to the parent
         try:
-            try:
-                _send(fd, FAILED, err)
-            except (pickle.PicklingError, TypeError, AttributeError):
-                _send(fd, FAILED, BagError(f'reading failed: {type(err).__name__}: {err}'))
+            _send(fd, FAILED, _crossing(err))
         except OSError:
             return 1
         return 1
