@@ -4,6 +4,7 @@ The reference is the same iterator run in this process: every item must come bac
 bit, every error with its class and text, and a replay must give the same records both ways.
 """
 import itertools
+import json
 import os
 import signal
 import subprocess
@@ -192,13 +193,111 @@ def test_the_child_runs_at_most_two_items_ahead(tmp_path):
 
 def test_available_only_without_other_threads():
     stop = threading.Event()
+    before = ahead.threads()
     th = threading.Thread(target=stop.wait)
     th.start()
     try:
-        assert not ahead.available()
+        assert ahead.threads() == before + 1 and not ahead.available()
     finally:
         stop.set()
         th.join()
+
+
+@pytest.mark.parametrize('threads, cpus, want', [(1, {0, 1}, True), (1, {3}, False),
+                                                 (2, {0, 1}, False), (1, {0, 1, 2, 3}, True)])
+def test_available_wants_one_thread_and_two_cpus(monkeypatch, threads, cpus, want):
+    monkeypatch.setattr(ahead, 'threads', lambda: threads)
+    monkeypatch.setattr(os, 'sched_getaffinity', lambda pid: cpus)
+    assert ahead.available() is want
+
+
+@pytest.mark.parametrize('value, want', [(None, '1'), ('', '1'), ('  ', '1'), ('1', '1'),
+                                         ('3', '3')])
+def test_replay_runs_openblas_on_one_thread_unless_told(value, want):
+    env = {k: v for k, v in os.environ.items() if k != 'OPENBLAS_NUM_THREADS'}
+    if value is not None:
+        env['OPENBLAS_NUM_THREADS'] = value
+    code = ('import os; from trc_monitor.cli import one_blas_thread; one_blas_thread("catalog");'
+            ' a = os.environ.get("OPENBLAS_NUM_THREADS"); one_blas_thread("replay");'
+            ' import numpy; from trc_monitor.storage.read_ahead import threads;'
+            ' import json; print(json.dumps([a, os.environ["OPENBLAS_NUM_THREADS"], threads()]))')
+    out = json.loads(subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
+                                    text=True, check=True).stdout)
+    assert out[0] == value and out[1] == want          # catalog leaves it; replay sets it
+    if want == '1':                             # no OpenBLAS worker: the process is alone
+        assert out[2] == 1
+
+
+def test_stopping_early_lets_the_child_clean_up(tmp_path, forks):
+    done = tmp_path / 'cleaned'
+
+    def make():
+        try:
+            yield from itertools.count()
+        finally:
+            done.write_text('yes')              # in the child, as a reader's clean-up
+
+    gen = read_ahead(make, what='test', state=lambda: None, restore=lambda s: None)
+    assert [next(gen) for _ in range(3)] == [0, 1, 2]
+    gen.close()
+    assert done.read_text() == 'yes' and reaped(forks)
+
+
+def test_a_child_busy_reading_is_stopped_and_cleans_up(tmp_path, forks):
+    done = tmp_path / 'cleaned'
+
+    def make():
+        try:
+            yield 0
+            time.sleep(60)                  # a long read with nothing to write
+            yield 1
+        finally:
+            done.write_text('yes')
+
+    gen = read_ahead(make, what='test', state=lambda: None, restore=lambda s: None)
+    assert next(gen) == 0
+    t0 = time.monotonic()
+    gen.close()
+    waited = time.monotonic() - t0
+    assert done.read_text() == 'yes' and reaped(forks)
+    # the grace, then SIGTERM: well before the sleep or the SIGKILL deadline
+    assert ahead.STOP_GRACE_S <= waited < ahead.STOP_GRACE_S + ahead.STOP_WAIT_S
+
+
+def test_a_child_goes_with_its_killed_parent(tmp_path):
+    done, pidfile = tmp_path / 'cleaned', tmp_path / 'child'
+    script = f"""
+import os, time
+from trc_monitor.storage import read_ahead as ahead
+real = os.fork
+def fork():
+    pid = real()
+    if pid:
+        open({str(pidfile)!r}, 'w').write(str(pid))
+    return pid
+os.fork = fork
+def make():
+    try:
+        yield 0
+        time.sleep(60)          # a long read with nothing to write: only a signal stops it
+        yield 1
+    finally:
+        open({str(done)!r}, 'w').write('yes')
+gen = ahead.read_ahead(make, what='t', state=lambda: None, restore=lambda s: None)
+next(gen)
+print('reading', flush=True)
+time.sleep(60)
+"""
+    p = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline() == 'reading\n'
+    child = int(pidfile.read_text())
+    p.kill()
+    p.wait()
+    deadline = time.monotonic() + 20
+    while os.path.exists(f'/proc/{child}') and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert not os.path.exists(f'/proc/{child}') and done.read_text() == 'yes'
+    assert p.stdout.read() == ''                # the pipe is closed: nothing holds it
 
 
 def test_a_bad_frame_header_is_refused(monkeypatch):
@@ -277,8 +376,10 @@ def test_the_command_prints_the_same_report_both_ways(bag, capsys, forks):
     assert outs[0] == outs[1] and '"segments"' in outs[0] and len(forks) == 1
 
 
-@pytest.mark.skipif(not os.path.exists(f'/proc/self/task/{os.getpid()}/children'),
-                    reason='needs /proc/PID/task/TID/children')
+@pytest.mark.skipif(not os.path.exists(f'/proc/self/task/{os.getpid()}/children')
+                    or len(os.sched_getaffinity(0)) < 2
+                    or os.environ.get('OPENBLAS_NUM_THREADS', '1').strip() not in ('', '1'),
+                    reason='needs /proc/PID/task/TID/children, two CPUs, one OpenBLAS thread')
 def test_ctrl_c_gives_one_line_and_stops_the_reading_child(tmp_path):
     bag = write_recording(tmp_path / 'long', sine_recording(300.0, custom=CUSTOM))
     p = subprocess.Popen([sys.executable, '-m', 'trc_monitor.cli', 'replay', str(bag),
@@ -300,3 +401,27 @@ def test_ctrl_c_gives_one_line_and_stops_the_reading_child(tmp_path):
     err = p.communicate(timeout=60)[1]
     assert p.returncode == 130 and err == 'error: interrupted\n'
     assert not os.path.exists(f'/proc/{child}')
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_the_rosbags_decoder_on_damaged_bytes_gives_no_traceback(storage, tmp_path, capsys):
+    """Bytes spoilt inside the data: rosbags' plugins raise their libraries' errors (zstd,
+    apsw, UTF-8); each is one error line or a noted stop, as with the fast decoder."""
+    bag = write_recording(tmp_path / 'b', sine_recording(20.0, custom=CUSTOM), storage=storage)
+    f = next(p for p in bag.iterdir() if p.suffix in ('.mcap', '.db3'))
+    data = f.read_bytes()
+    rng = np.random.default_rng(11)
+    codes = set()
+    for case in range(12):
+        spoilt = bytearray(data)
+        at = rng.integers(len(data) // 10, len(data), 8)
+        spoilt_bytes = rng.integers(0, 256, at.size, dtype=np.uint8)
+        for i, v in zip(at.tolist(), spoilt_bytes.tolist()):
+            spoilt[i] = v
+        f.write_bytes(bytes(spoilt))
+        code = main(['replay', str(bag), '--decoder', 'rosbags', '--no-read-ahead', '--json'])
+        out, err = capsys.readouterr()
+        assert code in (0, 2), case
+        assert 'Traceback' not in err and (code == 0 or err.startswith('error: '))
+        codes.add(code)
+    assert codes                                # 12 spoilt files went through

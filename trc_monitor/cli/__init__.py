@@ -74,6 +74,15 @@ def _command_word(words: Sequence[str]) -> str | None:
     return first if first in COMMANDS else None
 
 
+def one_blas_thread(command: str | None) -> None:
+    """For the commands of :data:`ONE_BLAS_THREAD`: OpenBLAS on one thread, unless numpy is
+    loaded already (then it is too late) or the environment gives a number (an empty value is
+    no number: OpenBLAS ignores it)."""
+    if command in ONE_BLAS_THREAD and 'numpy' not in sys.modules:
+        if not os.environ.get('OPENBLAS_NUM_THREADS', '').strip():
+            os.environ['OPENBLAS_NUM_THREADS'] = '1'
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; print ``error: ...`` on stderr and return non-zero on bad input."""
     words = list(sys.argv[1:] if argv is None else argv)
@@ -82,11 +91,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         cut = words.index('--ros-args')
         words, ros = words[:cut], words[cut:]
     command = _command_word(words)
-    if command in ONE_BLAS_THREAD and 'numpy' not in sys.modules:     # too late once loaded
-        os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
-    args = _parser([COMMANDS[command][0]] if command else []).parse_args(words)
-    args.ros_args = ros
+    one_blas_thread(command)
     try:
+        args = _parser([COMMANDS[command][0]] if command else []).parse_args(words)
+        args.ros_args = ros
         return int(command_module(args.command).run(args))
     except TrcError as err:
         text = ' '.join(str(err).split())        # one line, whatever the message holds

@@ -44,9 +44,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--lateral-axis', help="signed sensor axis pointing left, or 'none'")
     p.add_argument('--decoder', choices=DECODERS, default='fast',
                    help='fast (bulk, default) or rosbags (per message)')
-    p.add_argument('--read-ahead', action=argparse.BooleanOptionalAction, default=None,
+    p.add_argument('--read-ahead', action=argparse.BooleanOptionalAction, default=True,
                    help='read the bag in a child process on a second core while this one runs '
-                   'the monitor (default: where there are two cores and fork)')
+                   'the monitor (default); used on Linux with two CPUs and no other thread '
+                   '(OpenBLAS runs on one unless OPENBLAS_NUM_THREADS says otherwise), else '
+                   'one process reads and runs')
     out = p.add_mutually_exclusive_group()
     out.add_argument('--json', action='store_true', help='print the report as JSON')
     out.add_argument('--csv', metavar='OUT', help='write the per-segment table as CSV')
@@ -100,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
         layered = params_file(args.params) if args.params else {}
         overrides['prediction_fallback'] = layered.get('prediction_fallback') or 'paper_model'
     done = replay_bag(args.bag, params_path=args.params, overrides=overrides,
-                      decoder=args.decoder, read_ahead=args.read_ahead is not False)
+                      decoder=args.decoder, read_ahead=args.read_ahead)
     cfg, res = done.config, done.result
     if args.plot:
         from trc_monitor.app.plot import plot_replay

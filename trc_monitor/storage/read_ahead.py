@@ -16,7 +16,12 @@ end and copied into the parent's, which must not be written to meanwhile. An exc
 child is sent and raised again in the parent (a :class:`~trc_monitor.base.errors.TrcError`
 keeps its class and text, so the command prints the same ``error:`` line). A child that dies
 without a last frame (killed, out of memory) gives a :class:`~trc_monitor.base.errors.BagError`
-naming how it ended. When the parent stops early, the child is killed and reaped.
+naming how it ended. When the parent stops early (an error, Ctrl-C), it closes the pipe: a
+child writing gets EPIPE and closes its reader, so that the reader's clean-up runs (the rosbags
+decoder's temporary copy of a compressed bag). A child still reading after
+:data:`STOP_GRACE_S` gets SIGTERM, which unwinds its reader the same way, and SIGKILL after
+:data:`STOP_WAIT_S` more. A child whose parent dies gets SIGTERM from Linux
+(``PR_SET_PDEATHSIG``).
 
 Only where it is safe: Linux (``fork``; macOS's system libraries are not safe to use in a forked
 child), at least two CPUs for this process and no other thread running, the library threads
@@ -30,6 +35,7 @@ import signal
 import struct
 import sys
 import threading
+import time
 import traceback
 from collections.abc import Callable, Generator, Iterator
 from typing import Any, TypeVar
@@ -44,6 +50,10 @@ _HEAD = struct.Struct('<cQI')                 # kind, pickle bytes, number of ra
 _LEN = struct.Struct('<Q')
 #: the largest pickle and number of raw buffers a frame may announce
 MAX_FRAME_BYTES, MAX_BUFFERS = 1 << 30, 64
+#: how long a child stopped early has to end by itself, then after SIGTERM, before SIGKILL (s)
+STOP_GRACE_S, STOP_WAIT_S = 0.5, 5.0
+#: prctl's option for the signal a process gets when its parent ends (linux/prctl.h)
+PR_SET_PDEATHSIG = 1
 
 
 def threads() -> int:
@@ -140,13 +150,38 @@ def _crossing(err: BaseException) -> BaseException:
     return err
 
 
-def _child(fd: int, make: Callable[[], Iterator[Any]], state: Callable[[], Any]) -> int:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)       # the parent stops the child
+class _Stopped(BaseException):
+    """Raised in the child by SIGTERM: the parent stopped early, or died."""
+
+
+def _stop(signum: int, frame: Any) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)      # one stop: let the clean-up run
+    raise _Stopped
+
+
+def _die_with(parent: int) -> bool:
+    """Ask Linux to send SIGTERM when the parent ends; False if it already has."""
     try:
-        for item in make():
+        import ctypes
+        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):                  # no prctl: the pipe still tells
+        pass
+    return os.getppid() == parent
+
+
+def _child(fd: int, make: Callable[[], Iterator[Any]], state: Callable[[], Any],
+           parent: int) -> int:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)       # the parent stops the child
+    signal.signal(signal.SIGTERM, _stop)
+    if not _die_with(parent):
+        return 1
+    items = None
+    try:
+        items = make()
+        for item in items:
             _send(fd, ITEM, item)
         _send(fd, END, state())
-    except BrokenPipeError:                            # the parent has gone: nothing to tell
+    except (BrokenPipeError, _Stopped):                # the parent has stopped or gone
         return 1
     except BaseException as err:  # noqa: BLE001 - every failure goes to the parent
         try:
@@ -154,7 +189,47 @@ def _child(fd: int, make: Callable[[], Iterator[Any]], state: Callable[[], Any])
         except OSError:
             return 1
         return 1
+    finally:                     # the reader's own clean-up (temporary files, connections),
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # not to be cut short by a late stop
+        close = getattr(items, 'close', None)
+        if close is not None:
+            try:
+                close()
+            except BaseException:  # noqa: BLE001 - stopping: nothing left to tell
+                pass
     return 0
+
+
+def _wait(pid: int, seconds: float) -> bool:
+    """Whether the child ``pid`` ended (and was reaped) within ``seconds``."""
+    deadline = time.monotonic() + seconds
+    while True:
+        try:
+            done, _ = os.waitpid(pid, os.WNOHANG)
+        except ChildProcessError:
+            return True
+        if done:
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.002)
+
+
+def _stop_child(pid: int) -> None:
+    """Stop a child whose pipe was just closed.
+
+    A child that writes gets EPIPE and cleans up by itself; one busy reading gets SIGTERM after
+    :data:`STOP_GRACE_S`, which unwinds its reader, and SIGKILL after :data:`STOP_WAIT_S` more.
+    """
+    for sig, wait in ((None, STOP_GRACE_S), (signal.SIGTERM, STOP_WAIT_S),
+                      (signal.SIGKILL, None)):
+        if sig is not None:
+            try:
+                os.kill(pid, sig)
+            except ProcessLookupError:
+                return
+        if wait is not None and _wait(pid, wait):
+            return
 
 
 def _ended(pid: int) -> str:
@@ -199,6 +274,7 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
     -----
     Where ``fork`` fails (no process or memory to spare), ``make()`` runs here instead.
     """
+    parent = os.getpid()
     r, w = os.pipe()
     try:
         pid = os.fork()
@@ -211,7 +287,7 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
         code = 1
         try:
             os.close(r)
-            code = _child(w, make, state)
+            code = _child(w, make, state, parent)
         finally:
             os._exit(code)
     os.close(w)
@@ -239,10 +315,7 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
                     raise obj
                 raise TrcError(f'{what}: reading failed: {obj!r}')
     finally:
-        os.close(r)
+        os.close(r)                    # a child writing gets EPIPE
         if not finished:
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+            _stop_child(pid)
         _ended(pid)

@@ -26,7 +26,7 @@ from typing import Any, get_args
 import numpy as np
 
 from trc_monitor.base.enums import Decoder
-from trc_monitor.base.errors import BagError, InputError
+from trc_monitor.base.errors import BagError, InputError, TrcError
 from trc_monitor.base.resources import load_yaml
 from trc_monitor.base.validate import choice
 from trc_monitor.storage.cdr import STATUS_TEXT, decode_imu_bulk, decode_odometry_bulk
@@ -468,7 +468,7 @@ def _general(info: BagInfo, names: tuple[str, str],
         with AnyReader(src) as reader:
             conns = [c for c in reader.connections if c.topic in names]
             rows: tuple[list[Any], list[Any]] = ([], [])
-            for conn, log, raw in reader.messages(connections=conns):
+            for conn, log, raw in _rosbags_messages(reader, conns, info.path, report):
                 s = names.index(conn.topic)
                 try:
                     m: Any = reader.deserialize(raw, conn.msgtype)
@@ -488,6 +488,33 @@ def _general(info: BagInfo, names: tuple[str, str],
             yield _arrays(rows)
     except AnyReaderError as err:
         raise BagError(f'{info.path}: rosbags cannot read it: {err}') from err
+    except (TrcError, GeneratorExit):
+        raise
+    except Exception as err:  # noqa: BLE001 - rosbags' storage plugins raise their own kinds
+        raise BagError(f'{info.path}: rosbags cannot read it: {type(err).__name__}: '
+                       f'{err}') from err
+
+
+def _rosbags_messages(reader: Any, conns: list[Any], path: Path,
+                      report: ReadReport) -> Iterator[tuple[Any, int, bytes]]:
+    """rosbags' messages until the end or the first error, which becomes a noted problem.
+
+    On a damaged file rosbags' storage plugins raise what their libraries raise (zstd, apsw,
+    a UTF-8 decode, ...): the messages before it are kept, as the fast reader keeps them.
+    """
+    n = 0
+    it = iter(reader.messages(connections=conns))
+    while True:
+        try:
+            item = next(it)
+        except StopIteration:
+            return
+        except Exception as err:  # noqa: BLE001 - see above
+            report.problem(f'{path.name}: rosbags stopped after {n} messages '
+                           f'({type(err).__name__}: {err}); read up to there', stopped_at=n)
+            return
+        n += 1
+        yield item
 
 
 def _arrays(rows: tuple[list[Any], list[Any]]) -> tuple[ImuArrays, OdomArrays]:
