@@ -25,6 +25,8 @@ Per bag it measures, all in this one run:
   the runs): bytes per message and the read bandwidth, the rate at which reading alone would
   limit a replay.
 
+The critical path of a process that reads ahead: the start-up of a process that imports the
+replay modules, plus the core alone over the slices of the rosbags MCAP bag read beforehand.
 Then the per-message rosbags decoder of ``replay`` (``--decoder rosbags``, the first baseline),
 the traced peak memory of fast replays of a quarter and of the whole recording, and the largest
 resident set of a ``trc replay`` process or its reading child for the same two bags.
@@ -52,10 +54,11 @@ from typing import Any
 
 import numpy as np
 
-from trc_monitor.app.replay import ReplayResult, replay
+from trc_monitor.app.replay import ReplayResult, replay, slices
 from trc_monitor.monitor.config import build_config, make_store
-from trc_monitor.storage.reader import open_bag
-from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE
+from trc_monitor.monitor.core import MonitorCore
+from trc_monitor.storage.reader import open_bag, read_streams
+from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE, ReadReport
 from trc_monitor.storage.writer import Recording, write_recording
 
 T0 = 1_777_622_400_000_000_000
@@ -248,6 +251,26 @@ def process_ab(args: list[str], before: Path, repeat: int
     return (best['now'][0], best['now'][1]), (best['before'][0], best['before'][1]), same
 
 
+def core_alone_s(bag: Path, repeat: int) -> float:
+    """Best time of the monitor core alone over the bag's slices, read beforehand.
+
+    With reading in a child process, this plus a process's start-up is the critical path.
+    """
+    data = list(slices(read_streams(open_bag(bag), '/imu/data', '/odom', report=ReadReport()),
+                       8_000_000_000))
+    best = float('inf')
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        core = MonitorCore(CFG.settings, CFG.line, make_store(CFG))
+        for imu, odom in data:
+            core.push_odometry_many(odom.stamp_ns, speed_mps=odom.speed_mps,
+                                    pose_x_m=odom.pose_x_m)
+            core.push_imu(imu.stamp_ns, imu.accel_mps2)
+        core.finish()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def read_back(bag: Path) -> tuple[int, float]:
     """Bytes of the bag's files and the best of 3 read rates (B/s) from the page cache."""
     files = [f for f in bag.iterdir() if f.suffix in ('.mcap', '.db3')]
@@ -329,6 +352,12 @@ def main() -> int:
                   f'{n / tf:,.0f} | {tp:.2f} | {n / tp:,.0f} | {n / tp / plain:.1f}x | '
                   f'{cpu:.2f} | {t1:.2f} | {n / t1:,.0f} | {bw / 1e9:.1f} | '
                   f'{n * bw / size:,.0f} |', flush=True)
+        t_import = process_s([sys.executable, '-c', 'import trc_monitor.cli.replay'], a.repeat)
+        t_core = core_alone_s(bags['rosbags MCAP'], a.repeat)
+        n_all = results['rosbags MCAP'].report.messages['/imu/data']
+        print(f'critical path of a process reading ahead: start-up (Python and the replay '
+              f'modules) {t_import:.2f} s + the core alone {t_core:.2f} s = '
+              f'{t_import + t_core:.2f} s, {n_all / (t_import + t_core):,.0f} msg/s')
         ref = [(s.traverse.segment_id, s.traverse.wz) for s in
                results['project MCAP zstd'].segments]
         same = all([(s.traverse.segment_id, s.traverse.wz) for s in r.segments] == ref
