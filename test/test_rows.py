@@ -79,3 +79,46 @@ def test_report_and_fleet_rows_agree_on_every_shared_column(replayed):
 def test_a_field_that_is_no_column_is_a_key_error(replayed):
     with pytest.raises(KeyError, match='speed_kph'):
         segment_values(replayed.segments[0], ('segment_id', 'speed_kph'))
+
+
+def _non_finite(records, inner):
+    """Copies of a few records with a NaN and an inf W_z (the output rule's case), added."""
+    from dataclasses import replace
+    out = list(records)
+    for k, bad in ((0, float('nan')), (1, float('inf'))):
+        r = records[k]
+        out.append(replace(r, **{inner: replace(getattr(r, inner), wz=bad)}))
+    return out
+
+
+@pytest.mark.parametrize('fields', [FLEET_WINDOW_FIELDS, REPORT_WINDOW_FIELDS,
+                                    ('t_start_ns', 'reason'), ('segment_id',)])
+def test_window_columns_are_the_rows_of_window_values_by_column(replayed, fields):
+    from trc_monitor.app.rows import window_columns
+    records = _non_finite(replayed.indices, 'vertical')
+    rows = [window_values(w, fields) for w in records]
+    assert any(r.get('reason') == 'non_finite' for r in rows) or 'reason' not in fields
+    cols = window_columns(records, fields)
+    assert list(cols) == list(fields)
+    assert cols == {f: [r[f] for r in rows] for f in fields}
+
+
+@pytest.mark.parametrize('fields', [FLEET_TRAVERSE_FIELDS, REPORT_SEGMENT_FIELDS,
+                                    ('valid', 'segment_id')])
+def test_segment_and_block_columns_are_their_rows_by_column(replayed, fields):
+    from trc_monitor.app.rows import (
+        FLEET_BLOCK_FIELDS,
+        REPORT_BLOCK_FIELDS,
+        block_columns,
+        block_values,
+        segment_columns,
+    )
+    records = _non_finite(replayed.segments, 'traverse')
+    rows = [segment_values(s, fields) for s in records]
+    assert rows[-1]['valid'] is False and rows[-2]['valid'] is False
+    assert segment_columns(records, fields) == {f: [r[f] for r in rows] for f in fields}
+    assert replayed.blocks
+    for bf in (FLEET_BLOCK_FIELDS, REPORT_BLOCK_FIELDS):
+        rows = [block_values(b, bf) for b in replayed.blocks]
+        assert block_columns(replayed.blocks, bf) == {f: [r[f] for r in rows] for f in bf}
+    assert segment_columns([], fields) == {f: [] for f in fields}

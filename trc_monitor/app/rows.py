@@ -207,6 +207,48 @@ def block_values(b: BlockRecord, fields: Sequence[str] = REPORT_BLOCK_FIELDS
     return {f: finite_or_none(BLOCK_TABLE[f].get(b)) for f in fields}
 
 
+
+def _columns(records: Sequence[Any], table: dict[str, Column], fields: Sequence[str],
+             wz_key: str | None) -> dict[str, list[Any]]:
+    """The ``fields`` of many records, by column, under the output rule of :func:`_rule`."""
+    cols = {f: [finite_or_none(table[f].get(r)) for r in records] for f in fields}
+    if wz_key is None or ('valid' not in cols and 'reason' not in cols):
+        return cols
+    wz = cols.get(wz_key)
+    get = table[wz_key].get
+    for i, r in enumerate(records):
+        if (finite_or_none(get(r)) if wz is None else wz[i]) is None and get(r) is not None:
+            if 'valid' in cols:
+                cols['valid'][i] = False
+            if 'reason' in cols:
+                cols['reason'][i] = cols['reason'][i] or 'non_finite'
+    return cols
+
+
+def window_columns(records: Sequence[IndexRecord], fields: Sequence[str] = REPORT_WINDOW_FIELDS
+                   ) -> dict[str, list[Any]]:
+    """:func:`window_values` of every record, by column (``fields`` in order): a fleet table.
+
+    Raises
+    ------
+    KeyError
+        A field that is no column of :data:`WINDOW_TABLE`.
+    """
+    return _columns(records, WINDOW_TABLE, fields, 'wz_vertical')
+
+
+def segment_columns(records: Sequence[SegmentRecord],
+                    fields: Sequence[str] = REPORT_SEGMENT_FIELDS) -> dict[str, list[Any]]:
+    """:func:`segment_values` of every record, by column (``fields`` in order)."""
+    return _columns(records, SEGMENT_TABLE, fields, 'wz_measured')
+
+
+def block_columns(records: Sequence[BlockRecord], fields: Sequence[str] = REPORT_BLOCK_FIELDS
+                  ) -> dict[str, list[Any]]:
+    """:func:`block_values` of every record, by column (``fields`` in order)."""
+    return _columns(records, BLOCK_TABLE, fields, None)
+
+
 def arrow_schema(columns: dict[str, Column], fields: Sequence[str]) -> Any:
     """The Arrow schema of a fleet table: :data:`IDENTITY_FIELDS` then ``fields``."""
     import pyarrow as pa

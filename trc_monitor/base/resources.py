@@ -12,8 +12,9 @@ import pickle
 import stat
 import sys
 import threading
+from collections.abc import Callable, Hashable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import yaml
 
@@ -192,6 +193,55 @@ def _parse_yaml(path: Path, text: str, error: type[TrcError]) -> Any:
         raise error(f'{path}: not valid YAML: {_one_line(err)}') from err
     finally:
         loader.dispose()
+
+
+
+T = TypeVar('T')
+
+#: validated catalogs kept by :func:`cached_by_content`: at most this many, each with the bytes
+#: of the files it was built from (catalogs of a few kB each)
+BUILT_CACHE_ENTRIES = 16
+_built: dict[Hashable, tuple[Any, tuple[tuple[Path, bytes], ...]]] = {}
+
+
+def _file_bytes(path: Path, limit: int) -> bytes | None:
+    """The bytes of ``path`` (at most ``limit + 1``: enough to see a file grown), or None."""
+    try:
+        with open(path, 'rb') as fh:
+            return fh.read(limit + 1)
+    except OSError:
+        return None
+
+
+def cached_by_content(key: Hashable, inputs: Sequence[Path],
+                      build: Callable[[], tuple[T, Sequence[Path]]]) -> T:
+    """``build()``'s value, built once per process while the files it came from keep their bytes.
+
+    ``key`` names what is built from what (the loader and its resolved paths); ``inputs`` are
+    the files known before building (read here first); ``build`` returns the value and every
+    file it read (``inputs`` and any it found named in them, such as a line's profile files).
+    A later call with the same key reads those files again and compares their bytes with the
+    ones kept: all equal (the content, not a size or an mtime), the kept value is returned;
+    any difference, or a file that cannot be read, builds again. The value is shared by the
+    callers, so it must be immutable (frozen dataclasses, tuples) or copied by the caller. An
+    error of ``build`` is raised and nothing is kept; so is a value whose ``inputs`` changed
+    while it was built.
+    """
+    with _parsed_lock:
+        hit = _built.get(key)
+    if hit is not None and all(_file_bytes(p, len(b)) == b for p, b in hit[1]):
+        return hit[0]
+    before = [_file_bytes(p, YAML_MAX_BYTES) for p in inputs]
+    value, files = build()
+    seen = {p: _file_bytes(p, YAML_MAX_BYTES) for p in [*inputs, *files]}
+    if all(seen[p] == b for p, b in zip(inputs, before)) and None not in seen.values():
+        kept = tuple((p, b) for p, b in seen.items() if b is not None)
+        with _parsed_lock:
+            _built.pop(key, None)
+            while len(_built) >= BUILT_CACHE_ENTRIES:
+                del _built[next(iter(_built))]          # the oldest
+            _built[key] = (value, kept)
+    return value
 
 
 COMFORT_KEYS = ('window_s', 'hop_s', 'max_gap_s', 'restart_gap_s', 'reorder_s')

@@ -17,7 +17,7 @@ from typing import Any
 
 from trc_monitor.base.errors import CatalogError
 from trc_monitor.base.interval import Interval
-from trc_monitor.base.resources import config_path
+from trc_monitor.base.resources import cached_by_content, config_path
 from trc_monitor.base.severity import (
     SEVERITIES,
     Severity,
@@ -191,8 +191,25 @@ def _check_layout(f: Fields, segments: list[Segment], gaps: list[Gap]) -> None:
 
 
 def load_lines(path: Path | None = None, tracks_path: Path | None = None) -> dict[str, Line]:
-    """Read and validate the line catalog against the track catalog."""
+    """Read and validate the line catalog against the track catalog.
+
+    Validated once per process while the bytes of the line and track catalogs and of the
+    profile files they name stay the same (:func:`~trc_monitor.base.resources.cached_by_content`:
+    a fleet worker asks for its line once per bag); every call gets its own dict of the
+    (frozen) lines.
+    """
     p = path if path is not None else config_path('lines.yaml')
+    tp = tracks_path if tracks_path is not None else config_path('tracks.yaml')
+
+    def build() -> tuple[dict[str, Line], list[Path]]:
+        lines = _read_lines(p, tp)
+        profiles = {s.profile_path for ln in lines.values() for s in ln.segments}
+        return lines, [p, tp, *sorted(q for q in profiles if q is not None)]
+
+    return dict(cached_by_content(('lines', str(p), str(tp)), [p, tp], build))
+
+
+def _read_lines(p: Path, tracks_path: Path) -> dict[str, Line]:
     tracks = dict(load_tracks(tracks_path).tracks)
     out = {}
     for name, entry in catalog_root(p, 'lines')[0].items():

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from trc_monitor.base.damping import damping_ratio
 from trc_monitor.base.errors import CatalogError
-from trc_monitor.base.resources import config_path
+from trc_monitor.base.resources import cached_by_content, config_path
 from trc_monitor.catalog.fields import Fields, catalog_root
 
 
@@ -77,8 +77,17 @@ def _suspension(data: object, path: Path, where: str) -> Suspension:
 
 
 def load_vehicles(path: Path | None = None) -> dict[str, Vehicle]:
-    """Read and validate the vehicle catalog; the shipped one by default."""
+    """Read and validate the vehicle catalog; the shipped one by default.
+
+    Validated once per process while the file's bytes stay the same
+    (:func:`~trc_monitor.base.resources.cached_by_content`); every call gets its own dict of
+    the (frozen) vehicles.
+    """
     p = path if path is not None else config_path('vehicles.yaml')
+    return dict(cached_by_content(('vehicles', str(p)), [p], lambda: (_read_vehicles(p), [p])))
+
+
+def _read_vehicles(p: Path) -> dict[str, Vehicle]:
     out = {}
     for name, entry in catalog_root(p, 'vehicles')[0].items():
         where = f'vehicles.{name}'

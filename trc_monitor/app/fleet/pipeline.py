@@ -57,9 +57,9 @@ from trc_monitor.app.rows import (
     SEGMENT_TABLE,
     WINDOW_TABLE,
     arrow_schema,
-    block_values,
-    segment_values,
-    window_values,
+    block_columns,
+    segment_columns,
+    window_columns,
 )
 from trc_monitor.base.errors import InputError, TrcError
 from trc_monitor.prediction.model import MODEL_VERSION as PREDICTION_VERSION
@@ -132,14 +132,16 @@ RUN_COLUMNS = ('bag', 'vehicle_id', 'run_id', 't_start_ns', 't_end_ns',
                'wz_interval_total', 'wz_intervals', 'nmv_periods', 'nmv_max')
 
 
+def _with_identity(common: dict[str, Any], cols: dict[str, list[Any]], n: int
+                   ) -> dict[str, list[Any]]:
+    """A table's columns: the identity columns (``n`` times ``common``'s values), then ``cols``."""
+    return {**{c: [v] * n for c, v in common.items()}, **cols}
+
+
 def _standard_rows(res: ReplayResult, common: dict[str, Any], first: int, last: int
                    ) -> tuple[dict[str, list[Any]], dict[str, list[Any]]]:
     """The blocks table's rows and the runs table's one row of a replay."""
-    blk: dict[str, list[Any]] = {c: [] for c in BLOCK_COLUMNS}
-    for b in res.blocks:
-        row = dict(common, **block_values(b, FLEET_BLOCK_FIELDS))
-        for c in BLOCK_COLUMNS:
-            blk[c].append(row[c])
+    blk = _with_identity(common, block_columns(res.blocks, FLEET_BLOCK_FIELDS), len(res.blocks))
     st = standards_json(res)
     run = dict(common, t_start_ns=first, t_end_ns=last,
                wz_interval_total=st['sperling_interval_total']['wz_total'],
@@ -191,14 +193,11 @@ def process_bag(job: BagJob, known: frozenset[str] = frozenset()) -> BagOutput:
     first = min(w.t_start_ns for w in res.indices)
     date = datetime.fromtimestamp(first / 1e9, tz=UTC).strftime('%Y-%m-%d')
     common = {'bag': key, 'vehicle_id': ident.vehicle_id, 'run_id': ident.run_id}
-    win: dict[str, list[Any]] = {c: [] for c in WINDOW_COLUMNS}
-    for w in res.indices:               # the output rule: no NaN or inf, null instead
-        for c, v in dict(common, **window_values(w, FLEET_WINDOW_FIELDS)).items():
-            win[c].append(v)
-    trv: dict[str, list[Any]] = {c: [] for c in TRAVERSE_COLUMNS}
-    for s in res.segments:
-        for c, v in dict(common, **segment_values(s, FLEET_TRAVERSE_FIELDS)).items():
-            trv[c].append(v)
+    # the output rule (no NaN or inf, null instead): trc_monitor.app.rows
+    win = _with_identity(common, window_columns(res.indices, FLEET_WINDOW_FIELDS),
+                         len(res.indices))
+    trv = _with_identity(common, segment_columns(res.segments, FLEET_TRAVERSE_FIELDS),
+                         len(res.segments))
     blk, run = _standard_rows(res, common, first, max(w.t_end_ns for w in res.indices))
     return BagOutput(path=job.path, key=key, status='done', reason='', identity=asdict(ident),
                      date=date, windows=win, traverses=trv, blocks=blk, runs=run,
