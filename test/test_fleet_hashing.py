@@ -237,13 +237,16 @@ def test_batches_of_a_given_size_are_the_plain_slices():
 
 
 def test_default_batches_group_small_bags_within_the_byte_and_task_bounds():
-    from trc_monitor.app.fleet.pipeline import BATCH_BYTES, MIN_TASKS, batches
+    from trc_monitor.app.fleet.pipeline import BATCH_BYTES, MIN_TASKS, TAIL_BAGS, batches
     mb = 1 << 20
+    assert TAIL_BAGS == 8
     small = _jobs([4 * mb] * 64)                       # 64 bags: 4 per task (16 tasks, 16 MiB)
-    assert [len(t) for t in batches(small)] == [4] * 16
-    assert [len(t) for t in batches(small[:32])] == [2] * 16                 # 16 tasks kept
+    assert [len(t) for t in batches(small)] == [4] * 14 + [1] * 8     # the last 8 one by one
+    assert [len(t) for t in batches(small[:32])] == [2] * 12 + [1] * 8     # 16 tasks, then 8
     assert [len(t) for t in batches(small[:MIN_TASKS + 1])] == [1] * (MIN_TASKS + 1)
     assert [len(t) for t in batches(small[:2])] == [1, 1]
+    # 37: 18 tasks of 2 and one of 1; the last 1 + 2 + 2 + 2 one by one (a fourth 2 makes 9)
+    assert [len(t) for t in batches(_jobs([4 * mb] * 37))] == [2] * 15 + [1] * 7
     big = _jobs([BATCH_BYTES, 3 * mb, 3 * mb, 20 * BATCH_BYTES, 0, 0] * 20)
     tasks = batches(big)
     assert [j for t in tasks for j in t] == big                              # all, in order
@@ -260,6 +263,7 @@ def test_default_batching_writes_the_same_dataset_as_one_bag_per_task(tmp_path, 
     from trc_monitor.app.fleet import pipeline
     bags = [bag(tmp_path / f'bag{i}', seed=i) for i in range(3)]
     monkeypatch.setattr(pipeline, 'MIN_TASKS', 1)           # the three small bags in one task
+    monkeypatch.setattr(pipeline, 'TAIL_BAGS', 0)
     assert [len(t) for t in pipeline.batches([pipeline.BagJob(path=str(b), stamp=bag_stamp(b))
                                               for b in bags])] == [3]
     out = {}
@@ -278,3 +282,26 @@ def test_default_batching_writes_the_same_dataset_as_one_bag_per_task(tmp_path, 
         out[name] = files
     assert len([f for f in out['one'] if f.endswith('.parquet')]) == 4 * 3
     assert out['default'] == out['one']
+
+
+def test_a_shared_value_small_or_large_reaches_every_task_the_same(scheduler, monkeypatch):
+    """dask_results: a small shared value goes with each task, a larger one is scattered once;
+    every task gets the value itself either way (``dict(pairs, known=...)`` echoes it)."""
+    from dask.distributed import Client
+
+    from trc_monitor.app import cluster
+    scattered = []
+    real = Client.scatter
+
+    def counting(self, data, *a, **k):
+        scattered.append(len(data[0]))
+        return real(self, data, *a, **k)
+    monkeypatch.setattr(Client, 'scatter', counting)
+    n_max = cluster.SHARED_INLINE_ITEMS
+    for n in (0, n_max, n_max + 1, 1000):
+        known = frozenset(f'key{i}' for i in range(n))
+        out = list(cluster.dask_results(dict, [[('job', 1)], [('job', 2)]], scheduler=scheduler,
+                                        workers=None, shared={'known': known}))
+        assert sorted(o['job'] for o in out) == [1, 2]
+        assert all(o['known'] == known for o in out)
+    assert scattered == [n_max + 1, 1000]

@@ -62,13 +62,27 @@ def local_cluster(workers: int) -> Any:
                             dashboard_address=':0', silence_logs=logging.CRITICAL)
 
 
+#: a ``shared`` value of at most this many items goes with every task instead of being
+#: scattered first (a round trip to every worker before the first task, 5-12 ms of wall)
+SHARED_INLINE_ITEMS = 64
+
+
+def _inline(value: Any) -> bool:
+    try:
+        return len(value) <= SHARED_INLINE_ITEMS
+    except TypeError:
+        return False
+
+
 def dask_results(func: Callable[..., Any], jobs: Sequence[Any], *, scheduler: str | None,
                  workers: int | None, shared: Mapping[str, Any] | None = None
                  ) -> Iterator[Any]:
     """``func(job, **shared)`` for every job, in completion order; a job's error is raised here.
 
     Each value of ``shared`` is sent to every worker once (scattered, broadcast), not once per
-    job: for a large read-only argument such as the keys already in a dataset.
+    job: for a large read-only argument such as the keys already in a dataset. A small one (a
+    container of at most :data:`SHARED_INLINE_ITEMS` items, such as the keys of a new dataset)
+    goes with each task instead.
     """
     from dask.distributed import Client, as_completed
     cluster = None
@@ -78,7 +92,8 @@ def dask_results(func: Callable[..., Any], jobs: Sequence[Any], *, scheduler: st
         cluster = local_cluster(workers or os.cpu_count() or 1)
         client = Client(cluster)
     try:
-        kwargs = {k: client.scatter([v], broadcast=True)[0] for k, v in (shared or {}).items()}
+        kwargs = {k: v if _inline(v) else client.scatter([v], broadcast=True)[0]
+                  for k, v in (shared or {}).items()}
         for fut in as_completed(client.map(func, list(jobs), pure=False, **kwargs)):
             yield fut.result()
     finally:
