@@ -237,16 +237,13 @@ def test_batches_of_a_given_size_are_the_plain_slices():
 
 
 def test_default_batches_group_small_bags_within_the_byte_and_task_bounds():
-    from trc_monitor.app.fleet.pipeline import BATCH_BYTES, MIN_TASKS, TAIL_BAGS, batches
+    from trc_monitor.app.fleet.pipeline import BATCH_BYTES, MIN_TASKS, batches
     mb = 1 << 20
-    assert TAIL_BAGS == 8
     small = _jobs([4 * mb] * 64)                       # 64 bags: 4 per task (16 tasks, 16 MiB)
-    assert [len(t) for t in batches(small)] == [4] * 14 + [1] * 8     # the last 8 one by one
-    assert [len(t) for t in batches(small[:32])] == [2] * 12 + [1] * 8     # 16 tasks, then 8
+    assert [len(t) for t in batches(small)] == [4] * 16
+    assert [len(t) for t in batches(small[:32])] == [2] * 16                 # 16 tasks kept
     assert [len(t) for t in batches(small[:MIN_TASKS + 1])] == [1] * (MIN_TASKS + 1)
     assert [len(t) for t in batches(small[:2])] == [1, 1]
-    # 37: 18 tasks of 2 and one of 1; the last 1 + 2 + 2 + 2 one by one (a fourth 2 makes 9)
-    assert [len(t) for t in batches(_jobs([4 * mb] * 37))] == [2] * 15 + [1] * 7
     big = _jobs([BATCH_BYTES, 3 * mb, 3 * mb, 20 * BATCH_BYTES, 0, 0] * 20)
     tasks = batches(big)
     assert [j for t in tasks for j in t] == big                              # all, in order
@@ -263,7 +260,6 @@ def test_default_batching_writes_the_same_dataset_as_one_bag_per_task(tmp_path, 
     from trc_monitor.app.fleet import pipeline
     bags = [bag(tmp_path / f'bag{i}', seed=i) for i in range(3)]
     monkeypatch.setattr(pipeline, 'MIN_TASKS', 1)           # the three small bags in one task
-    monkeypatch.setattr(pipeline, 'TAIL_BAGS', 0)
     assert [len(t) for t in pipeline.batches([pipeline.BagJob(path=str(b), stamp=bag_stamp(b))
                                               for b in bags])] == [3]
     out = {}

@@ -398,9 +398,6 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
 BATCH_BYTES = 16 << 20
 #: ... and no more bags than keep at least this many tasks (the workers share the last ones)
 MIN_TASKS = 16
-#: ... and the last bags up to this many one to a task, so that the workers end the run within
-#: about one bag of each other (the tasks are not stolen: a worker that is done waits)
-TAIL_BAGS = 8
 
 
 def _stamp_bytes(stamp: str) -> int:
@@ -416,8 +413,7 @@ def batches(jobs: Sequence[BagJob], batch: int | None = None) -> list[tuple[BagJ
     By default consecutive bags share a task while their files (by their stamps) stay within
     :data:`BATCH_BYTES` and the tasks stay at least :data:`MIN_TASKS` (or one bag each): the
     scheduler's and the driver's work per task is then shared by small bags, while a large bag
-    (a train-day is gigabytes) keeps a task of its own. The last tasks that hold at most
-    :data:`TAIL_BAGS` bags in all are split into one task per bag, so the last tasks are short.
+    (a train-day is gigabytes) keeps a task of its own and the last tasks stay short.
     """
     if batch is not None:
         return [tuple(jobs[i:i + batch]) for i in range(0, len(jobs), batch)]
@@ -434,10 +430,7 @@ def batches(jobs: Sequence[BagJob], batch: int | None = None) -> list[tuple[BagJ
         size += n
     if group:
         tasks.append(tuple(group))
-    tail: list[tuple[BagJob, ...]] = []
-    while tasks and len(tail) + len(tasks[-1]) <= TAIL_BAGS:
-        tail = [(j,) for j in tasks.pop()] + tail
-    return tasks + tail
+    return tasks
 
 
 def _count_known(summary: FleetSummary, path: str, st: dict[str, Any]) -> None:
