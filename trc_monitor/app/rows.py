@@ -207,7 +207,6 @@ def block_values(b: BlockRecord, fields: Sequence[str] = REPORT_BLOCK_FIELDS
     return {f: finite_or_none(BLOCK_TABLE[f].get(b)) for f in fields}
 
 
-
 def _columns(records: Sequence[Any], table: dict[str, Column], fields: Sequence[str],
              wz_key: str | None) -> dict[str, list[Any]]:
     """The ``fields`` of many records, by column, under the output rule of :func:`_rule`."""

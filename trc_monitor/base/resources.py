@@ -195,7 +195,6 @@ def _parse_yaml(path: Path, text: str, error: type[TrcError]) -> Any:
         loader.dispose()
 
 
-
 T = TypeVar('T')
 
 #: validated catalogs kept by :func:`cached_by_content`: at most this many, each with the bytes
