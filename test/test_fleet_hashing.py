@@ -278,3 +278,26 @@ def test_default_batching_writes_the_same_dataset_as_one_bag_per_task(tmp_path, 
         out[name] = files
     assert len([f for f in out['one'] if f.endswith('.parquet')]) == 4 * 3
     assert out['default'] == out['one']
+
+
+def test_a_shared_value_small_or_large_reaches_every_task_the_same(scheduler, monkeypatch):
+    """dask_results: a small shared value goes with each task, a larger one is scattered once;
+    every task gets the value itself either way (``dict(pairs, known=...)`` echoes it)."""
+    from dask.distributed import Client
+
+    from trc_monitor.app import cluster
+    scattered = []
+    real = Client.scatter
+
+    def counting(self, data, *a, **k):
+        scattered.append(len(data[0]))
+        return real(self, data, *a, **k)
+    monkeypatch.setattr(Client, 'scatter', counting)
+    n_max = cluster.SHARED_INLINE_ITEMS
+    for n in (0, n_max, n_max + 1, 1000):
+        known = frozenset(f'key{i}' for i in range(n))
+        out = list(cluster.dask_results(dict, [[('job', 1)], [('job', 2)]], scheduler=scheduler,
+                                        workers=None, shared={'known': known}))
+        assert sorted(o['job'] for o in out) == [1, 2]
+        assert all(o['known'] == known for o in out)
+    assert scattered == [n_max + 1, 1000]
