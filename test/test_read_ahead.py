@@ -124,19 +124,25 @@ def test_an_error_that_cannot_be_pickled_is_named():
         list(read_ahead(make, what='test', state=lambda: None, restore=lambda s: None))
 
 
-class NeedsTwo(Exception):
-    """Pickles, but cannot be rebuilt from its args (its __init__ takes two)."""
-
-    def __init__(self, a, b):
-        super().__init__(f'{a} and {b}')
+def _refuse(text):
+    raise TypeError(f'cannot rebuild {text!r}')
 
 
 def test_an_error_that_cannot_be_rebuilt_is_named():
+    class NoRebuild(Exception):
+        """Pickles, but its rebuild fails (as for an __init__ that wants other arguments).
+
+        Made here, not at import: Dask's tblib registers picklers for the exception classes
+        that exist when it loads."""
+
+        def __reduce__(self):
+            return _refuse, (str(self),)
+
     def make():
-        raise NeedsTwo(1, 2)
+        raise NoRebuild('1 and 2')
         yield
 
-    with pytest.raises(BagError, match='reading failed: NeedsTwo: 1 and 2'):
+    with pytest.raises(BagError, match='reading failed: NoRebuild: 1 and 2'):
         list(read_ahead(make, what='test', state=lambda: None, restore=lambda s: None))
 
 
