@@ -180,7 +180,7 @@ def test_stopping_early_kills_and_reaps_the_child(forks):
 def test_the_child_runs_at_most_two_items_ahead(tmp_path):
     log = tmp_path / 'made'
     log.write_text('')
-    payload = np.zeros(1 << 15)             # 256 KiB: more than a pipe holds (64 KiB)
+    payload = np.zeros(ahead.PIPE_BYTES // 8 + 1)   # more than the pipe holds
 
     def make():
         for i in range(12):
@@ -195,6 +195,20 @@ def test_the_child_runs_at_most_two_items_ahead(tmp_path):
         worst = max(worst, made - i)
     # one item being written into the pipe, the next one made: at most 2 beyond this one
     assert worst <= 2
+
+
+def test_the_pipe_holds_a_slice_where_linux_allows():
+    import fcntl
+    r, w = os.pipe()
+    try:
+        ahead._widen(w)
+        got = fcntl.fcntl(w, 1032)                 # F_GETPIPE_SZ
+        with open('/proc/sys/fs/pipe-max-size') as f:
+            limit = int(f.read())
+        assert got == (ahead.PIPE_BYTES if ahead.PIPE_BYTES <= limit else 65536)
+    finally:
+        os.close(r)
+        os.close(w)
 
 
 def test_available_only_without_other_threads():

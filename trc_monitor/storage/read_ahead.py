@@ -6,10 +6,11 @@ monitor core. Threads cannot overlap them (both hold the GIL for most of their w
 while the parent consumes the one before it. The items are the same objects the serial loop
 makes, bit for bit: numpy arrays go through pickle protocol 5 as raw buffers.
 
-Bounds. The pipe holds at most 64 KiB, and a child blocks on it until the parent reads, so at
-most one item is in flight (about 0.3 MB for an 8 s slice of 640 Hz IMU data) and memory stays
-one slice deep, as in the serial loop. A frame's header is checked before its body is read:
-at most :data:`MAX_FRAME_BYTES` of pickle and :data:`MAX_BUFFERS` buffers.
+Bounds. The pipe holds at most :data:`PIPE_BYTES` (1 MiB, a few 8 s slices of 640 Hz IMU data at
+about 0.2 MB each; 64 KiB where Linux refuses more), and a child blocks on it until the parent
+reads, so memory stays a few slices deep, as in the serial loop. A slice written in one go
+spares the two processes a switch for every 64 KiB. A frame's header is checked before its
+body is read: at most :data:`MAX_FRAME_BYTES` of pickle and :data:`MAX_BUFFERS` buffers.
 
 The report. The child fills its own copy of the reading report; its final state is sent at the
 end and copied into the parent's, which must not be written to meanwhile. An exception in the
@@ -54,6 +55,9 @@ MAX_FRAME_BYTES, MAX_BUFFERS = 1 << 30, 64
 STOP_GRACE_S, STOP_WAIT_S = 0.5, 5.0
 #: prctl's option for the signal a process gets when its parent ends (linux/prctl.h)
 PR_SET_PDEATHSIG = 1
+#: fcntl's command that sets a pipe's capacity (linux/fcntl.h), and the capacity asked for: a
+#: few 8 s slices, within Linux's default /proc/sys/fs/pipe-max-size
+F_SETPIPE_SZ, PIPE_BYTES = 1031, 1 << 20
 
 
 def threads() -> int:
@@ -78,6 +82,15 @@ def available() -> bool:
     except (AttributeError, OSError):      # no affinity call on this platform
         cpus = os.cpu_count() or 1
     return cpus >= 2
+
+
+def _widen(fd: int) -> None:
+    """Let the pipe hold :data:`PIPE_BYTES` (a slice or more), where Linux allows it."""
+    try:
+        import fcntl
+        fcntl.fcntl(fd, F_SETPIPE_SZ, PIPE_BYTES)
+    except (ImportError, OSError):     # an older kernel or a lower pipe-max-size: 64 KiB
+        pass
 
 
 def _write_all(fd: int, parts: list[Any]) -> None:
@@ -276,6 +289,7 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
     """
     parent = os.getpid()
     r, w = os.pipe()
+    _widen(w)
     try:
         pid = os.fork()
     except OSError:                                    # no process to spare: read here
