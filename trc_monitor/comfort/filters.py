@@ -330,3 +330,18 @@ def push_shared(filters: list[WeightingFilter], rows: NDArray[np.float64]
     for f, (_, zi) in zip(filters, res):
         f._zi = zi
     return [y for y, _ in res]
+
+
+def push_jobs(jobs: list[tuple[WeightingFilter, int]], rows: NDArray[np.float64],
+              out: list[NDArray[np.float64]] | None = None) -> list[NDArray[np.float64]]:
+    """:meth:`WeightingFilter.push_rows` of several filters, each fed one row of ``rows``
+    (r, n): ``jobs`` are ``(filter, row)``; one (1, n) array per job (or written into ``out``).
+
+    Each output is what ``filter.push_rows(rows[row:row + 1])`` gives, and each filter's state
+    moves on the same way; the transforms of the blocks are batched
+    (:func:`~trc_monitor.comfort.iir.filter_jobs`). A filter appears at most once.
+    """
+    res = iir.filter_jobs(rows, [(f._plan, i, f._start(rows[i:i + 1])) for f, i in jobs], out)
+    for (f, _), (_, zi) in zip(jobs, res):
+        f._zi = zi
+    return [y for y, _ in res]

@@ -250,6 +250,73 @@ def filter_rows_shared(plans: list[BlockPlan], x: NDArray[np.float64],
     return out
 
 
+def filter_jobs(x: NDArray[np.float64],
+                jobs: list[tuple[BlockPlan, int, NDArray[np.float64]]],
+                out: list[NDArray[np.float64]] | None = None
+                ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """Several cascades on rows of ``x`` (r, n): ``jobs`` are ``(plan, row, state (1, m))``.
+
+    Each result ``(y (1, n), final state)`` is that of ``filter_rows(plan, x[row:row + 1],
+    state)``, the same operations on the same numbers: the offset of each row, the blocks'
+    products with the plan's matrices (one row at a time, the shapes of :func:`filter_rows`,
+    so the same BLAS calls) and the state recursion as there. What is shared is what depends
+    on one row alone and is computed row by row inside one call: the forward transforms of
+    all rows in one ``rfft`` call and the inverse transforms of all jobs in one ``irfft``
+    call (numpy's pocketfft transforms each row of a batch on its own; the tests compare
+    both forms). ``out`` gives a (1, n) array per job to write ``y`` into.
+    """
+    k, n = x.shape
+    if out is None:
+        out = [np.empty((1, n)) for _ in jobs]
+    if n == 0:
+        return [(y, np.array(st, dtype=np.float64)) for y, (_, _, st) in zip(out, jobs)]
+    c = x[:, :1].copy()                 # the offset taken out (module text)
+    xc = x - c
+    offs = [c[row:row + 1] for _, row, _ in jobs]
+    states = [np.asarray(st, dtype=np.float64) - o * plan.steady
+              for (plan, _, st), o in zip(jobs, offs)]
+    big = jobs[0][0].block
+    if any(plan.block != big for plan, _, _ in jobs):
+        raise ValueError('filter_jobs needs plans of one block length')
+    done = 0
+    while n - done >= big:
+        nb = min((n - done) // big, BLOCKS_AT_ONCE)
+        xb = xc[:, done:done + nb * big].reshape(k, nb, big)
+        # the blocks zero-padded here rather than by rfft's n: the same input to the same
+        # transform, taken by numpy's vectorised path (several rows at once)
+        pad = np.zeros((k, nb, 2 * big))
+        pad[:, :, :big] = xb
+        xf = np.fft.rfft(pad, axis=-1)
+        prod = np.empty((len(jobs), nb, big + 1), dtype=np.complex128)
+        for j, (plan, row, _) in enumerate(jobs):
+            np.multiply(xf[row], plan.h_f, out=prod[j])
+        yb = np.fft.irfft(prod, 2 * big, axis=-1)
+        for j, (plan, row, _) in enumerate(jobs):
+            u = xb[row] @ plan.g.T                          # (nb, m)
+            a_block_t = plan.a_block.T
+            s = states[j]
+            seq = []
+            for ub in u:
+                seq.append(s)
+                s = s @ a_block_t + ub
+            states[j] = s
+            np.add(yb[j, :, :big], np.concatenate(seq) @ plan.ca.T,
+                   out=out[j][0, done:done + nb * big].reshape(nb, big))
+        done += nb * big
+    r = n - done
+    result = []
+    for j, (plan, row, _) in enumerate(jobs):
+        s, y = states[j], out[j]
+        if r:
+            xr = xc[row:row + 1, done:]
+            y[:, done:] = _zero_state_tail(xr, plan.h) + s @ plan.ca[:r].T
+            s = s @ plan.power(r).T + xr @ plan.g[:, big - r:].T
+        if plan.dc_gain != 0.0:
+            y += offs[j] * plan.dc_gain
+        result.append((y, s + offs[j] * plan.steady))
+    return result
+
+
 def _rows(plan: BlockPlan, x: NDArray[np.float64], s: NDArray[np.float64],
           spectra: dict[tuple[int, int], NDArray[np.complex128]]
           ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

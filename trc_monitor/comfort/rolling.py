@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from trc_monitor.base.enums import Detrend, Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice, positive
+from trc_monitor.comfort.frozen import maker
 from trc_monitor.comfort.resample import (
     GridChunk,
     GridSettings,
@@ -175,6 +176,9 @@ def _gap_series(t0: int, t1: int) -> WindowSeries:
                         iso_aw_mps2=nan)
 
 
+_window_result = maker(WindowResult)
+
+
 def _gap_result(t0: int, t1: int) -> WindowResult:
     return WindowResult(t_start_ns=t0, t_end_ns=t1, valid=False, reason='gap', wz=None,
                         a_w_rms_mps2=None, cc_mps2=None, iso_aw_mps2=None)
@@ -248,11 +252,13 @@ class RollingComfort:
             self._gap, shape=(n + 1, n), strides=(self._gap.strides[0],) * 2, writeable=False)
         self._end = 0          # fill level of the ring
         self._count = 0        # grid samples of the current piece seen so far
+        self._last_gap = -1    # count of the piece's last gap sample (-1: none yet)
         self._piece = -1
         self._origin = 0
         self._last_end_ns: int | None = None
         self._spectral = spectral_plan(n, settings.fs_hz, direction_weightings(
             settings.direction), settings.detrend)
+        self._n, self._h, self._p = n, settings.hop_n, settings.grid.period_ns
 
     @property
     def counters(self) -> StreamCounters:
@@ -284,41 +290,134 @@ class RollingComfort:
         return self._consume(chunks)
 
     def _consume(self, chunks: list[GridChunk]) -> list[WindowResult]:
-        out: list[WindowResult] = []
+        return consume_together([self], [chunks])[0]
+
+    def _collect(self, chunks: list[GridChunk]) -> list[WindowResult | _Group]:
+        """The ring moved on by ``chunks``: gap records, and the groups of windows that each
+        piece of at most ``window_n`` samples completed, in stream order."""
+        out: list[WindowResult | _Group] = []
+        n = self._n
         for c in chunks:
             if c.piece != self._piece:
                 if self._piece >= 0 and self._last_end_ns is not None:
                     out.append(_gap_result(self._last_end_ns, c.origin_ns))
                 self._piece, self._origin, self._count, self._end = c.piece, c.origin_ns, 0, 0
-            n = self.settings.window_n
-            for a in range(0, c.values.size, n):
-                out.extend(self._append(c.values[a:a + n], c.gap[a:a + n]))
-            self._last_end_ns = grid_time_ns(self._origin, self._count,
-                                             self.settings.grid.period_ns)
+                self._last_gap = -1
+            values, gap = c.values, c.gap
+            for a in range(0, values.size, n):
+                group = self._take(values[a:a + n], gap[a:a + n])
+                if group is not None:
+                    out.append(group)
+            self._last_end_ns = grid_time_ns(self._origin, self._count, self._p)
         return out
 
-    def _append(self, v: NDArray[np.float64], g: NDArray[np.bool_]) -> list[WindowResult]:
-        s = self.settings
-        n, h, m = s.window_n, s.hop_n, v.size
-        if self._end + m > self._buf.size:
-            keep = min(self._end, n)
-            self._buf[:keep] = self._buf[self._end - keep:self._end]
-            self._gap[:keep] = self._gap[self._end - keep:self._end]
-            self._end = keep
-        self._buf[self._end:self._end + m] = v
-        self._gap[self._end:self._end + m] = g
-        self._end += m
+    def _take(self, v: NDArray[np.float64], g: NDArray[np.bool_]) -> _Group | None:
+        """Add at most ``window_n`` samples to the ring; the windows they complete (copies)."""
+        n, h, m = self._n, self._h, v.size
+        end = self._end
+        if end + m > self._buf.size:
+            keep = min(end, n)
+            self._buf[:keep] = self._buf[end - keep:end]
+            self._gap[:keep] = self._gap[end - keep:end]
+            end = keep
+        self._buf[end:end + m] = v
+        self._gap[end:end + m] = g
+        end += m
+        self._end = end
         first, last = self._count + 1, self._count + m  # counts after each new sample
         self._count = last
+        if g.any():
+            self._last_gap = last - m + int(np.flatnonzero(g)[-1])
         # windows end when the count reaches n + j*h
         if last < n:
-            return []
+            return None
         j0, j1 = max(0, -(-(first - n) // h)), (last - n) // h
         if j1 < j0:
-            return []
-        starts = h * np.arange(j0, j1 + 1, dtype=np.int64)      # in the count of the piece
-        at = starts + (self._end - last)                                  # in the ring
+            return None
+        starts = np.arange(h * j0, h * j1 + 1, h, dtype=np.int64)  # in the count of the piece
+        at = starts + (end - last)                                    # in the ring
         win = self._buf_windows[at]                   # copies of the windows, (k, n)
-        gaps = np.asarray(self._gap_windows[at].any(axis=1), dtype=bool)
-        ms = self._spectral.mean_squares(win)
-        return _series(ms, starts, gaps, self._origin, s).records()
+        if self._last_gap < h * j0:                   # no gap sample in any of these windows
+            gaps = np.zeros(starts.size, dtype=bool)
+        else:
+            gaps = np.asarray(self._gap_windows[at].any(axis=1), dtype=bool)
+        return _Group(self, win, starts, gaps, self._origin)
+
+
+class _Group:
+    """Windows completed by one push of at most ``window_n`` samples: what one
+    :meth:`~trc_monitor.comfort.spectral.SpectralPlan.mean_squares` call took before."""
+
+    __slots__ = ('roll', 'win', 'starts', 'gaps', 'origin')
+
+    def __init__(self, roll: RollingComfort, win: NDArray[np.float64],
+                 starts: NDArray[np.int64], gaps: NDArray[np.bool_], origin: int) -> None:
+        self.roll, self.win, self.starts, self.gaps, self.origin = (roll, win, starts, gaps,
+                                                                    origin)
+
+
+#: windows transformed in one rfft call at most (bounds the memory of a large push)
+_BATCH_ROWS = 64
+
+
+def consume_together(rolls: list[RollingComfort], chunk_lists: list[list[GridChunk]]
+                     ) -> list[list[WindowResult]]:
+    """``[roll.consume_grid(chunks) ...]`` of several streams of one window length at once.
+
+    The same records: each stream's windows are grouped as its own ``consume_grid`` groups
+    them, and every step after the transform (detrend, weights, the products with BLAS) runs
+    group by group on the same rows as before. Only the rFFTs of all the groups are taken in
+    one call (numpy's pocketfft transforms every row of a batch on its own, and batches of four
+    rows and more in its vectorised path, about twice as fast per window).
+    """
+    items = [r._collect(ch) for r, ch in zip(rolls, chunk_lists)]
+    groups = [it for its in items for it in its if isinstance(it, _Group)]
+    done: dict[int, list[WindowResult]] = {}
+    i = 0
+    while i < len(groups):
+        n = groups[i].win.shape[1]
+        batch, rows = [], 0
+        while i < len(groups) and groups[i].win.shape[1] == n and (
+                not batch or rows + groups[i].win.shape[0] <= _BATCH_ROWS):
+            batch.append(groups[i])
+            rows += groups[i].win.shape[0]
+            i += 1
+        wins = batch[0].win if len(batch) == 1 else np.concatenate([g.win for g in batch])
+        spec = np.fft.rfft(wins, axis=-1)
+        a = 0
+        for g in batch:
+            k = g.win.shape[0]
+            ms = g.roll._spectral.mean_squares_of(g.win, spec[a:a + k])
+            done[id(g)] = _window_records(ms, g.starts, g.gaps, g.origin, g.roll._p,
+                                          g.roll._n)
+            a += k
+    result = []
+    for its in items:
+        out: list[WindowResult] = []
+        for it in its:
+            if isinstance(it, _Group):
+                out += done[id(it)]
+            else:
+                out.append(it)
+        result.append(out)
+    return result
+
+
+def _window_records(ms: NDArray[np.float64], starts: NDArray[np.int64],
+                    gaps: NDArray[np.bool_], origin: int, period_ns: float,
+                    window_n: int) -> list[WindowResult]:
+    """``_series(ms, starts, gaps, origin, s).records()`` without the intermediate series: the
+    same element-wise operations on the same arrays, so the same numbers."""
+    rms = np.sqrt(ms)
+    rms[gaps] = np.nan
+    wz = np.asarray(wz_from_rms(rms[:, 0]), dtype=np.float64).tolist()
+    t0 = (origin + np.round(starts * period_ns).astype(np.int64)).tolist()
+    t1 = (origin + np.round((starts + window_n) * period_ns).astype(np.int64)).tolist()
+    out = []
+    for i, (bad, (a, cc, iso)) in enumerate(zip(gaps.tolist(), rms.tolist())):
+        if bad:
+            out.append(_gap_result(t0[i], t1[i]))
+        else:
+            out.append(_window_result(t_start_ns=t0[i], t_end_ns=t1[i], valid=True, reason='',
+                                      wz=wz[i], a_w_rms_mps2=a, cc_mps2=cc, iso_aw_mps2=iso))
+    return out

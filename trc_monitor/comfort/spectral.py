@@ -181,7 +181,13 @@ class SpectralPlan:
     def mean_squares(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """:func:`weighted_mean_squares` of the rows of ``x`` (finite, not validated)."""
         # numpy's pocketfft: the same numbers as scipy.fft's here, without its 0.3 s import
-        spec = np.fft.rfft(x, axis=-1).view(np.float64)
+        return self.mean_squares_of(x, np.fft.rfft(x, axis=-1))
+
+    def mean_squares_of(self, x: NDArray[np.float64], spectrum: NDArray[np.complex128]
+                        ) -> NDArray[np.float64]:
+        """:meth:`mean_squares` of ``x`` given its rFFT ``spectrum`` (rows of one C-contiguous
+        array, overwritten): the steps after the transform, the same operations."""
+        spec = spectrum.view(np.float64)
         if self.ramp is not None and self.ramp_spec is not None:
             slope = (x @ self.ramp) / self.ramp_norm
             spec -= slope[..., None] * self.ramp_spec

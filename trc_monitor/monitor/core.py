@@ -8,6 +8,7 @@ Diagnostics take the receiver's clock as an argument.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -16,10 +17,11 @@ from numpy.typing import ArrayLike
 from trc_monitor.base.enums import DiagnosticLevel
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import positive
-from trc_monitor.catalog.lines import Line
+from trc_monitor.catalog.lines import Line, Segment
 from trc_monitor.comfort.distance import SegmentAccumulator, TraverseResult, TraverseSettings
 from trc_monitor.comfort.en12299 import BLOCK_S, ComfortBlock, En12299Stream
-from trc_monitor.comfort.filters import MIN_FS_HZ, push_shared
+from trc_monitor.comfort.filters import MIN_FS_HZ, push_jobs
+from trc_monitor.comfort.frozen import maker
 from trc_monitor.comfort.iso2631 import Iso2631Result, Iso2631Stream
 from trc_monitor.comfort.resample import (
     GridChunk,
@@ -28,7 +30,12 @@ from trc_monitor.comfort.resample import (
     grid_time_ns,
     row_chunk,
 )
-from trc_monitor.comfort.rolling import RollingComfort, WindowResult, WindowSettings
+from trc_monitor.comfort.rolling import (
+    RollingComfort,
+    WindowResult,
+    WindowSettings,
+    consume_together,
+)
 from trc_monitor.monitor.alerts import Alert, AlertEngine, AlertSettings
 from trc_monitor.monitor.axes import AxisMap
 from trc_monitor.monitor.outputs import bounded
@@ -95,6 +102,8 @@ class IndexRecord:
     segment_id: str
     prediction: Lookup | None
 
+
+_index_record = maker(IndexRecord)
 
 NO_LATERAL = 'no lateral axis'
 """Why a closing block has no N_MV without a lateral axis (the x and y terms are missing)."""
@@ -227,6 +236,10 @@ class MonitorCore:
                        if on and settings.axes.lateral_enabled else None)
         self._new_stream()
         self._pos = PositionTracker(settings.position)
+        self._period_ns = 1e9 / settings.window.fs_hz
+        self._seg_sorted = sorted(line.segments, key=lambda g: g.start_m)
+        self._seg_starts = [g.start_m for g in self._seg_sorted]
+        self._seg_by_id = {g.segment_id: g for g in reversed(line.segments)}
         self._rejected_base = 0
         w = settings.window
         self._imu_guard = imu_guard(w.fs_hz, w.grid.reorder_s)
@@ -332,13 +345,14 @@ class MonitorCore:
     def _grid(self, grid: list[GridChunk], out: MonitorOutput) -> None:
         """Grid chunks of every axis (rows) into the windows, blocks and traverses."""
         chunks = [row_chunk(c, 0) for c in grid]
-        vwin = self._vroll.consume_grid(chunks)
-        lchunks = [row_chunk(c, 1) for c in grid] if self._lateral else []
-        lwin = self._lroll.consume_grid(lchunks) if self._lroll is not None else []
-        xchunks = [row_chunk(c, 2) for c in grid] if self._lateral else []
+        if self._lroll is not None:        # one rFFT call for the windows of both
+            vwin, lwin = consume_together([self._vroll, self._lroll],
+                                          [chunks, [row_chunk(c, 1) for c in grid]])
+        else:
+            vwin, lwin = self._vroll.consume_grid(chunks), []
         trav = self._segacc.consume_grid(chunks)
         self._windows(vwin, lwin, out)
-        self._blocks(chunks, lchunks, xchunks, out)
+        self._blocks(grid, out)
         self._traverses(trav, out)
 
     def next_due_ns(self) -> int | None:
@@ -403,43 +417,47 @@ class MonitorCore:
         self._traverses(self._segacc.finish(), out)
         return out
 
-    def _blocks(self, zc: list[GridChunk], yc: list[GridChunk], xc: list[GridChunk],
-                out: MonitorOutput) -> None:
-        """The grid chunks (vertical, lateral, longitudinal) into the EN 12299 block stream.
+    def _blocks(self, grid: list[GridChunk], out: MonitorOutput) -> None:
+        """The grid chunks (rows: vertical, lateral, longitudinal) into the EN 12299 blocks.
 
         The axes share one resampler, so their chunks coincide; a new grid piece (a restart
         after a silence) restarts the filters and the 5 min period. Each filter runs once: the
-        vertical Wb (EN 12299) and Wk (ISO 2631-1) share the forward transforms of their
-        blocks, and the lateral Wd serves both standards (the same curve, start and samples).
+        vertical Wb (EN 12299) and Wk (ISO 2631-1) filter the same row, and the lateral Wd
+        serves both standards (the same curve, start and samples). The four filters of a chunk
+        run in one call (:func:`~trc_monitor.comfort.filters.push_jobs`: their transforms
+        batched, each filter's numbers those of its own ``push_rows``). Without a lateral axis
+        x and y are zeros (one zero row feeds both Wd filters).
         """
         en = self._en
         if en is None:
             return
         lateral = self._lateral
-        period_ns = 1e9 / self.settings.window.fs_hz
-        for i, z in enumerate(zc):
-            y = yc[i] if lateral else None
-            x = xc[i] if lateral else None
-            if z.piece != self._en_piece:
+        period_ns = self._period_ns
+        for c in grid:
+            if c.piece != self._en_piece:
                 en.reset()
                 for iso in (self._iso_v, self._iso_l):
                     if iso is not None:
                         iso.restart()
-                self._en_piece = z.piece
-            if x is not None and y is not None:
-                xv, yv = x.values, y.values
+                self._en_piece = c.piece
+            m = c.gap.size
+            if lateral:
+                rows, rx, ry = c.values, 2, 1
             else:
-                xv = yv = np.zeros(z.values.size)
+                rows, rx, ry = np.zeros((2, m)), 1, 1
+                rows[0] = c.values[0]
             fx, fy, fz = en.filters
-            zv = z.values[None, :]
+            w = np.empty((3, m))
+            jobs = [(fx, rx), (fy, ry), (fz, 0)]
+            dest = [w[0:1], w[1:2], w[2:3]]
             if self._iso_v is not None:
-                wz, wk = (r[0] for r in push_shared([fz, self._iso_v.filter], zv))
-                self._iso_v.push_weighted(wk)
-            else:
-                wz = fz.push_rows(zv)[0]
-            w = np.stack((fx.push_rows(xv[None, :])[0], fy.push_rows(yv[None, :])[0], wz))
-            done = en.push_weighted(grid_time_ns(z.origin_ns, z.k0, period_ns), w, z.gap)
-            if self._iso_l is not None and y is not None:
+                jobs.append((self._iso_v.filter, 0))
+                dest.append(np.empty((1, m)))
+            got = push_jobs(jobs, rows, dest)
+            if self._iso_v is not None:
+                self._iso_v.push_weighted(got[3][0])
+            done = en.push_weighted(grid_time_ns(c.origin_ns, c.k0, period_ns), w, c.gap)
+            if self._iso_l is not None and lateral:
                 self._iso_l.push_weighted(w[1])
             for blk in done:
                 if not lateral:
@@ -455,25 +473,45 @@ class MonitorCore:
 
     def _windows(self, vwin: list[WindowResult], lwin: list[WindowResult],
                  out: MonitorOutput) -> None:
+        if not vwin:
+            return
         lat = {(w.t_start_ns, w.t_end_ns): w for w in lwin}
-        for w in vwin:
-            chain = self._pos.chainage_at(w.t_end_ns)
-            seg = self.line.segment_at(chain) if chain is not None else None
-            sp = self._pos.speed_over(w.t_start_ns, w.t_end_ns)
+        t0 = [w.t_start_ns for w in vwin]
+        t1 = [w.t_end_ns for w in vwin]
+        # the position look-ups and the raw statistics of every window at once (the state
+        # they read does not change within this call)
+        chains, speeds = self._pos.windows(t0, t1)
+        raws = self._raw.windows(t0, t1)
+        lookup, segment_at, alerts = self.store.lookup, self._segment_at, self.alerts
+        for w, chain, sp, raw in zip(vwin, chains, speeds, raws):
+            seg = segment_at(chain) if chain is not None else None
             seg_id = seg.segment_id if seg is not None else ''
-            pred = self.store.lookup(seg_id, None if sp is None else sp[0])
-            rec = IndexRecord(t_start_ns=w.t_start_ns, t_end_ns=w.t_end_ns, vertical=w,
-                              lateral=lat.get((w.t_start_ns, w.t_end_ns)),
-                              speed_mps=None if sp is None else sp[0], chainage_m=chain,
-                              segment_id=seg_id, prediction=pred)
+            speed = None if sp is None else sp[0]
+            rec = _index_record(t_start_ns=w.t_start_ns, t_end_ns=w.t_end_ns, vertical=w,
+                                lateral=lat.get((w.t_start_ns, w.t_end_ns)),
+                                speed_mps=speed, chainage_m=chain,
+                                segment_id=seg_id, prediction=lookup(seg_id, speed))
             out.indices.append(rec)
             self.last_index = rec
-            out.alerts += self.alerts.window(t_ns=w.t_end_ns, wz=w.wz,
-                                             gap=w.reason == 'gap', segment_id=seg_id,
-                                             fault=self._fault(w))
+            found = alerts.window(t_ns=w.t_end_ns, wz=w.wz, gap=w.reason == 'gap',
+                                  segment_id=seg_id, fault=self._fault_of(*raw))
+            if found:
+                out.alerts += found
+
+    def _segment_at(self, chainage_m: float) -> Segment | None:
+        """``self.line.segment_at``: the segments do not overlap (the segment accumulator
+        refuses a line whose segments do), so the one segment whose start is the last at or
+        before the chainage is the only candidate."""
+        i = bisect_right(self._seg_starts, chainage_m) - 1
+        if i < 0:
+            return None
+        seg = self._seg_sorted[i]
+        return seg if seg.start_m <= chainage_m < seg.end_m else None
 
     def _fault(self, w: WindowResult) -> str:
-        n, mean, std, bad = self._raw.window(w.t_start_ns, w.t_end_ns)
+        return self._fault_of(*self._raw.window(w.t_start_ns, w.t_end_ns))
+
+    def _fault_of(self, n: int, mean: float, std: float, bad: int) -> str:
         s = self.settings.alerts
         if bad:
             return f'{bad} non-finite or out-of-range samples in the window (dropped)'
@@ -488,7 +526,7 @@ class MonitorCore:
 
     def _traverses(self, trav: list[TraverseResult], out: MonitorOutput) -> None:
         for t in trav:
-            seg = next(s for s in self.line.segments if s.segment_id == t.segment_id)
+            seg = self._seg_by_id[t.segment_id]
             sp = self._pos.speed_over(t.t_start_ns, t.t_end_ns)
             pred = self.store.lookup(t.segment_id, None if sp is None else sp[0])
             rec = SegmentRecord(traverse=t, chainage_start_m=seg.start_m,

@@ -144,6 +144,43 @@ class PositionTracker:
         v = float(self._v[k])
         return v, v, v
 
+    def windows(self, t0_ns: list[int], t1_ns: list[int]
+                ) -> tuple[list[float | None], list[tuple[float, float, float] | None]]:
+        """``[chainage_at(t1) ...]`` and ``[speed_over(t0, t1) ...]`` of several windows at once.
+
+        The same numbers: the binary searches for every window in one call, the chainage
+        formula as one array expression of the same operations in the same order, and the
+        mean of each window's speeds with the sum :meth:`speed_over` takes (min and max are
+        exact whatever the grouping).
+        """
+        t_arr, c_arr, v_arr = self._t, self._c, self._v
+        t1 = np.array(t1_ns, np.int64)
+        a = t_arr.searchsorted(np.array(t0_ns, np.int64), side='left')
+        b = t_arr.searchsorted(t1, side='right')
+        k = np.maximum(b - 1, 0)
+        if t_arr.size:
+            chain = (c_arr[k] + self.settings.direction * v_arr[k]
+                     * (t1 - t_arr[k]).astype(np.float64) * 1e-9).tolist()
+        else:
+            chain = [0.0] * t1.size
+        chains: list[float | None] = []
+        speeds: list[tuple[float, float, float] | None] = []
+        add = np.add.reduce
+        for ai, bi, ci in zip(a.tolist(), b.tolist(), chain):
+            if bi <= 0:
+                chains.append(None)
+                speeds.append(None)
+                continue
+            chains.append(ci)
+            if bi > ai:
+                inside = v_arr[ai:bi]
+                speeds.append((float(add(inside)) / (bi - ai), float(inside.min()),
+                               float(inside.max())))
+            else:
+                last = float(v_arr[bi - 1])
+                speeds.append((last, last, last))
+        return chains, speeds
+
     def _last_before(self, t_ns: int) -> int | None:
         k = int(self._t.searchsorted(t_ns, side='right')) - 1
         return k if k >= 0 else None

@@ -83,6 +83,45 @@ class RawStats:
         return int(n), mean, math.sqrt(max(ss / n - mean * mean, 0.0)), bad
 
 
+    def windows(self, t0_ns: list[int], t1_ns: list[int]) -> list[tuple[int, float, float, int]]:
+        """``[window(t0, t1) ...]`` of several windows in a few array operations.
+
+        The counts are whole numbers (exact in any order); each window's sums are taken newest
+        bucket first, one bucket after another, as :meth:`window` does: the buckets of every
+        window are gathered newest first into the rows of one array, padded after the oldest
+        with zeros (adding +0.0 leaves a sum as it is, up to the sign of a zero, which the
+        ``+ 0.0`` of :meth:`window` removes alike), and summed along the rows by a cumulative
+        sum, which adds one element after another.
+        """
+        b_ns = self._b
+        k0 = np.array(t0_ns, np.int64) // b_ns
+        k1 = (np.array(t1_ns, np.int64) - 1) // b_ns
+        a = self._keys.searchsorted(k0, side='left')
+        b = self._keys.searchsorted(k1, side='right')
+        length = b - a
+        width = int(length.max()) if length.size else 0
+        out: list[tuple[int, float, float, int]] = []
+        if width <= 0:
+            return [(0, math.nan, math.nan, 0)] * len(t0_ns)
+        cols = np.concatenate((self._cols, np.zeros((4, 1))), axis=1)   # column -1: zeros
+        j = np.arange(width)
+        idx = b[:, None] - 1 - j
+        idx[j >= length[:, None]] = -1
+        part = cols[:, idx]                                   # (4, windows, width)
+        n_bad = _add(part[[_N, _BAD]], axis=2)
+        sums = part[[_SUM, _SQ]].cumsum(axis=2)[:, :, -1] + 0.0
+        for ln, n, bad, s, ss in zip(length.tolist(), n_bad[0].tolist(), n_bad[1].tolist(),
+                                     sums[0].tolist(), sums[1].tolist()):
+            if ln <= 0:
+                out.append((0, math.nan, math.nan, 0))
+            elif n == 0:
+                out.append((0, math.nan, math.nan, int(bad)))
+            else:
+                mean = s / n
+                out.append((int(n), mean, math.sqrt(max(ss / n - mean * mean, 0.0)), int(bad)))
+        return out
+
+
 def _keys(k: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.intp]]:
     """``np.unique(k, return_inverse=True)``, without the sort when ``k`` is non-decreasing."""
     if k.size > 1 and bool((k[1:] >= k[:-1]).all()):
