@@ -152,6 +152,11 @@ class SegmentAccumulator:
             raise InputError(f'position t_ns shape {t.shape} != chainage_m shape {c.shape}')
         # kept: later than every stamp before it (a dropped one is at or before one of those)
         last = int(self._fix_t[-1]) if self._fix_t.size else np.iinfo(np.int64).min
+        if t.size and self._fix_t.size and t[0] > last and bool((t[1:] > t[:-1]).all()):
+            # the usual case: each fix later than all before it, every one kept
+            self._fix_t = np.concatenate((self._fix_t, t))
+            self._fix_c = np.concatenate((self._fix_c, c))
+            return self._drain(final=False)
         before = np.maximum.accumulate(np.concatenate((np.array([last], np.int64), t[:-1])))
         keep = t > before
         if not self._fix_t.size and t.size:
@@ -225,9 +230,20 @@ class SegmentAccumulator:
                ) -> list[TraverseResult]:
         out: list[TraverseResult] = []
         self.no_position += int(np.count_nonzero(idx == UNKNOWN))
-        cuts = np.flatnonzero(np.diff(idx)) + 1
-        for a, b in zip([0] + cuts.tolist(), cuts.tolist() + [idx.size]):
-            k = int(idx[a])
+        cuts = np.flatnonzero(idx[1:] != idx[:-1]) + 1
+        first = np.empty(cuts.size + 1, dtype=np.intp)      # the runs' first and last samples
+        first[0] = 0
+        first[1:] = cuts
+        last = np.empty_like(first)
+        last[:-1] = cuts - 1
+        last[-1] = idx.size - 1
+        any_gap = bool(g.any())
+        # the values each run needs, as Python numbers in one step (the same floats)
+        for a, b1, k, t_a, t_b, c_a, c_b in zip(first.tolist(), last.tolist(),
+                                                idx[first].tolist(), tk[first].tolist(),
+                                                tk[last].tolist(), ch[first].tolist(),
+                                                ch[last].tolist()):
+            b = b1 + 1
             run = self._run
             if run is not None and (run.piece != piece or run.idx != k):
                 same_piece = run.piece == piece
@@ -237,17 +253,18 @@ class SegmentAccumulator:
                 prev = self._prev
                 entered = prev is not None and prev[0] == piece and prev[1] != UNKNOWN
                 run = self._run = _Run(idx=k, piece=piece, entered=entered,
-                                       t_start_ns=int(round(tk[a])), entry_m=float(ch[a]))
+                                       t_start_ns=int(round(t_a)), entry_m=c_a)
             if run is not None:
                 take = min(b - a, self._max_n - run.n)
                 if take < b - a:
                     run.overflow = True
                 if take > 0:
                     run.parts.append(v[a:a + take])
-                    run.gap = run.gap or bool(g[a:a + take].any())
+                    if any_gap and not run.gap:
+                        run.gap = bool(g[a:a + take].any())
                 run.n += take
-                run.t_last_ns = int(round(tk[b - 1]))
-                run.exit_m = float(ch[b - 1])
+                run.t_last_ns = int(round(t_b))
+                run.exit_m = c_b
             self._prev = (piece, k)
         return out
 

@@ -259,6 +259,9 @@ class RollingComfort:
         self._spectral = spectral_plan(n, settings.fs_hz, direction_weightings(
             settings.direction), settings.detrend)
         self._n, self._h, self._p = n, settings.hop_n, settings.grid.period_ns
+        # streams whose windows can share one transform and the element-wise steps
+        sp = self._spectral
+        self._batch_key = (n, self._p, id(sp.ramp), sp.ramp_norm, id(sp.ramp_spec))
 
     @property
     def counters(self) -> StreamCounters:
@@ -362,34 +365,35 @@ _BATCH_ROWS = 64
 
 def consume_together(rolls: list[RollingComfort], chunk_lists: list[list[GridChunk]]
                      ) -> list[list[WindowResult]]:
-    """``[roll.consume_grid(chunks) ...]`` of several streams of one window length at once.
+    """``[roll.consume_grid(chunks) ...]`` of several streams at once, with the same records.
 
-    The same records: each stream's windows are grouped as its own ``consume_grid`` groups
-    them, and every step after the transform (detrend, weights, the products with BLAS) runs
-    group by group on the same rows as before. Only the rFFTs of all the groups are taken in
-    one call (numpy's pocketfft transforms every row of a batch on its own, and batches of four
-    rows and more in its vectorised path, about twice as fast per window).
+    Each stream's windows are grouped as its own ``consume_grid`` groups them (one group per
+    push of at most ``window_n`` samples), and the products that go through BLAS (the
+    detrend's ``windows @ ramp`` and the weights' ``spectrum @ weights``), whose rounding
+    depends on the number of rows in the call, run group by group on the same rows as before.
+    What is batched is computed row by row or element by element whatever the batch: the
+    rFFTs of all the groups in one call (numpy's pocketfft transforms every row of a batch on
+    its own, batches of four rows and more in its vectorised path, about twice as fast per
+    window), and the element-wise steps (slope division, detrend, squares, square roots, W_z,
+    stamps) over all the rows at once.
     """
     items = [r._collect(ch) for r, ch in zip(rolls, chunk_lists)]
     groups = [it for its in items for it in its if isinstance(it, _Group)]
     done: dict[int, list[WindowResult]] = {}
     i = 0
     while i < len(groups):
-        n = groups[i].win.shape[1]
+        key = groups[i].roll._batch_key
         batch, rows = [], 0
-        while i < len(groups) and groups[i].win.shape[1] == n and (
+        while i < len(groups) and groups[i].roll._batch_key == key and (
                 not batch or rows + groups[i].win.shape[0] <= _BATCH_ROWS):
             batch.append(groups[i])
             rows += groups[i].win.shape[0]
             i += 1
-        wins = batch[0].win if len(batch) == 1 else np.concatenate([g.win for g in batch])
-        spec = np.fft.rfft(wins, axis=-1)
+        recs = _batch_records(batch)
         a = 0
         for g in batch:
             k = g.win.shape[0]
-            ms = g.roll._spectral.mean_squares_of(g.win, spec[a:a + k])
-            done[id(g)] = _window_records(ms, g.starts, g.gaps, g.origin, g.roll._p,
-                                          g.roll._n)
+            done[id(g)] = recs[a:a + k]
             a += k
     result = []
     for its in items:
@@ -403,8 +407,39 @@ def consume_together(rolls: list[RollingComfort], chunk_lists: list[list[GridChu
     return result
 
 
+def _batch_records(batch: list[_Group]) -> list[WindowResult]:
+    """The records of the windows of ``batch`` (groups of one window length, grid and ramp):
+    per group what ``_window_records(plan.mean_squares(win), ...)`` gives."""
+    one = len(batch) == 1
+    wins = batch[0].win if one else np.concatenate([g.win for g in batch])
+    spec = np.fft.rfft(wins, axis=-1).view(np.float64)
+    plan = batch[0].roll._spectral
+    if plan.ramp is not None and plan.ramp_spec is not None:
+        ramp = plan.ramp
+        slope = (batch[0].win @ ramp if one
+                 else np.concatenate([g.win @ ramp for g in batch])) / plan.ramp_norm
+        spec -= slope[..., None] * plan.ramp_spec
+    np.multiply(spec, spec, out=spec)
+    if one:
+        ms = np.asarray(spec @ plan.weights)
+        starts, gaps, origin = batch[0].starts, batch[0].gaps, batch[0].origin
+    else:
+        parts, a = [], 0
+        for g in batch:
+            k = g.win.shape[0]
+            parts.append(spec[a:a + k] @ g.roll._spectral.weights)
+            a += k
+        ms = np.concatenate(parts)
+        starts = np.concatenate([g.starts for g in batch])
+        gaps = np.concatenate([g.gaps for g in batch])
+        origin = np.concatenate([np.full(g.starts.size, g.origin, dtype=np.int64)
+                                 for g in batch])
+    roll = batch[0].roll
+    return _window_records(ms, starts, gaps, origin, roll._p, roll._n)
+
+
 def _window_records(ms: NDArray[np.float64], starts: NDArray[np.int64],
-                    gaps: NDArray[np.bool_], origin: int, period_ns: float,
+                    gaps: NDArray[np.bool_], origin: int | NDArray[np.int64], period_ns: float,
                     window_n: int) -> list[WindowResult]:
     """``_series(ms, starts, gaps, origin, s).records()`` without the intermediate series: the
     same element-wise operations on the same arrays, so the same numbers."""

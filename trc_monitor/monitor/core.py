@@ -314,10 +314,11 @@ class MonitorCore:
         if a.shape[0] != t.size:
             raise InputError(f'imu t_ns has {t.size} stamps but accel_mps2 {a.shape[0]} rows')
         limit = self.settings.accel_limit_mps2
-        mag = np.abs(a)
-        if a.size and bool(mag.max() <= limit):   # the usual case: all finite and in range
-            n_finite = good = t.size               # (a NaN max fails the test)
+        # the usual case: all finite and in range (a NaN max or min fails the test)
+        if a.size and bool(a.max() <= limit) and bool(-a.min() <= limit):
+            n_finite = good = t.size
         else:
+            mag = np.abs(a)
             fin = np.isfinite(a)
             finite = fin[:, 0] & fin[:, 1] & fin[:, 2]
             mag = np.where(fin, mag, 0.0) <= limit
@@ -381,13 +382,23 @@ class MonitorCore:
             raise InputError(f'odom t_ns {t.shape}, speed_mps {v.shape} and pose_x_m '
                              f'{x.shape} must have one shape')
         self.odom_samples += int(t.size)
-        finite = np.isfinite(v) & np.isfinite(x)
-        ok = finite & (np.abs(np.where(finite, v, 0.0)) <= self.settings.speed_limit_mps) & (
-            np.abs(np.where(finite, x, 0.0)) <= POSE_LIMIT_M)
-        self.odom_nonfinite += int(np.count_nonzero(~finite))
-        self.odom_out_of_range += int(np.count_nonzero(finite & ~ok))
         out = MonitorOutput()
-        for tr, vx, back in self._odom_guard.push(t[ok], np.stack((v[ok], x[ok]), axis=1)):
+        if not t.size:
+            return out
+        limit = self.settings.speed_limit_mps
+        vx = np.stack((v, x), axis=1)
+        # the usual case: every value finite and in range (a NaN fails both tests)
+        if (v.max() <= limit and -v.min() <= limit and x.max() <= POSE_LIMIT_M
+                and -x.min() <= POSE_LIMIT_M):
+            tok, vxok = t, vx
+        else:
+            finite = np.isfinite(v) & np.isfinite(x)
+            ok = finite & (np.abs(np.where(finite, v, 0.0)) <= limit) & (
+                np.abs(np.where(finite, x, 0.0)) <= POSE_LIMIT_M)
+            self.odom_nonfinite += int(np.count_nonzero(~finite))
+            self.odom_out_of_range += int(np.count_nonzero(finite & ~ok))
+            tok, vxok = t[ok], vx[ok]
+        for tr, vx, back in self._odom_guard.push(tok, vxok):
             if back:
                 self._rejected_base += self._pos.rejected
                 self._pos = PositionTracker(self.settings.position)

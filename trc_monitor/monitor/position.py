@@ -80,10 +80,14 @@ class PositionTracker:
         A sample is rejected (and counted) when a value is not finite or its stamp is not later
         than every stamp accepted before it, exactly as one :meth:`push` after another.
         """
-        st = self.settings
-        ok = np.isfinite(speed_mps) & np.isfinite(pose_x_m)
         last = int(self._t[-1]) if self._t.size else None
         t = np.asarray(t_ns, np.int64)
+        if (t.size and (last is None or t[0] > last) and bool((t[1:] > t[:-1]).all())
+                and bool(np.isfinite(speed_mps).all()) and bool(np.isfinite(pose_x_m).all())):
+            # the usual case, every sample kept: finite, each stamp later than all before
+            return self._keep(t, np.abs(np.asarray(speed_mps, float)),
+                              np.asarray(pose_x_m, float))
+        ok = np.isfinite(speed_mps) & np.isfinite(pose_x_m)
         if ok.any():
             # later than everything accepted before: the running max of earlier accepted stamps
             prev = np.where(ok, t, np.iinfo(np.int64).min)
@@ -91,9 +95,15 @@ class PositionTracker:
             before = np.maximum.accumulate(np.concatenate((first, prev[:-1])))
             ok &= t > before
         self.rejected += int(np.count_nonzero(~ok))
-        t, v = t[ok], np.abs(np.asarray(speed_mps, float)[ok])
+        return self._keep(t[ok], np.abs(np.asarray(speed_mps, float)[ok]),
+                          np.asarray(pose_x_m, float)[ok])
+
+    def _keep(self, t: NDArray[np.int64], v: NDArray[np.float64], pose: NDArray[np.float64]
+              ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+        """Add accepted samples (stamps, |speed|, pose x) as fixes; return them."""
+        st = self.settings
         if st.source == 'pose_x':
-            s = np.asarray(pose_x_m, float)[ok]
+            s = pose
         else:
             tt = np.concatenate((self._t[-1:], t))
             vv = np.concatenate((self._v[-1:], v))
