@@ -15,6 +15,7 @@ are the same element-wise operations as for that channel alone, so the same numb
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -82,7 +83,7 @@ def _grid_kernel(
     if off_ns.size < 2:
         return np.empty((*lead, 0)), np.empty(0, dtype=bool)
     n = off_ns.size
-    k_end = int(_grid_counts(off_ns[-1:], period_ns)[0])
+    k_end = _grid_count(float(off_ns[-1]), period_ns)
     if k_end <= k_start:
         return np.empty((*lead, 0)), np.empty(0, dtype=bool)
     vals = np.empty((*lead, k_end - k_start))
@@ -94,7 +95,7 @@ def _grid_kernel(
         if a == 1:
             c[0] = k_start  # a grid sample on off[0] itself is bracketed by (off[0], off[1])
         # grid samples c[i-1] <= k < c[i] lie in (o[i-1], o[i]]: interval i brackets them
-        i = np.repeat(np.arange(1, o.size), np.diff(c))
+        i = np.repeat(np.arange(1, o.size), c[1:] - c[:-1])
         g = np.arange(c[0], c[-1], dtype=np.float64) * period_ns
         im1 = i - 1
         o0, x0 = o.take(im1), v.take(im1, axis=-1)
@@ -103,6 +104,16 @@ def _grid_kernel(
             (g - o0) / span)
         gap[c[0] - k_start:c[-1] - k_start] = span > max_gap_ns
     return vals, gap
+
+
+def _grid_count(off_ns: float, period_ns: float) -> int:
+    """:func:`_grid_counts` of one offset, in Python floats (the same IEEE operations)."""
+    c = math.floor(off_ns / period_ns) + 1
+    if (c - 1) * period_ns > off_ns:
+        c -= 1
+    if c * period_ns <= off_ns:
+        c += 1
+    return c
 
 
 def _grid_counts(off_ns: NDArray[np.float64], period_ns: float) -> NDArray[np.int64]:
@@ -221,15 +232,19 @@ class UniformResampler:
         # late: older by more than reorder_s than a stamp that arrived before it. Decided per
         # sample in arrival order, so the result does not depend on how samples are batched.
         reorder = round(self.settings.reorder_s * NS_PER_S)
-        head = np.array([t[0] if self._newest is None else self._newest], np.int64)
-        seen = np.maximum.accumulate(np.concatenate((head, t[:-1])))
-        late = t < seen - reorder
-        if late.any():
-            self.counters.late += int(np.count_nonzero(late))
-            t, v = t[~late], v[:, ~late]
-            if t.size == 0:
-                return []
-        newest = int(t.max())
+        if bool((t[1:] >= t[:-1]).all()) and (self._newest is None
+                                              or t[0] >= self._newest - reorder):
+            newest = int(t[-1])     # in order and none late (each at or after all before it)
+        else:
+            head = np.array([t[0] if self._newest is None else self._newest], np.int64)
+            seen = np.maximum.accumulate(np.concatenate((head, t[:-1])))
+            late = t < seen - reorder
+            if late.any():
+                self.counters.late += int(np.count_nonzero(late))
+                t, v = t[~late], v[:, ~late]
+                if t.size == 0:
+                    return []
+            newest = int(t.max())
         self._newest = newest if self._newest is None else max(self._newest, newest)
         pt = np.concatenate((self._pend_t, t))
         px = np.concatenate((self._pend_x, v), axis=1)
@@ -276,7 +291,9 @@ class UniformResampler:
             self._start_piece(int(t[0]), x[:, 0])
             i = 1
         while i < t.size:
-            steps = np.diff(t[i:], prepend=self._prev_t)
+            steps = np.empty(t.size - i, dtype=np.int64)
+            steps[0] = t[i] - self._prev_t
+            np.subtract(t[i + 1:], t[i:-1], out=steps[1:])
             big = np.flatnonzero(steps > restart_ns)
             if big.size and big[0] == 0:
                 self.counters.restarts += 1
