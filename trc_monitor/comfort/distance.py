@@ -95,8 +95,17 @@ class _Intervals:
         self.items = order
         self.starts = np.array([i.start_m for i in order])
         self.ends = np.array([i.end_m for i in order])
+        # start, end, start, end, ... (non-decreasing: the intervals do not overlap and each
+        # ends after it starts): a chainage is inside interval i exactly when the number of
+        # these edges at or below it is 2 i + 1
+        self._edges = np.stack((self.starts, self.ends), axis=1).reshape(-1)
 
     def index(self, chainage_m: NDArray[np.float64]) -> NDArray[np.int64]:
+        pos = np.searchsorted(self._edges, chainage_m, side='right')
+        return np.where(pos & 1, pos >> 1, OUTSIDE).astype(np.int64)
+
+    def index_by_starts(self, chainage_m: NDArray[np.float64]) -> NDArray[np.int64]:
+        """The form of :meth:`index` before issue 18 (for the tests)."""
         idx = np.searchsorted(self.starts, chainage_m, side='right') - 1
         inside = (idx >= 0) & (chainage_m < self.ends[np.maximum(idx, 0)])
         return np.where(inside, idx, OUTSIDE).astype(np.int64)

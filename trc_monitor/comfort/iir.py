@@ -298,7 +298,8 @@ def filter_jobs(x: NDArray[np.float64],
             seq = []
             for ub in u:
                 seq.append(s)
-                s = s @ a_block_t + ub
+                s = s @ a_block_t
+                s += ub
             states[j] = s
             np.add(yb[j, :, :big], np.concatenate(seq) @ plan.ca.T,
                    out=out[j][0, done:done + nb * big].reshape(nb, big))

@@ -250,15 +250,15 @@ class Iso2631Stream:
         n = self._n_tau
         for i in range(0, y.size, self.PIECE):
             sq = y[i:i + self.PIECE] ** 2
-            self._sum_sq += float(sq.sum())
+            self._sum_sq += float(np.add.reduce(sq))       # ndarray.sum without its wrapper
             self._sum_q += float(np.dot(sq, sq))
-            self._peak_sq = max(self._peak_sq, float(sq.max()))
+            self._peak_sq = max(self._peak_sq, float(np.maximum.reduce(sq)))
             ext = np.concatenate([self._tail, sq])
             if ext.size >= n:         # sums of every n consecutive squares of this piece
                 cs = np.empty(ext.size + 1)
                 cs[0] = 0.0
                 np.cumsum(ext, out=cs[1:])
-                self._best = max(self._best, float((cs[n:] - cs[:-n]).max()))
+                self._best = max(self._best, float(np.maximum.reduce(cs[n:] - cs[:-n])))
             self._tail = ext[ext.size - min(ext.size, n - 1):]
         self._samples += y.size
 

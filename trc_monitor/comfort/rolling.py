@@ -295,9 +295,10 @@ class RollingComfort:
     def _consume(self, chunks: list[GridChunk]) -> list[WindowResult]:
         return consume_together([self], [chunks])[0]
 
-    def _collect(self, chunks: list[GridChunk]) -> list[WindowResult | _Group]:
+    def _collect(self, chunks: list[GridChunk], rows: _Rows) -> list[WindowResult | _Group]:
         """The ring moved on by ``chunks``: gap records, and the groups of windows that each
-        piece of at most ``window_n`` samples completed, in stream order."""
+        piece of at most ``window_n`` samples completed (copied into ``rows``), in stream
+        order."""
         out: list[WindowResult | _Group] = []
         n = self._n
         for c in chunks:
@@ -308,14 +309,16 @@ class RollingComfort:
                 self._last_gap = -1
             values, gap = c.values, c.gap
             for a in range(0, values.size, n):
-                group = self._take(values[a:a + n], gap[a:a + n])
+                group = self._take(values[a:a + n], gap[a:a + n], rows)
                 if group is not None:
                     out.append(group)
             self._last_end_ns = grid_time_ns(self._origin, self._count, self._p)
         return out
 
-    def _take(self, v: NDArray[np.float64], g: NDArray[np.bool_]) -> _Group | None:
-        """Add at most ``window_n`` samples to the ring; the windows they complete (copies)."""
+    def _take(self, v: NDArray[np.float64], g: NDArray[np.bool_], rows: _Rows
+              ) -> _Group | None:
+        """Add at most ``window_n`` samples to the ring; the windows they complete, copied
+        into the next rows of ``rows``."""
         n, h, m = self._n, self._h, v.size
         end = self._end
         if end + m > self._buf.size:
@@ -339,24 +342,44 @@ class RollingComfort:
             return None
         starts = np.arange(h * j0, h * j1 + 1, h, dtype=np.int64)  # in the count of the piece
         at = starts + (end - last)                                    # in the ring
-        win = self._buf_windows[at]                   # copies of the windows, (k, n)
+        first_row = rows.take(self._buf_windows, at)  # copies of the windows, (k, n)
         if self._last_gap < h * j0:                   # no gap sample in any of these windows
             gaps = np.zeros(starts.size, dtype=bool)
         else:
             gaps = np.asarray(self._gap_windows[at].any(axis=1), dtype=bool)
-        return _Group(self, win, starts, gaps, self._origin)
+        return _Group(self, first_row, starts, gaps, self._origin)
+
+
+class _Rows:
+    """Windows of one length copied one after another into the rows of one array."""
+
+    def __init__(self, capacity: int, n: int) -> None:
+        self.buf = np.empty((max(capacity, 1), n))
+        self.used = 0
+
+    def take(self, windows: NDArray[np.float64], at: NDArray[np.int64]) -> int:
+        """Copy ``windows[at]`` into the next rows; return the first row's index."""
+        a, k = self.used, at.size
+        if a + k > self.buf.shape[0]:                # beyond the estimate: grow
+            grown = np.empty((2 * (a + k), self.buf.shape[1]))
+            grown[:a] = self.buf[:a]
+            self.buf = grown
+        self.buf[a:a + k] = windows[at]
+        self.used = a + k
+        return a
 
 
 class _Group:
-    """Windows completed by one push of at most ``window_n`` samples: what one
+    """Windows completed by one push of at most ``window_n`` samples (rows ``row`` to
+    ``row + k`` of the batch): what one
     :meth:`~trc_monitor.comfort.spectral.SpectralPlan.mean_squares` call took before."""
 
-    __slots__ = ('roll', 'win', 'starts', 'gaps', 'origin')
+    __slots__ = ('roll', 'row', 'k', 'starts', 'gaps', 'origin')
 
-    def __init__(self, roll: RollingComfort, win: NDArray[np.float64],
-                 starts: NDArray[np.int64], gaps: NDArray[np.bool_], origin: int) -> None:
-        self.roll, self.win, self.starts, self.gaps, self.origin = (roll, win, starts, gaps,
-                                                                    origin)
+    def __init__(self, roll: RollingComfort, row: int, starts: NDArray[np.int64],
+                 gaps: NDArray[np.bool_], origin: int) -> None:
+        self.roll, self.row, self.k = roll, row, starts.size
+        self.starts, self.gaps, self.origin = starts, gaps, origin
 
 
 #: windows transformed in one rfft call at most (bounds the memory of a large push)
@@ -377,24 +400,27 @@ def consume_together(rolls: list[RollingComfort], chunk_lists: list[list[GridChu
     window), and the element-wise steps (slope division, detrend, squares, square roots, W_z,
     stamps) over all the rows at once.
     """
-    items = [r._collect(ch) for r, ch in zip(rolls, chunk_lists)]
+    if len({r._batch_key for r in rolls}) > 1:
+        return [consume_together([r], [ch])[0] for r, ch in zip(rolls, chunk_lists)]
+    n, h = rolls[0]._n, rolls[0]._h
+    # at most one window per hop of samples, plus one per piece of at most n samples
+    bound = sum(c.gap.size // h + 2 * (-(-c.gap.size // n)) for chs in chunk_lists for c in chs)
+    stack = _Rows(bound, n)
+    items = [r._collect(ch, stack) for r, ch in zip(rolls, chunk_lists)]
     groups = [it for its in items for it in its if isinstance(it, _Group)]
     done: dict[int, list[WindowResult]] = {}
     i = 0
     while i < len(groups):
-        key = groups[i].roll._batch_key
         batch, rows = [], 0
-        while i < len(groups) and groups[i].roll._batch_key == key and (
-                not batch or rows + groups[i].win.shape[0] <= _BATCH_ROWS):
+        while i < len(groups) and (not batch or rows + groups[i].k <= _BATCH_ROWS):
             batch.append(groups[i])
-            rows += groups[i].win.shape[0]
+            rows += groups[i].k
             i += 1
-        recs = _batch_records(batch)
+        recs = _batch_records(batch, stack.buf)
         a = 0
         for g in batch:
-            k = g.win.shape[0]
-            done[id(g)] = recs[a:a + k]
-            a += k
+            done[id(g)] = recs[a:a + g.k]
+            a += g.k
     result = []
     for its in items:
         out: list[WindowResult] = []
@@ -407,17 +433,19 @@ def consume_together(rolls: list[RollingComfort], chunk_lists: list[list[GridChu
     return result
 
 
-def _batch_records(batch: list[_Group]) -> list[WindowResult]:
-    """The records of the windows of ``batch`` (groups of one window length, grid and ramp):
-    per group what ``_window_records(plan.mean_squares(win), ...)`` gives."""
+def _batch_records(batch: list[_Group], buf: NDArray[np.float64]) -> list[WindowResult]:
+    """The records of the windows of ``batch`` (consecutive groups of one window length, grid
+    and ramp, their windows rows of ``buf``): per group what
+    ``_window_records(plan.mean_squares(win), ...)`` gives."""
     one = len(batch) == 1
-    wins = batch[0].win if one else np.concatenate([g.win for g in batch])
+    wins = buf[batch[0].row:batch[-1].row + batch[-1].k]
     spec = np.fft.rfft(wins, axis=-1).view(np.float64)
     plan = batch[0].roll._spectral
     if plan.ramp is not None and plan.ramp_spec is not None:
         ramp = plan.ramp
-        slope = (batch[0].win @ ramp if one
-                 else np.concatenate([g.win @ ramp for g in batch])) / plan.ramp_norm
+        slope = (wins @ ramp if one
+                 else np.concatenate([wins[g.row - batch[0].row:g.row - batch[0].row + g.k]
+                                      @ ramp for g in batch])) / plan.ramp_norm
         spec -= slope[..., None] * plan.ramp_spec
     np.multiply(spec, spec, out=spec)
     if one:
@@ -426,9 +454,8 @@ def _batch_records(batch: list[_Group]) -> list[WindowResult]:
     else:
         parts, a = [], 0
         for g in batch:
-            k = g.win.shape[0]
-            parts.append(spec[a:a + k] @ g.roll._spectral.weights)
-            a += k
+            parts.append(spec[a:a + g.k] @ g.roll._spectral.weights)
+            a += g.k
         ms = np.concatenate(parts)
         starts = np.concatenate([g.starts for g in batch])
         gaps = np.concatenate([g.gaps for g in batch])
@@ -446,8 +473,9 @@ def _window_records(ms: NDArray[np.float64], starts: NDArray[np.int64],
     rms = np.sqrt(ms)
     rms[gaps] = np.nan
     wz = np.asarray(wz_from_rms(rms[:, 0]), dtype=np.float64).tolist()
-    t0 = (origin + np.round(starts * period_ns).astype(np.int64)).tolist()
-    t1 = (origin + np.round((starts + window_n) * period_ns).astype(np.int64)).tolist()
+    # start and end stamps in one array: the same element-wise operations
+    t0, t1 = (origin + np.round(np.stack((starts, starts + window_n)) * period_ns
+                                ).astype(np.int64)).tolist()
     out = []
     for i, (bad, (a, cc, iso)) in enumerate(zip(gaps.tolist(), rms.tolist())):
         if bad:

@@ -175,7 +175,7 @@ class PositionTracker:
             chain = [0.0] * t1.size
         chains: list[float | None] = []
         speeds: list[tuple[float, float, float] | None] = []
-        add = np.add.reduce
+        add, low, high = np.add.reduce, np.minimum.reduce, np.maximum.reduce
         for ai, bi, ci in zip(a.tolist(), b.tolist(), chain):
             if bi <= 0:
                 chains.append(None)
@@ -184,8 +184,8 @@ class PositionTracker:
             chains.append(ci)
             if bi > ai:
                 inside = v_arr[ai:bi]
-                speeds.append((float(add(inside)) / (bi - ai), float(inside.min()),
-                               float(inside.max())))
+                speeds.append((float(add(inside)) / (bi - ai), float(low(inside)),
+                               float(high(inside))))
             else:
                 last = float(v_arr[bi - 1])
                 speeds.append((last, last, last))

@@ -35,6 +35,18 @@ class RawStats:
             if ts.size == 0:
                 continue
             keys, inv = _keys(ts // self._b)
+            if vals is not None and (not self._keys.size or keys[0] > self._keys[-1]):
+                # the usual case, every bucket new: its columns are the sums themselves (the
+                # same numbers as zeros plus the sums: a bincount sum is never -0.0)
+                nk = keys.size
+                new = np.empty((4, nk))
+                new[_N] = np.bincount(inv, minlength=nk)
+                new[_SUM] = np.bincount(inv, weights=vals, minlength=nk)
+                new[_SQ] = np.bincount(inv, weights=vals * vals, minlength=nk)
+                new[_BAD] = 0.0
+                self._keys = np.concatenate((self._keys, keys))
+                self._cols = np.concatenate((self._cols, new), axis=1)
+                continue
             at = self._columns(keys)
             count = np.bincount(inv, minlength=keys.size)
             if vals is None:

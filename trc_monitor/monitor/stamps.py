@@ -73,6 +73,14 @@ class StampGuard:
         i, n, tol = 0, t.size, self.tolerance_ns
         while i < n:
             if not self._held_t and self._ref is not None:
+                if i == 0 and n > 1 and self._ref <= t[0] <= self._ref + tol:
+                    step = t[1:] - t[:-1]
+                    if step.min() >= 0 and step.max() <= tol:
+                        # in order, each stamp within tol of the one before (so of the
+                        # newest accepted): every sample is regular
+                        out.append((t, x, False))
+                        self._ref = int(t[-1])
+                        break
                 # fast path: the regular prefix, against the running newest accepted stamp
                 first = np.array([self._ref], np.int64)
                 newest = np.maximum.accumulate(np.concatenate((first, t[i:])))[:-1]
