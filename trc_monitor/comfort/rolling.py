@@ -243,13 +243,7 @@ class RollingComfort:
         self.settings = settings
         self.resampler = UniformResampler(settings.grid)
         n = settings.window_n
-        self._buf = np.empty(2 * n)
-        self._gap = np.zeros(2 * n, dtype=bool)
-        # every window of the ring, as read-only views: row i is the window starting at i
-        self._buf_windows = np.lib.stride_tricks.as_strided(
-            self._buf, shape=(n + 1, n), strides=(self._buf.strides[0],) * 2, writeable=False)
-        self._gap_windows = np.lib.stride_tricks.as_strided(
-            self._gap, shape=(n + 1, n), strides=(self._gap.strides[0],) * 2, writeable=False)
+        self._ring(2 * n, n)
         self._end = 0          # fill level of the ring
         self._count = 0        # grid samples of the current piece seen so far
         self._last_gap = -1    # count of the piece's last gap sample (-1: none yet)
@@ -262,6 +256,18 @@ class RollingComfort:
         # streams whose windows can share one transform and the element-wise steps
         sp = self._spectral
         self._batch_key = (n, self._p, id(sp.ramp), sp.ramp_norm, id(sp.ramp_spec))
+
+    def _ring(self, size: int, n: int) -> None:
+        """A ring of ``size`` grid samples (at least 2 n), and every window of it as read-only
+        views: row i is the window starting at i."""
+        self._buf = np.empty(size)
+        self._gap = np.zeros(size, dtype=bool)
+        self._buf_windows = np.lib.stride_tricks.as_strided(
+            self._buf, shape=(size - n + 1, n), strides=(self._buf.strides[0],) * 2,
+            writeable=False)
+        self._gap_windows = np.lib.stride_tricks.as_strided(
+            self._gap, shape=(size - n + 1, n), strides=(self._gap.strides[0],) * 2,
+            writeable=False)
 
     @property
     def counters(self) -> StreamCounters:
@@ -300,46 +306,49 @@ class RollingComfort:
         piece of at most ``window_n`` samples completed (copied into ``rows``), in stream
         order."""
         out: list[WindowResult | _Group] = []
-        n = self._n
         for c in chunks:
             if c.piece != self._piece:
                 if self._piece >= 0 and self._last_end_ns is not None:
                     out.append(_gap_result(self._last_end_ns, c.origin_ns))
                 self._piece, self._origin, self._count, self._end = c.piece, c.origin_ns, 0, 0
                 self._last_gap = -1
-            values, gap = c.values, c.gap
-            for a in range(0, values.size, n):
-                group = self._take(values[a:a + n], gap[a:a + n], rows)
-                if group is not None:
-                    out.append(group)
+            out += self._take(c.values, c.gap, rows)
             self._last_end_ns = grid_time_ns(self._origin, self._count, self._p)
         return out
 
     def _take(self, v: NDArray[np.float64], g: NDArray[np.bool_], rows: _Rows
-              ) -> _Group | None:
-        """Add at most ``window_n`` samples to the ring; the windows they complete, copied
-        into the next rows of ``rows``."""
+              ) -> list[_Group]:
+        """Add the samples of one chunk to the ring; the windows they complete, copied into
+        the next rows of ``rows``, in groups: the windows completed by each piece of at most
+        ``window_n`` samples of the chunk (the pieces that the stream takes one at a time, so
+        one group per ``mean_squares`` call of the form before)."""
         n, h, m = self._n, self._h, v.size
         end = self._end
         if end + m > self._buf.size:
             keep = min(end, n)
-            self._buf[:keep] = self._buf[end - keep:end]
-            self._gap[:keep] = self._gap[end - keep:end]
+            if keep + m > self._buf.size:                 # a larger chunk: a larger ring
+                old_buf, old_gap = self._buf, self._gap
+                self._ring(max(2 * n, keep + m), n)
+                self._buf[:keep] = old_buf[end - keep:end]
+                self._gap[:keep] = old_gap[end - keep:end]
+            else:
+                self._buf[:keep] = self._buf[end - keep:end]
+                self._gap[:keep] = self._gap[end - keep:end]
             end = keep
         self._buf[end:end + m] = v
         self._gap[end:end + m] = g
         end += m
         self._end = end
-        first, last = self._count + 1, self._count + m  # counts after each new sample
-        self._count = last
+        c0 = self._count
+        last = self._count = c0 + m        # counts before and after the chunk
         if g.any():
-            self._last_gap = last - m + int(np.flatnonzero(g)[-1])
+            self._last_gap = c0 + int(np.flatnonzero(g)[-1])
         # windows end when the count reaches n + j*h
         if last < n:
-            return None
-        j0, j1 = max(0, -(-(first - n) // h)), (last - n) // h
+            return []
+        j0, j1 = max(0, -(-(c0 + 1 - n) // h)), (last - n) // h
         if j1 < j0:
-            return None
+            return []
         starts = np.arange(h * j0, h * j1 + 1, h, dtype=np.int64)  # in the count of the piece
         at = starts + (end - last)                                    # in the ring
         first_row = rows.take(self._buf_windows, at)  # copies of the windows, (k, n)
@@ -347,7 +356,16 @@ class RollingComfort:
             gaps = np.zeros(starts.size, dtype=bool)
         else:
             gaps = np.asarray(self._gap_windows[at].any(axis=1), dtype=bool)
-        return _Group(self, first_row, starts, gaps, self._origin)
+        if m <= n:
+            return [_Group(self, first_row, starts, gaps, self._origin)]
+        # the piece of the chunk (n samples each) in which each window ends
+        piece = ((starts + n - c0 - 1) // n).tolist()
+        out, a = [], 0
+        for b in range(1, len(piece) + 1):
+            if b == len(piece) or piece[b] != piece[a]:
+                out.append(_Group(self, first_row + a, starts[a:b], gaps[a:b], self._origin))
+                a = b
+        return out
 
 
 class _Rows:
