@@ -248,30 +248,341 @@ def _loop_append(self, v, g):
     return _series(ms, starts, gaps, self._origin, s).records()
 
 
+def _loop_consume(self, chunks):
+    """RollingComfort._consume before this change: each chunk in pieces of window_n samples,
+    one ``_append`` (one transform and one ``mean_squares``) per piece."""
+    from trc_monitor.comfort.resample import grid_time_ns
+    from trc_monitor.comfort.rolling import _gap_result
+    out = []
+    for c in chunks:
+        if c.piece != self._piece:
+            if self._piece >= 0 and self._last_end_ns is not None:
+                out.append(_gap_result(self._last_end_ns, c.origin_ns))
+            self._piece, self._origin, self._count, self._end = c.piece, c.origin_ns, 0, 0
+        n = self.settings.window_n
+        for a in range(0, c.values.size, n):
+            out.extend(self._append(c.values[a:a + n], c.gap[a:a + n]))
+        self._last_end_ns = grid_time_ns(self._origin, self._count,
+                                         self.settings.grid.period_ns)
+    return out
+
+
+def _loop_rolling(ws):
+    from trc_monitor.comfort.rolling import RollingComfort
+
+    class LoopRolling(RollingComfort):
+        _consume = _loop_consume
+        _append = _loop_append
+    return LoopRolling(ws)
+
+
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 4000), min_size=1,
+@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 9000), min_size=1,
                                                      max_size=8),
        direction=st.sampled_from(['vertical', 'lateral']))
 def test_stream_windows_equal_the_window_by_window_form(seed, sizes, direction):
+    """One ring update per chunk, the windows' transforms batched and the element-wise steps
+    over all rows: the records of the piece-by-piece form (pushes longer than the ring too)."""
     from trc_monitor.comfort.resample import GridSettings
     from trc_monitor.comfort.rolling import RollingComfort, WindowSettings
-
-    class LoopRolling(RollingComfort):
-        _append = _loop_append
 
     rng = np.random.default_rng(seed)
     n = sum(sizes)
     t = (np.arange(n) * 1e9 / 640 + rng.normal(0, 1e5, n)).astype(np.int64)
-    t[n // 2:] += rng.choice([0, 80_000_000])           # a gap, sometimes
+    t[n // 2:] += rng.choice([0, 80_000_000, 12_000_000_000])   # a gap or a restart, sometimes
     x = rng.normal(0.0, 0.3, n) + 9.8
     ws = WindowSettings(grid=GridSettings(fs_hz=640.0), direction=direction)
-    fast, slow = RollingComfort(ws), LoopRolling(ws)
+    fast, slow = RollingComfort(ws), _loop_rolling(ws)
     got, want, a = [], [], 0
     for size in sizes:
         got += fast.push(t[a:a + size], x[a:a + size])
         want += slow.push(t[a:a + size], x[a:a + size])
         a += size
     assert got + fast.flush() == want + slow.flush()
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 9000), min_size=1,
+                                                     max_size=6))
+def test_windows_of_two_streams_together_equal_each_alone(seed, sizes):
+    """consume_together (the core's vertical and lateral windows in one transform) gives each
+    stream the records of the piece-by-piece form fed alone."""
+    from trc_monitor.comfort.resample import GridSettings, UniformResampler, row_chunk
+    from trc_monitor.comfort.rolling import RollingComfort, WindowSettings, consume_together
+    rng = np.random.default_rng(seed)
+    n = sum(sizes)
+    t = (np.arange(n) * 1e9 / 640 + rng.normal(0, 1e5, n)).astype(np.int64)
+    t[2 * n // 3:] += rng.choice([0, 90_000_000])
+    rows = rng.normal(0.0, 0.3, (2, n)) + np.array([[9.8], [0.1]])
+    g = GridSettings(fs_hz=640.0)
+    sets = [WindowSettings(grid=g, direction=d) for d in ('vertical', 'lateral')]
+    fast = [RollingComfort(w) for w in sets]
+    slow = [_loop_rolling(w) for w in sets]
+    res = UniformResampler(g)
+    got: list[list] = [[], []]
+    want: list[list] = [[], []]
+    a = 0
+    for size in sizes + [0]:
+        grid = res.push_rows(t[a:a + size], rows[:, a:a + size]) if size else res.flush_rows()
+        a += size
+        chunks = [[row_chunk(c, j) for c in grid] for j in (0, 1)]
+        for j, out in enumerate(consume_together(fast, chunks)):
+            got[j] += out
+            want[j] += slow[j].consume_grid(chunks[j])
+    assert got == want
+
+
+def _plain_rows(plan, x, state):
+    """The filter of one row by the form before this change (iir.filter_rows)."""
+    from trc_monitor.comfort import iir
+    return iir.filter_rows(plan, x, state)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 9000), min_size=1,
+                                                     max_size=5))
+def test_filter_jobs_equal_each_filter_on_its_row(seed, sizes):
+    """iir.filter_jobs (the blocks of every row in one zero-padded rFFT, every job's inverse
+    in one irFFT, the BLAS products per job) against filter_rows of each plan on its row:
+    the same outputs and states, exactly, for block and tail lengths of every kind."""
+    from trc_monitor.comfort import iir
+    from trc_monitor.comfort.filters import weighting_sos
+    rng = np.random.default_rng(seed)
+    plans = [iir.block_plan(weighting_sos(c, 640.0)) for c in ('Wd', 'Wd', 'Wb', 'Wk')]
+    rows_of = (2, 1, 0, 0)
+    states = [rng.normal(0.0, 0.1, (1, p.steady.size)) for p in plans]
+    ref = [s.copy() for s in states]
+    for size in sizes:
+        x = rng.normal(0.0, 0.5, (3, size)) + np.array([[9.8], [0.2], [-0.1]])
+        got = iir.filter_jobs(x, [(p, r, s) for p, r, s in zip(plans, rows_of, states)])
+        for j, (p, r) in enumerate(zip(plans, rows_of)):
+            y, ref[j] = _plain_rows(p, x[r:r + 1], ref[j])
+            assert np.array_equal(got[j][0], y)
+            assert np.array_equal(got[j][1], ref[j])
+        states = [g[1] for g in got]
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 6000), min_size=1,
+                                                     max_size=6))
+def test_filter_jobs_of_filters_equal_their_own_pushes(seed, sizes):
+    """filters.push_jobs moves each filter on as its own push_rows does (the core's four
+    EN 12299 / ISO 2631-1 filters, one zero row feeding both Wd filters as without a
+    lateral axis)."""
+    from trc_monitor.comfort.filters import WeightingFilter, push_jobs
+    rng = np.random.default_rng(seed)
+    curves = ('Wd', 'Wd', 'Wb', 'Wk')
+    for rows_of in ((2, 1, 0, 0), (1, 1, 0, 0)):
+        fast = [WeightingFilter(c, 640.0) for c in curves]
+        slow = [WeightingFilter(c, 640.0) for c in curves]
+        for size in sizes:
+            x = rng.normal(0.0, 0.5, (3, size)) + np.array([[9.8], [0.0], [0.0]])
+            if rows_of[0] == 1:
+                x[1:] = 0.0
+            got = push_jobs(list(zip(fast, rows_of)), x)
+            for f, r, y in zip(slow, rows_of, got):
+                assert np.array_equal(f.push_rows(x[r:r + 1]), y)
+
+
+def test_zero_padded_blocks_transform_as_rfft_pads_them():
+    """The claim filter_jobs rests on: numpy's rFFT of blocks zero-padded by hand (several
+    rows, its vectorised path) equals rfft(block, 2 L) of each block alone; and the inverse
+    of several rows equals each row's inverse."""
+    rng = np.random.default_rng(0)
+    for k, nb in ((1, 1), (1, 10), (3, 10), (4, 16), (2, 7)):
+        x = rng.normal(size=(k, nb, 512))
+        pad = np.zeros((k, nb, 1024))
+        pad[..., :512] = x
+        spec = np.fft.rfft(pad, axis=-1)
+        back = np.fft.irfft(spec, 1024, axis=-1)
+        for i in range(k):
+            for b in range(nb):
+                assert np.array_equal(spec[i, b], np.fft.rfft(x[i, b], 1024))
+                assert np.array_equal(back[i, b], np.fft.irfft(spec[i, b], 1024))
+
+
+def test_windows_transformed_together_as_each_alone():
+    """The claim consume_together rests on: the rFFT of a batch of windows (1 to 40 rows,
+    3200 and 2560 samples) is, row by row, the rFFT of each window alone."""
+    rng = np.random.default_rng(1)
+    for n in (3200, 2560):
+        w = rng.normal(size=(40, n)) + 9.8
+        for k in (1, 2, 3, 4, 5, 8, 16, 17, 40):
+            spec = np.fft.rfft(w[:k], axis=-1)
+            for i in range(k):
+                assert np.array_equal(spec[i], np.fft.rfft(w[i]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 300), k=st.integers(1, 12))
+def test_position_windows_equal_one_look_up_per_window(seed, n, k):
+    from trc_monitor.monitor.position import PositionSettings, PositionTracker
+    rng = np.random.default_rng(seed)
+    pos = PositionTracker(PositionSettings(direction=int(rng.choice([1, -1])), history_s=1e6))
+    t = np.cumsum(rng.integers(1, 40, n)) * 1_000_000 + 10 ** 12
+    if n:
+        pos.push_many(t, rng.uniform(0.0, 30.0, n), rng.uniform(-50.0, 900.0, n))
+    lo = int(t[0]) - 10 ** 9 if n else 10 ** 12
+    hi = int(t[-1]) + 10 ** 9 if n else 10 ** 12 + 10 ** 9
+    t0 = rng.integers(lo, hi, k).tolist()
+    t1 = [a + int(d) for a, d in zip(t0, rng.integers(1, 6 * 10 ** 9, k))]
+    chains, speeds = pos.windows(t0, t1)
+    assert chains == [pos.chainage_at(b) for b in t1]
+    assert speeds == [pos.speed_over(a, b) for a, b in zip(t0, t1)]
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), k=st.integers(1, 12), shuffle=st.booleans())
+def test_raw_windows_equal_one_window_at_a_time(seed, k, shuffle):
+    rng = np.random.default_rng(seed)
+    raw = RawStats(keep_s=8.0)
+    t = np.cumsum(rng.integers(1, 40_000_000, 600)) + 10 ** 18
+    if shuffle:
+        t = t[np.argsort(t + rng.integers(0, 10 ** 9, t.size), kind='stable')]
+    x = rng.normal(0.0, 0.2, t.size) * rng.choice([1.0, 1e-3, -1.0], t.size)
+    bad = rng.random(t.size) < 0.05
+    for part in np.array_split(np.arange(t.size), 4):
+        raw.add(t[part][~bad[part]], x[part][~bad[part]], t[part][bad[part]])
+    end = int(t.max())
+    t0 = rng.integers(end - 12 * 10 ** 9, end + 10 ** 9, k).tolist()
+    t1 = [a + int(d) for a, d in zip(t0, rng.integers(1, 6 * 10 ** 9, k))]
+    got = raw.windows(t0, t1)
+    want = [raw.window(a, b) for a, b in zip(t0, t1)]
+    assert len(got) == len(want)
+    for g, w in zip(got, want):
+        assert g[0] == w[0] and g[3] == w[3]
+        if w[0]:
+            assert g == w
+        else:
+            assert math.isnan(g[1]) and math.isnan(g[2])
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), m=st.integers(1, 8))
+def test_interval_index_by_edges_equals_the_search_by_starts(seed, m):
+    from trc_monitor.base.interval import Interval
+    from trc_monitor.comfort.distance import _Intervals
+    rng = np.random.default_rng(seed)
+    cuts = np.sort(rng.choice(np.arange(0, 2000, 5), 2 * m, replace=False)).astype(float)
+    if rng.random() < 0.5:                          # adjacent segments
+        cuts[2:-1:2] = cuts[1:-2:2]
+    ivs = [Interval(segment_id=f's{i}', start_m=float(cuts[2 * i]),
+                    end_m=float(cuts[2 * i + 1])) for i in range(m)]
+    iv = _Intervals([ivs[i] for i in rng.permutation(m)])
+    c = np.concatenate([cuts, cuts - 1e-9, cuts + 1e-9, rng.uniform(-100, 2100, 200)])
+    assert np.array_equal(iv.index(c), iv.index_by_starts(c))
+
+
+def test_fast_records_equal_the_dataclass_constructor():
+    from trc_monitor.comfort.frozen import maker
+    from trc_monitor.comfort.rolling import WindowResult
+    from trc_monitor.monitor.core import IndexRecord
+    w = dict(t_start_ns=1, t_end_ns=2, valid=True, reason='', wz=2.5, a_w_rms_mps2=0.1,
+             cc_mps2=0.2, iso_aw_mps2=0.3)
+    a, b = maker(WindowResult)(**w), WindowResult(**w)
+    assert a == b and repr(a) == repr(b) and vars(a) == vars(b) and hash(a) == hash(b)
+    r = dict(t_start_ns=1, t_end_ns=2, vertical=b, lateral=None, speed_mps=None,
+             chainage_m=None, segment_id='', prediction=None)
+    a2, b2 = maker(IndexRecord)(**r), IndexRecord(**r)
+    assert a2 == b2 and repr(a2) == repr(b2) and vars(a2) == vars(b2)
+    with pytest.raises(AttributeError):
+        a.wz = 1.0                                   # still frozen
+    from trc_monitor.monitor.config import MonitorSettings
+    with pytest.raises(TypeError):
+        maker(MonitorSettings)                       # has __post_init__
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 50))
+def test_grid_count_of_one_offset_equals_the_array_form(seed, n):
+    from trc_monitor.comfort.resample import _grid_count, _grid_counts
+    rng = np.random.default_rng(seed)
+    p = float(rng.choice([1e9 / 640, 1e9 / 100, 1e9 / 3, 1e9 / 512]))
+    off = np.concatenate([rng.uniform(0, 1e10, n), np.arange(n) * p,
+                          np.nextafter(np.arange(n) * p, 0.0)])
+    want = _grid_counts(off, p)
+    assert [_grid_count(float(o), p) for o in off] == want.tolist()
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 60), newest=st.booleans())
+def test_in_order_pushes_have_no_late_sample(seed, n, newest):
+    """UniformResampler.push_rows skips its late search for a push in order whose first stamp
+    is not late: the search of the form before then finds nothing late."""
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.integers(0, 10 ** 9, n)).astype(np.int64)
+    reorder = 50_000_000
+    prev = int(rng.integers(-10 ** 9, 2 * 10 ** 9)) if newest else None
+    if prev is not None and t[0] < prev - reorder:
+        return                                       # not the fast path's case
+    head = np.array([t[0] if prev is None else prev], np.int64)
+    seen = np.maximum.accumulate(np.concatenate((head, t[:-1])))
+    assert not (t < seen - reorder).any()
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 60), min_size=1,
+                                                     max_size=6), regular=st.booleans())
+def test_stamp_guard_batches_equal_one_sample_at_a_time(seed, sizes, regular):
+    """StampGuard.push of batches (the in-order batch taken whole) accepts what the guard fed
+    one sample at a time accepts."""
+    from trc_monitor.monitor.stamps import imu_guard
+    rng = np.random.default_rng(seed)
+    n = sum(sizes)
+    t = np.cumsum(rng.integers(1_000_000, 2_000_000, n)).astype(np.int64) + 10 ** 12
+    if not regular:
+        t[rng.integers(0, n, 3)] += rng.choice([-1, 1], 3) * 10 ** 11
+        t[rng.integers(0, n, 3)] -= 80_000_000
+    x = rng.normal(size=(n, 3))
+    fast, slow = imu_guard(640.0, 0.05), imu_guard(640.0, 0.05)
+    got, want, a = [], [], 0
+    for size in sizes:
+        got += [(r[0].tolist(), r[1].tolist(), r[2]) for r in fast.push(t[a:a + size],
+                                                                          x[a:a + size])]
+        for i in range(a, a + size):
+            want += [(r[0].tolist(), r[1].tolist(), r[2]) for r in slow.push(t[i:i + 1],
+                                                                              x[i:i + 1])]
+        a += size
+
+    def flat(runs):
+        return [(s, row, b) for ts, xs, b in runs for s, row in zip(ts, xs)]
+    assert flat(got) == flat(want)
+    assert (fast.outliers, fast.jumps_forward, fast.jumps_back) == (
+        slow.outliers, slow.jumps_forward, slow.jumps_back)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 80), min_size=1,
+                                                     max_size=6), source=st.sampled_from(
+                                                         ['pose_x', 'speed']))
+def test_position_pushes_equal_the_sample_loop(seed, sizes, source):
+    """PositionTracker.push_many (with its path for batches kept whole) keeps a sample when
+    its values are finite and its stamp is later than every stamp kept before it."""
+    from trc_monitor.monitor.position import PositionSettings, PositionTracker
+    rng = np.random.default_rng(seed)
+    n = sum(sizes)
+    t = np.cumsum(rng.integers(1, 40, n)) * 1_000_000
+    v, x = rng.uniform(0, 30, n), rng.uniform(0, 1000, n)
+    if rng.random() < 0.5:
+        v[rng.integers(0, n, 2)] = np.nan
+        sw = rng.integers(0, n - 1, 2) if n > 1 else []
+        for i in sw:
+            t[i], t[i + 1] = t[i + 1], t[i]
+    pos = PositionTracker(PositionSettings(source=source, history_s=1e6))
+    a = 0
+    for size in sizes:
+        pos.push_many(t[a:a + size], v[a:a + size], x[a:a + size])
+        a += size
+    kept, last = [], None
+    for i in range(n):
+        if np.isfinite(v[i]) and np.isfinite(x[i]) and (last is None or t[i] > last):
+            kept.append(i)
+            last = t[i]
+    assert pos._t.tolist() == t[kept].tolist()
+    assert pos.rejected == n - len(kept)
+    assert pos._v.tolist() == np.abs(v[kept]).tolist()
+    if source == 'pose_x':
+        assert pos._c.tolist() == x[kept].tolist()
 
 
 @settings(max_examples=25, deadline=None)
@@ -329,3 +640,78 @@ def test_axis_rows_equal_apply_and_longitudinal(vertical, lateral):
     assert got.shape == (len(want), 500)
     for g, w in zip(got, want):
         assert np.array_equal(g, w)
+
+
+def _loop_place(self, tk, v, g, piece, ch, idx):
+    """SegmentAccumulator._place before this change: numpy scalars read run by run."""
+    from trc_monitor.comfort.distance import UNKNOWN, _Run
+    out = []
+    self.no_position += int(np.count_nonzero(idx == UNKNOWN))
+    cuts = np.flatnonzero(np.diff(idx)) + 1
+    for a, b in zip([0] + cuts.tolist(), cuts.tolist() + [idx.size]):
+        k = int(idx[a])
+        run = self._run
+        if run is not None and (run.piece != piece or run.idx != k):
+            same_piece = run.piece == piece
+            out.append(self._close(exited=same_piece and k != UNKNOWN))
+            run = None
+        if k >= 0 and run is None:
+            prev = self._prev
+            entered = prev is not None and prev[0] == piece and prev[1] != UNKNOWN
+            run = self._run = _Run(idx=k, piece=piece, entered=entered,
+                                   t_start_ns=int(round(tk[a])), entry_m=float(ch[a]))
+        if run is not None:
+            take = min(b - a, self._max_n - run.n)
+            if take < b - a:
+                run.overflow = True
+            if take > 0:
+                run.parts.append(v[a:a + take])
+                run.gap = run.gap or bool(g[a:a + take].any())
+            run.n += take
+            run.t_last_ns = int(round(tk[b - 1]))
+            run.exit_m = float(ch[b - 1])
+        self._prev = (piece, k)
+    return out
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 4000), min_size=1,
+                                                     max_size=6))
+def test_traverse_placement_equals_the_run_by_run_form(seed, sizes):
+    """SegmentAccumulator._place (the runs' bounds read in one step) against the form before,
+    on a train going back and forth over adjacent and separate segments, with a gap, a
+    restart and the length limit."""
+    from trc_monitor.base.interval import Interval
+    from trc_monitor.comfort.distance import SegmentAccumulator, TraverseSettings
+    from trc_monitor.comfort.resample import GridSettings, UniformResampler
+
+    class LoopAcc(SegmentAccumulator):
+        _place = _loop_place
+
+    rng = np.random.default_rng(seed)
+    ivs = [Interval(segment_id='a', start_m=0.0, end_m=40.0),
+           Interval(segment_id='b', start_m=40.0, end_m=90.0),
+           Interval(segment_id='c', start_m=120.0, end_m=200.0)]
+    ts = TraverseSettings(grid=GridSettings(fs_hz=640.0), max_traverse_s=float(
+        rng.choice([3.0, 600.0])))
+    n = sum(sizes)
+    t = (np.arange(n) * 1e9 / 640).astype(np.int64) + 10 ** 12
+    t[n // 2:] += rng.choice([0, 90_000_000, 11_000_000_000])
+    x = rng.normal(0.0, 0.3, n)
+    fix_t = np.arange(int(t[0]) - 10 ** 9, int(t[-1]) + 2 * 10 ** 9, 20_000_000)
+    fix_c = 100.0 + 110.0 * np.sin(np.arange(fix_t.size) * rng.uniform(0.002, 0.02))
+    accs = [SegmentAccumulator(ivs, ts), LoopAcc(ivs, ts)]
+    outs: list[list] = [[], []]
+    for acc, out in zip(accs, outs):
+        res = UniformResampler(ts.grid)
+        a, j = 0, 0
+        for size in sizes:
+            out += acc.consume_grid(res.push(t[a:a + size], x[a:a + size]))
+            k = int(np.searchsorted(fix_t, t[min(a + size, n - 1)]))
+            out += acc.push_position(fix_t[j:k], fix_c[j:k])
+            a, j = a + size, k
+        out += acc.consume_grid(res.flush())
+        out += acc.push_position(fix_t[j:], fix_c[j:])
+        out += acc.finish()
+    assert outs[0] == outs[1]
+    assert accs[0].no_position == accs[1].no_position
