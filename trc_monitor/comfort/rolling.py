@@ -429,7 +429,8 @@ def consume_together(rolls: list[RollingComfort], chunk_lists: list[list[GridChu
     done: dict[int, list[WindowResult]] = {}
     i = 0
     while i < len(groups):
-        batch, rows = [], 0
+        batch: list[_Group] = []
+        rows = 0
         while i < len(groups) and (not batch or rows + groups[i].k <= _BATCH_ROWS):
             batch.append(groups[i])
             rows += groups[i].k
@@ -468,7 +469,8 @@ def _batch_records(batch: list[_Group], buf: NDArray[np.float64]) -> list[Window
     np.multiply(spec, spec, out=spec)
     if one:
         ms = np.asarray(spec @ plan.weights)
-        starts, gaps, origin = batch[0].starts, batch[0].gaps, batch[0].origin
+        starts, gaps = batch[0].starts, batch[0].gaps
+        origin: int | NDArray[np.int64] = batch[0].origin
     else:
         parts, a = [], 0
         for g in batch:
@@ -477,8 +479,10 @@ def _batch_records(batch: list[_Group], buf: NDArray[np.float64]) -> list[Window
         ms = np.concatenate(parts)
         starts = np.concatenate([g.starts for g in batch])
         gaps = np.concatenate([g.gaps for g in batch])
-        origin = np.concatenate([np.full(g.starts.size, g.origin, dtype=np.int64)
-                                 for g in batch])
+        origin = batch[0].origin
+        if any(g.origin != origin for g in batch):      # a new piece within the batch
+            origin = np.concatenate([np.full(g.starts.size, g.origin, dtype=np.int64)
+                                     for g in batch])
     roll = batch[0].roll
     return _window_records(ms, starts, gaps, origin, roll._p, roll._n)
 
