@@ -460,22 +460,23 @@ def _batch_records(batch: list[_Group], buf: NDArray[np.float64]) -> list[Window
     wins = buf[batch[0].row:batch[-1].row + batch[-1].k]
     spec = np.fft.rfft(wins, axis=-1).view(np.float64)
     plan = batch[0].roll._spectral
-    if plan.ramp is not None and plan.ramp_spec is not None:
-        ramp = plan.ramp
-        slope = (wins @ ramp if one
-                 else np.concatenate([wins[g.row - batch[0].row:g.row - batch[0].row + g.k]
-                                      @ ramp for g in batch])) / plan.ramp_norm
-        spec -= slope[..., None] * plan.ramp_spec
-    np.multiply(spec, spec, out=spec)
+    # the steps after the transform group by group (each group's rows stay in the cache from
+    # one step to the next): the same operations on the same rows as mean_squares
+    r0 = batch[0].row
+    parts = []
+    for g in batch:
+        a = g.row - r0
+        sg = spec[a:a + g.k]
+        if plan.ramp is not None and plan.ramp_spec is not None:
+            slope = (wins[a:a + g.k] @ plan.ramp) / plan.ramp_norm
+            sg -= slope[..., None] * plan.ramp_spec
+        np.multiply(sg, sg, out=sg)
+        parts.append(np.asarray(sg @ g.roll._spectral.weights))
     if one:
-        ms = np.asarray(spec @ plan.weights)
+        ms = parts[0]
         starts, gaps = batch[0].starts, batch[0].gaps
         origin: int | NDArray[np.int64] = batch[0].origin
     else:
-        parts, a = [], 0
-        for g in batch:
-            parts.append(spec[a:a + g.k] @ g.roll._spectral.weights)
-            a += g.k
         ms = np.concatenate(parts)
         starts = np.concatenate([g.starts for g in batch])
         gaps = np.concatenate([g.gaps for g in batch])
