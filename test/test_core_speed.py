@@ -715,3 +715,20 @@ def test_traverse_placement_equals_the_run_by_run_form(seed, sizes):
         out += acc.finish()
     assert outs[0] == outs[1]
     assert accs[0].no_position == accs[1].no_position
+
+
+def test_a_long_push_keeps_the_ring_bounded_and_the_records():
+    """A push of 10 minutes at once (beyond consume_together's part length) gives the records
+    of the piece-by-piece form, and the ring and the window copies stay bounded."""
+    from trc_monitor.comfort.resample import GridSettings
+    from trc_monitor.comfort.rolling import RollingComfort, WindowSettings
+    rng = np.random.default_rng(7)
+    n = 640 * 600
+    t = (np.arange(n) * 1e9 / 640 + rng.normal(0, 1e5, n)).astype(np.int64)
+    x = rng.normal(0.0, 0.3, n) + 9.8
+    ws = WindowSettings(grid=GridSettings(fs_hz=640.0))
+    fast, slow = RollingComfort(ws), _loop_rolling(ws)
+    got = fast.push(t, x) + fast.flush()
+    assert got == slow.push(t, x) + slow.flush()
+    assert len(got) == 596
+    assert fast._buf.size <= 2 * 64 * ws.hop_n + ws.window_n

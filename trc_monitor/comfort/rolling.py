@@ -421,6 +421,20 @@ def consume_together(rolls: list[RollingComfort], chunk_lists: list[list[GridChu
     if len({r._batch_key for r in rolls}) > 1:
         return [consume_together([r], [ch])[0] for r, ch in zip(rolls, chunk_lists)]
     n, h = rolls[0]._n, rolls[0]._h
+    seg = n * max(1, _BATCH_ROWS * h // n)     # a whole number of pieces of n samples
+    if any(c.gap.size > seg for chs in chunk_lists for c in chs):
+        # a long push: in parts of whole pieces, so the ring and the copies of the windows
+        # stay bounded (the pieces, and so the groups, are those of the whole chunk)
+        result = []
+        for r, chs in zip(rolls, chunk_lists):
+            recs: list[WindowResult] = []
+            for c in chs:
+                for a in range(0, c.gap.size, seg):
+                    part = GridChunk(piece=c.piece, origin_ns=c.origin_ns, k0=c.k0 + a,
+                                     values=c.values[a:a + seg], gap=c.gap[a:a + seg])
+                    recs += consume_together([r], [[part]])[0]
+            result.append(recs)
+        return result
     # at most one window per hop of samples, plus one per piece of at most n samples
     bound = sum(c.gap.size // h + 2 * (-(-c.gap.size // n)) for chs in chunk_lists for c in chs)
     stack = _Rows(bound, n)
