@@ -642,7 +642,7 @@ def test_axis_rows_equal_apply_and_longitudinal(vertical, lateral):
         assert np.array_equal(g, w)
 
 
-def _loop_place(self, tk, v, g, piece, ch, idx):
+def _loop_place(self, tk, v, g, piece, ch, idx, unknown=None):
     """SegmentAccumulator._place before this change: numpy scalars read run by run."""
     from trc_monitor.comfort.distance import UNKNOWN, _Run
     out = []

@@ -23,6 +23,7 @@ from trc_monitor.base.enums import Detrend, Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.interval import Interval
 from trc_monitor.base.validate import choice, finite_array, positive
+from trc_monitor.comfort.frozen import maker
 from trc_monitor.comfort.resample import (
     GridChunk,
     GridSettings,
@@ -30,11 +31,18 @@ from trc_monitor.comfort.resample import (
     as_stamps,
     resample_uniform,
 )
-from trc_monitor.comfort.spectral import DETRENDS, sperling_weighting, weighted_mean_squares
+from trc_monitor.comfort.spectral import (
+    DETRENDS,
+    SpectralPlan,
+    spectral_plan,
+    sperling_weighting,
+)
 from trc_monitor.comfort.sperling import MIN_WINDOW_S, wz_from_rms
 from trc_monitor.comfort.weighting import DIRECTIONS
 
 UNKNOWN = -2   # no position for this sample
+#: traverses up to this many samples keep their spectral plan (16 at most, about 0.2 MB each)
+_PLAN_KEEP_N = 8192
 OUTSIDE = -1   # a known position outside every interval
 
 
@@ -81,6 +89,9 @@ class TraverseResult:
     reason: str
     wz: float | None
     a_w_rms_mps2: float | None
+
+
+_traverse_result = maker(TraverseResult)
 
 
 class _Intervals:
@@ -150,6 +161,8 @@ class SegmentAccumulator:
         self._prev: tuple[int, int] | None = None   # (piece, idx) of the last sample placed
         self._first_fix_ns: int | None = None
         self._placed_until: float | None = None
+        self._weighting = (sperling_weighting(settings.direction),)
+        self._plans: dict[int, SpectralPlan] = {}
         self.no_position = 0
         self.late_fixes = 0
 
@@ -223,9 +236,12 @@ class SegmentAccumulator:
                 self._pending.pop(0)
             ch = np.interp(rel, ft, self._fix_c)
             idx = self._iv.index(ch)
+            unknown = 0
             if rel[0] < t_first or rel[-1] > last:
-                idx[(rel < t_first) | (rel > last)] = UNKNOWN
-            out.extend(self._place(tk, v, g, piece, ch, idx))
+                far = (rel < t_first) | (rel > last)
+                idx[far] = UNKNOWN
+                unknown = int(np.count_nonzero(far))
+            out.extend(self._place(tk, v, g, piece, ch, idx, unknown))
             self._placed_until = float(tk[-1])
         # keep only the fixes still needed: from the last one at or before the last placed sample
         if self._placed_until is not None and self._fix_t.size > 2:
@@ -235,10 +251,11 @@ class SegmentAccumulator:
         return out
 
     def _place(self, tk: NDArray[np.float64], v: NDArray[np.float64], g: NDArray[np.bool_],
-               piece: int, ch: NDArray[np.float64], idx: NDArray[np.int64]
-               ) -> list[TraverseResult]:
+               piece: int, ch: NDArray[np.float64], idx: NDArray[np.int64],
+               unknown: int) -> list[TraverseResult]:
+        """Samples into runs; ``unknown`` of them have no position (``idx == UNKNOWN``)."""
         out: list[TraverseResult] = []
-        self.no_position += int(np.count_nonzero(idx == UNKNOWN))
+        self.no_position += unknown
         cuts = np.flatnonzero(idx[1:] != idx[:-1]) + 1
         first = np.empty(cuts.size + 1, dtype=np.intp)      # the runs' first and last samples
         first[0] = 0
@@ -293,11 +310,17 @@ class SegmentAccumulator:
         wz = a = None
         if not reason:
             x = np.concatenate(run.parts)
-            ms = weighted_mean_squares(x[None, :], s.fs_hz, (sperling_weighting(s.direction),),
-                                       detrend_kind=s.detrend)
+            plan = self._plans.get(x.size)
+            if plan is None:        # weighted_mean_squares's plan, kept for a few short lengths
+                plan = spectral_plan(x.size, s.fs_hz, self._weighting, s.detrend)
+                if x.size <= _PLAN_KEEP_N:
+                    if len(self._plans) >= 16:
+                        self._plans.pop(next(iter(self._plans)))
+                    self._plans[x.size] = plan
+            ms = plan.mean_squares(x[None, :])
             a = float(np.sqrt(ms[0, 0]))
             wz = float(wz_from_rms(a))
-        return TraverseResult(
+        return _traverse_result(
             segment_id=seg.segment_id, t_start_ns=run.t_start_ns,
             t_end_ns=run.t_last_ns + int(round(self._p)), entry_chainage_m=run.entry_m,
             exit_chainage_m=run.exit_m, n_samples=run.n, complete=run.entered and exited,

@@ -249,11 +249,15 @@ class Iso2631Stream:
             return
         n = self._n_tau
         for i in range(0, y.size, self.PIECE):
-            sq = y[i:i + self.PIECE] ** 2
+            part = y[i:i + self.PIECE]
+            # the tail and the new squares in one array, the squares written in place
+            lt = self._tail.size
+            ext = np.empty(lt + part.size)
+            ext[:lt] = self._tail
+            sq = np.multiply(part, part, out=ext[lt:])    # y ** 2 is y * y
             self._sum_sq += float(np.add.reduce(sq))       # ndarray.sum without its wrapper
             self._sum_q += float(np.dot(sq, sq))
             self._peak_sq = max(self._peak_sq, float(np.maximum.reduce(sq)))
-            ext = np.concatenate([self._tail, sq])
             if ext.size >= n:         # sums of every n consecutive squares of this piece
                 cs = np.empty(ext.size + 1)
                 cs[0] = 0.0

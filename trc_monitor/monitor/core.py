@@ -153,6 +153,9 @@ class SegmentRecord:
         return None if t.wz is None or p is None or p.wz <= 0 else t.wz / p.wz - 1.0
 
 
+_segment_record = maker(SegmentRecord)
+
+
 @dataclass
 class MonitorOutput:
     """What one core call produced: windows, traverses and alerts, in stream order."""
@@ -540,8 +543,8 @@ class MonitorCore:
             seg = self._seg_by_id[t.segment_id]
             sp = self._pos.speed_over(t.t_start_ns, t.t_end_ns)
             pred = self.store.lookup(t.segment_id, None if sp is None else sp[0])
-            rec = SegmentRecord(traverse=t, chainage_start_m=seg.start_m,
-                                chainage_end_m=seg.end_m, prediction=pred, speed=sp)
+            rec = _segment_record(traverse=t, chainage_start_m=seg.start_m,
+                                  chainage_end_m=seg.end_m, prediction=pred, speed=sp)
             out.segments.append(rec)
             if t.valid and t.complete and t.wz is not None and pred is not None and pred.wz > 0:
                 out.alerts += self.alerts.traverse(t_ns=t.t_end_ns, segment_id=t.segment_id,
