@@ -175,17 +175,24 @@ class PositionTracker:
             chain = [0.0] * t1.size
         chains: list[float | None] = []
         speeds: list[tuple[float, float, float] | None] = []
-        add, low, high = np.add.reduce, np.minimum.reduce, np.maximum.reduce
-        for ai, bi, ci in zip(a.tolist(), b.tolist(), chain):
+        # min and max of every window in one call each (exact in any grouping): the windows'
+        # bounds as pairs of reduceat indices, over the speeds with one more element so that
+        # an end may be the last index
+        bounds = np.empty(2 * a.size, dtype=np.intp)
+        bounds[0::2] = a
+        bounds[1::2] = b
+        vv = np.append(v_arr, 0.0)
+        lows = np.minimum.reduceat(vv, bounds)[0::2].tolist() if v_arr.size else []
+        highs = np.maximum.reduceat(vv, bounds)[0::2].tolist() if v_arr.size else []
+        add = np.add.reduce
+        for i, (ai, bi, ci) in enumerate(zip(a.tolist(), b.tolist(), chain)):
             if bi <= 0:
                 chains.append(None)
                 speeds.append(None)
                 continue
             chains.append(ci)
             if bi > ai:
-                inside = v_arr[ai:bi]
-                speeds.append((float(add(inside)) / (bi - ai), float(low(inside)),
-                               float(high(inside))))
+                speeds.append((float(add(v_arr[ai:bi])) / (bi - ai), lows[i], highs[i]))
             else:
                 last = float(v_arr[bi - 1])
                 speeds.append((last, last, last))
