@@ -23,6 +23,7 @@ from trc_monitor.base.enums import Detrend, Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.interval import Interval
 from trc_monitor.base.validate import choice, finite_array, positive
+from trc_monitor.comfort.frozen import maker
 from trc_monitor.comfort.resample import (
     GridChunk,
     GridSettings,
@@ -30,11 +31,18 @@ from trc_monitor.comfort.resample import (
     as_stamps,
     resample_uniform,
 )
-from trc_monitor.comfort.spectral import DETRENDS, sperling_weighting, weighted_mean_squares
+from trc_monitor.comfort.spectral import (
+    DETRENDS,
+    SpectralPlan,
+    spectral_plan,
+    sperling_weighting,
+)
 from trc_monitor.comfort.sperling import MIN_WINDOW_S, wz_from_rms
 from trc_monitor.comfort.weighting import DIRECTIONS
 
 UNKNOWN = -2   # no position for this sample
+#: traverses up to this many samples keep their spectral plan (16 at most, about 0.2 MB each)
+_PLAN_KEEP_N = 8192
 OUTSIDE = -1   # a known position outside every interval
 
 
@@ -83,6 +91,9 @@ class TraverseResult:
     a_w_rms_mps2: float | None
 
 
+_traverse_result = maker(TraverseResult)
+
+
 class _Intervals:
     def __init__(self, intervals: list[Interval]) -> None:
         if not intervals:
@@ -95,8 +106,17 @@ class _Intervals:
         self.items = order
         self.starts = np.array([i.start_m for i in order])
         self.ends = np.array([i.end_m for i in order])
+        # start, end, start, end, ... (non-decreasing: the intervals do not overlap and each
+        # ends after it starts): a chainage is inside interval i exactly when the number of
+        # these edges at or below it is 2 i + 1
+        self._edges = np.stack((self.starts, self.ends), axis=1).reshape(-1)
 
     def index(self, chainage_m: NDArray[np.float64]) -> NDArray[np.int64]:
+        pos = np.searchsorted(self._edges, chainage_m, side='right')
+        return np.where(pos & 1, pos >> 1, OUTSIDE).astype(np.int64)
+
+    def index_by_starts(self, chainage_m: NDArray[np.float64]) -> NDArray[np.int64]:
+        """The form of :meth:`index` before issue 18 (for the tests)."""
         idx = np.searchsorted(self.starts, chainage_m, side='right') - 1
         inside = (idx >= 0) & (chainage_m < self.ends[np.maximum(idx, 0)])
         return np.where(inside, idx, OUTSIDE).astype(np.int64)
@@ -141,6 +161,8 @@ class SegmentAccumulator:
         self._prev: tuple[int, int] | None = None   # (piece, idx) of the last sample placed
         self._first_fix_ns: int | None = None
         self._placed_until: float | None = None
+        self._weighting = (sperling_weighting(settings.direction),)
+        self._plans: dict[int, SpectralPlan] = {}
         self.no_position = 0
         self.late_fixes = 0
 
@@ -152,6 +174,11 @@ class SegmentAccumulator:
             raise InputError(f'position t_ns shape {t.shape} != chainage_m shape {c.shape}')
         # kept: later than every stamp before it (a dropped one is at or before one of those)
         last = int(self._fix_t[-1]) if self._fix_t.size else np.iinfo(np.int64).min
+        if t.size and self._fix_t.size and t[0] > last and bool((t[1:] > t[:-1]).all()):
+            # the usual case: each fix later than all before it, every one kept
+            self._fix_t = np.concatenate((self._fix_t, t))
+            self._fix_c = np.concatenate((self._fix_c, c))
+            return self._drain(final=False)
         before = np.maximum.accumulate(np.concatenate((np.array([last], np.int64), t[:-1])))
         keep = t > before
         if not self._fix_t.size and t.size:
@@ -209,9 +236,12 @@ class SegmentAccumulator:
                 self._pending.pop(0)
             ch = np.interp(rel, ft, self._fix_c)
             idx = self._iv.index(ch)
+            unknown = 0
             if rel[0] < t_first or rel[-1] > last:
-                idx[(rel < t_first) | (rel > last)] = UNKNOWN
-            out.extend(self._place(tk, v, g, piece, ch, idx))
+                far = (rel < t_first) | (rel > last)
+                idx[far] = UNKNOWN
+                unknown = int(np.count_nonzero(far))
+            out.extend(self._place(tk, v, g, piece, ch, idx, unknown))
             self._placed_until = float(tk[-1])
         # keep only the fixes still needed: from the last one at or before the last placed sample
         if self._placed_until is not None and self._fix_t.size > 2:
@@ -221,13 +251,25 @@ class SegmentAccumulator:
         return out
 
     def _place(self, tk: NDArray[np.float64], v: NDArray[np.float64], g: NDArray[np.bool_],
-               piece: int, ch: NDArray[np.float64], idx: NDArray[np.int64]
-               ) -> list[TraverseResult]:
+               piece: int, ch: NDArray[np.float64], idx: NDArray[np.int64],
+               unknown: int) -> list[TraverseResult]:
+        """Samples into runs; ``unknown`` of them have no position (``idx == UNKNOWN``)."""
         out: list[TraverseResult] = []
-        self.no_position += int(np.count_nonzero(idx == UNKNOWN))
-        cuts = np.flatnonzero(np.diff(idx)) + 1
-        for a, b in zip([0] + cuts.tolist(), cuts.tolist() + [idx.size]):
-            k = int(idx[a])
+        self.no_position += unknown
+        cuts = np.flatnonzero(idx[1:] != idx[:-1]) + 1
+        first = np.empty(cuts.size + 1, dtype=np.intp)      # the runs' first and last samples
+        first[0] = 0
+        first[1:] = cuts
+        last = np.empty_like(first)
+        last[:-1] = cuts - 1
+        last[-1] = idx.size - 1
+        any_gap = bool(g.any())
+        # the values each run needs, as Python numbers in one step (the same floats)
+        for a, b1, k, t_a, t_b, c_a, c_b in zip(first.tolist(), last.tolist(),
+                                                idx[first].tolist(), tk[first].tolist(),
+                                                tk[last].tolist(), ch[first].tolist(),
+                                                ch[last].tolist()):
+            b = b1 + 1
             run = self._run
             if run is not None and (run.piece != piece or run.idx != k):
                 same_piece = run.piece == piece
@@ -237,17 +279,18 @@ class SegmentAccumulator:
                 prev = self._prev
                 entered = prev is not None and prev[0] == piece and prev[1] != UNKNOWN
                 run = self._run = _Run(idx=k, piece=piece, entered=entered,
-                                       t_start_ns=int(round(tk[a])), entry_m=float(ch[a]))
+                                       t_start_ns=int(round(t_a)), entry_m=c_a)
             if run is not None:
                 take = min(b - a, self._max_n - run.n)
                 if take < b - a:
                     run.overflow = True
                 if take > 0:
                     run.parts.append(v[a:a + take])
-                    run.gap = run.gap or bool(g[a:a + take].any())
+                    if any_gap and not run.gap:
+                        run.gap = bool(g[a:a + take].any())
                 run.n += take
-                run.t_last_ns = int(round(tk[b - 1]))
-                run.exit_m = float(ch[b - 1])
+                run.t_last_ns = int(round(t_b))
+                run.exit_m = c_b
             self._prev = (piece, k)
         return out
 
@@ -267,11 +310,17 @@ class SegmentAccumulator:
         wz = a = None
         if not reason:
             x = np.concatenate(run.parts)
-            ms = weighted_mean_squares(x[None, :], s.fs_hz, (sperling_weighting(s.direction),),
-                                       detrend_kind=s.detrend)
+            plan = self._plans.get(x.size)
+            if plan is None:        # weighted_mean_squares's plan, kept for a few short lengths
+                plan = spectral_plan(x.size, s.fs_hz, self._weighting, s.detrend)
+                if x.size <= _PLAN_KEEP_N:
+                    if len(self._plans) >= 16:
+                        self._plans.pop(next(iter(self._plans)))
+                    self._plans[x.size] = plan
+            ms = plan.mean_squares(x[None, :])
             a = float(np.sqrt(ms[0, 0]))
             wz = float(wz_from_rms(a))
-        return TraverseResult(
+        return _traverse_result(
             segment_id=seg.segment_id, t_start_ns=run.t_start_ns,
             t_end_ns=run.t_last_ns + int(round(self._p)), entry_chainage_m=run.entry_m,
             exit_chainage_m=run.exit_m, n_samples=run.n, complete=run.entered and exited,

@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from trc_monitor.base.enums import Detrend, Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice, positive
+from trc_monitor.comfort.frozen import maker
 from trc_monitor.comfort.resample import (
     GridChunk,
     GridSettings,
@@ -175,6 +176,9 @@ def _gap_series(t0: int, t1: int) -> WindowSeries:
                         iso_aw_mps2=nan)
 
 
+_window_result = maker(WindowResult)
+
+
 def _gap_result(t0: int, t1: int) -> WindowResult:
     return WindowResult(t_start_ns=t0, t_end_ns=t1, valid=False, reason='gap', wz=None,
                         a_w_rms_mps2=None, cc_mps2=None, iso_aw_mps2=None)
@@ -239,20 +243,31 @@ class RollingComfort:
         self.settings = settings
         self.resampler = UniformResampler(settings.grid)
         n = settings.window_n
-        self._buf = np.empty(2 * n)
-        self._gap = np.zeros(2 * n, dtype=bool)
-        # every window of the ring, as read-only views: row i is the window starting at i
-        self._buf_windows = np.lib.stride_tricks.as_strided(
-            self._buf, shape=(n + 1, n), strides=(self._buf.strides[0],) * 2, writeable=False)
-        self._gap_windows = np.lib.stride_tricks.as_strided(
-            self._gap, shape=(n + 1, n), strides=(self._gap.strides[0],) * 2, writeable=False)
+        self._ring(2 * n, n)
         self._end = 0          # fill level of the ring
         self._count = 0        # grid samples of the current piece seen so far
+        self._last_gap = -1    # count of the piece's last gap sample (-1: none yet)
         self._piece = -1
         self._origin = 0
         self._last_end_ns: int | None = None
         self._spectral = spectral_plan(n, settings.fs_hz, direction_weightings(
             settings.direction), settings.detrend)
+        self._n, self._h, self._p = n, settings.hop_n, settings.grid.period_ns
+        # streams whose windows can share one transform and the element-wise steps
+        sp = self._spectral
+        self._batch_key = (n, self._p, id(sp.ramp), sp.ramp_norm, id(sp.ramp_spec))
+
+    def _ring(self, size: int, n: int) -> None:
+        """A ring of ``size`` grid samples (at least 2 n), and every window of it as read-only
+        views: row i is the window starting at i."""
+        self._buf = np.empty(size)
+        self._gap = np.zeros(size, dtype=bool)
+        self._buf_windows = np.lib.stride_tricks.as_strided(
+            self._buf, shape=(size - n + 1, n), strides=(self._buf.strides[0],) * 2,
+            writeable=False)
+        self._gap_windows = np.lib.stride_tricks.as_strided(
+            self._gap, shape=(size - n + 1, n), strides=(self._gap.strides[0],) * 2,
+            writeable=False)
 
     @property
     def counters(self) -> StreamCounters:
@@ -284,41 +299,225 @@ class RollingComfort:
         return self._consume(chunks)
 
     def _consume(self, chunks: list[GridChunk]) -> list[WindowResult]:
-        out: list[WindowResult] = []
+        return consume_together([self], [chunks])[0]
+
+    def _collect(self, chunks: list[GridChunk], rows: _Rows) -> list[WindowResult | _Group]:
+        """The ring moved on by ``chunks``: gap records, and the groups of windows that each
+        piece of at most ``window_n`` samples completed (copied into ``rows``), in stream
+        order."""
+        out: list[WindowResult | _Group] = []
         for c in chunks:
             if c.piece != self._piece:
                 if self._piece >= 0 and self._last_end_ns is not None:
                     out.append(_gap_result(self._last_end_ns, c.origin_ns))
                 self._piece, self._origin, self._count, self._end = c.piece, c.origin_ns, 0, 0
-            n = self.settings.window_n
-            for a in range(0, c.values.size, n):
-                out.extend(self._append(c.values[a:a + n], c.gap[a:a + n]))
-            self._last_end_ns = grid_time_ns(self._origin, self._count,
-                                             self.settings.grid.period_ns)
+                self._last_gap = -1
+            out += self._take(c.values, c.gap, rows)
+            self._last_end_ns = grid_time_ns(self._origin, self._count, self._p)
         return out
 
-    def _append(self, v: NDArray[np.float64], g: NDArray[np.bool_]) -> list[WindowResult]:
-        s = self.settings
-        n, h, m = s.window_n, s.hop_n, v.size
-        if self._end + m > self._buf.size:
-            keep = min(self._end, n)
-            self._buf[:keep] = self._buf[self._end - keep:self._end]
-            self._gap[:keep] = self._gap[self._end - keep:self._end]
-            self._end = keep
-        self._buf[self._end:self._end + m] = v
-        self._gap[self._end:self._end + m] = g
-        self._end += m
-        first, last = self._count + 1, self._count + m  # counts after each new sample
-        self._count = last
+    def _take(self, v: NDArray[np.float64], g: NDArray[np.bool_], rows: _Rows
+              ) -> list[_Group]:
+        """Add the samples of one chunk to the ring; the windows they complete, copied into
+        the next rows of ``rows``, in groups: the windows completed by each piece of at most
+        ``window_n`` samples of the chunk (the pieces that the stream takes one at a time, so
+        one group per ``mean_squares`` call of the form before)."""
+        n, h, m = self._n, self._h, v.size
+        end = self._end
+        if end + m > self._buf.size:
+            keep = min(end, n)
+            if keep + m > self._buf.size:                 # a larger chunk: a larger ring
+                old_buf, old_gap = self._buf, self._gap
+                self._ring(max(2 * n, keep + m), n)
+                self._buf[:keep] = old_buf[end - keep:end]
+                self._gap[:keep] = old_gap[end - keep:end]
+            else:
+                self._buf[:keep] = self._buf[end - keep:end]
+                self._gap[:keep] = self._gap[end - keep:end]
+            end = keep
+        self._buf[end:end + m] = v
+        self._gap[end:end + m] = g
+        end += m
+        self._end = end
+        c0 = self._count
+        last = self._count = c0 + m        # counts before and after the chunk
+        if g.any():
+            self._last_gap = c0 + int(np.flatnonzero(g)[-1])
         # windows end when the count reaches n + j*h
         if last < n:
             return []
-        j0, j1 = max(0, -(-(first - n) // h)), (last - n) // h
+        j0, j1 = max(0, -(-(c0 + 1 - n) // h)), (last - n) // h
         if j1 < j0:
             return []
-        starts = h * np.arange(j0, j1 + 1, dtype=np.int64)      # in the count of the piece
-        at = starts + (self._end - last)                                  # in the ring
-        win = self._buf_windows[at]                   # copies of the windows, (k, n)
-        gaps = np.asarray(self._gap_windows[at].any(axis=1), dtype=bool)
-        ms = self._spectral.mean_squares(win)
-        return _series(ms, starts, gaps, self._origin, s).records()
+        starts = np.arange(h * j0, h * j1 + 1, h, dtype=np.int64)  # in the count of the piece
+        at = starts + (end - last)                                    # in the ring
+        first_row = rows.take(self._buf_windows, at)  # copies of the windows, (k, n)
+        if self._last_gap < h * j0:                   # no gap sample in any of these windows
+            gaps = np.zeros(starts.size, dtype=bool)
+        else:
+            gaps = np.asarray(self._gap_windows[at].any(axis=1), dtype=bool)
+        if m <= n:
+            return [_Group(self, first_row, starts, gaps, self._origin)]
+        # the piece of the chunk (n samples each) in which each window ends
+        piece = ((starts + n - c0 - 1) // n).tolist()
+        out, a = [], 0
+        for b in range(1, len(piece) + 1):
+            if b == len(piece) or piece[b] != piece[a]:
+                out.append(_Group(self, first_row + a, starts[a:b], gaps[a:b], self._origin))
+                a = b
+        return out
+
+
+class _Rows:
+    """Windows of one length copied one after another into the rows of one array."""
+
+    def __init__(self, capacity: int, n: int) -> None:
+        self.buf = np.empty((max(capacity, 1), n))
+        self.used = 0
+
+    def take(self, windows: NDArray[np.float64], at: NDArray[np.int64]) -> int:
+        """Copy ``windows[at]`` into the next rows; return the first row's index."""
+        a, k = self.used, at.size
+        if a + k > self.buf.shape[0]:                # beyond the estimate: grow
+            grown = np.empty((2 * (a + k), self.buf.shape[1]))
+            grown[:a] = self.buf[:a]
+            self.buf = grown
+        self.buf[a:a + k] = windows[at]
+        self.used = a + k
+        return a
+
+
+class _Group:
+    """Windows completed by one push of at most ``window_n`` samples (rows ``row`` to
+    ``row + k`` of the batch): what one
+    :meth:`~trc_monitor.comfort.spectral.SpectralPlan.mean_squares` call took before."""
+
+    __slots__ = ('roll', 'row', 'k', 'starts', 'gaps', 'origin')
+
+    def __init__(self, roll: RollingComfort, row: int, starts: NDArray[np.int64],
+                 gaps: NDArray[np.bool_], origin: int) -> None:
+        self.roll, self.row, self.k = roll, row, starts.size
+        self.starts, self.gaps, self.origin = starts, gaps, origin
+
+
+#: windows transformed in one rfft call at most (bounds the memory of a large push)
+_BATCH_ROWS = 64
+
+
+def consume_together(rolls: list[RollingComfort], chunk_lists: list[list[GridChunk]]
+                     ) -> list[list[WindowResult]]:
+    """``[roll.consume_grid(chunks) ...]`` of several streams at once, with the same records.
+
+    Each stream's windows are grouped as its own ``consume_grid`` groups them (one group per
+    push of at most ``window_n`` samples), and the products that go through BLAS (the
+    detrend's ``windows @ ramp`` and the weights' ``spectrum @ weights``), whose rounding
+    depends on the number of rows in the call, run group by group on the same rows as before.
+    What is batched is computed row by row or element by element whatever the batch: the
+    rFFTs of all the groups in one call (numpy's pocketfft transforms every row of a batch on
+    its own, batches of four rows and more in its vectorised path, about twice as fast per
+    window), and the element-wise steps (slope division, detrend, squares, square roots, W_z,
+    stamps) over all the rows at once.
+    """
+    if len({r._batch_key for r in rolls}) > 1:
+        return [consume_together([r], [ch])[0] for r, ch in zip(rolls, chunk_lists)]
+    n, h = rolls[0]._n, rolls[0]._h
+    seg = n * max(1, _BATCH_ROWS * h // n)     # a whole number of pieces of n samples
+    if any(c.gap.size > seg for chs in chunk_lists for c in chs):
+        # a long push: in parts of whole pieces, so the ring and the copies of the windows
+        # stay bounded (the pieces, and so the groups, are those of the whole chunk)
+        result = []
+        for r, chs in zip(rolls, chunk_lists):
+            recs: list[WindowResult] = []
+            for c in chs:
+                for a in range(0, c.gap.size, seg):
+                    part = GridChunk(piece=c.piece, origin_ns=c.origin_ns, k0=c.k0 + a,
+                                     values=c.values[a:a + seg], gap=c.gap[a:a + seg])
+                    recs += consume_together([r], [[part]])[0]
+            result.append(recs)
+        return result
+    # at most one window per hop of samples, plus one per piece of at most n samples
+    bound = sum(c.gap.size // h + 2 * (-(-c.gap.size // n)) for chs in chunk_lists for c in chs)
+    stack = _Rows(bound, n)
+    items = [r._collect(ch, stack) for r, ch in zip(rolls, chunk_lists)]
+    groups = [it for its in items for it in its if isinstance(it, _Group)]
+    done: dict[int, list[WindowResult]] = {}
+    i = 0
+    while i < len(groups):
+        batch: list[_Group] = []
+        rows = 0
+        while i < len(groups) and (not batch or rows + groups[i].k <= _BATCH_ROWS):
+            batch.append(groups[i])
+            rows += groups[i].k
+            i += 1
+        recs = _batch_records(batch, stack.buf)
+        a = 0
+        for g in batch:
+            done[id(g)] = recs[a:a + g.k]
+            a += g.k
+    result = []
+    for its in items:
+        out: list[WindowResult] = []
+        for it in its:
+            if isinstance(it, _Group):
+                out += done[id(it)]
+            else:
+                out.append(it)
+        result.append(out)
+    return result
+
+
+def _batch_records(batch: list[_Group], buf: NDArray[np.float64]) -> list[WindowResult]:
+    """The records of the windows of ``batch`` (consecutive groups of one window length, grid
+    and ramp, their windows rows of ``buf``): per group what
+    ``_window_records(plan.mean_squares(win), ...)`` gives."""
+    one = len(batch) == 1
+    wins = buf[batch[0].row:batch[-1].row + batch[-1].k]
+    spec = np.fft.rfft(wins, axis=-1).view(np.float64)
+    plan = batch[0].roll._spectral
+    # the steps after the transform group by group (each group's rows stay in the cache from
+    # one step to the next): the same operations on the same rows as mean_squares
+    r0 = batch[0].row
+    parts = []
+    for g in batch:
+        a = g.row - r0
+        sg = spec[a:a + g.k]
+        if plan.ramp is not None and plan.ramp_spec is not None:
+            slope = (wins[a:a + g.k] @ plan.ramp) / plan.ramp_norm
+            sg -= slope[..., None] * plan.ramp_spec
+        np.multiply(sg, sg, out=sg)
+        parts.append(np.asarray(sg @ g.roll._spectral.weights))
+    if one:
+        ms = parts[0]
+        starts, gaps = batch[0].starts, batch[0].gaps
+        origin: int | NDArray[np.int64] = batch[0].origin
+    else:
+        ms = np.concatenate(parts)
+        starts = np.concatenate([g.starts for g in batch])
+        gaps = np.concatenate([g.gaps for g in batch])
+        origin = batch[0].origin
+        if any(g.origin != origin for g in batch):      # a new piece within the batch
+            origin = np.concatenate([np.full(g.starts.size, g.origin, dtype=np.int64)
+                                     for g in batch])
+    roll = batch[0].roll
+    return _window_records(ms, starts, gaps, origin, roll._p, roll._n)
+
+
+def _window_records(ms: NDArray[np.float64], starts: NDArray[np.int64],
+                    gaps: NDArray[np.bool_], origin: int | NDArray[np.int64], period_ns: float,
+                    window_n: int) -> list[WindowResult]:
+    """``_series(ms, starts, gaps, origin, s).records()`` without the intermediate series: the
+    same element-wise operations on the same arrays, so the same numbers."""
+    rms = np.sqrt(ms)
+    rms[gaps] = np.nan
+    wz = np.asarray(wz_from_rms(rms[:, 0]), dtype=np.float64).tolist()
+    # start and end stamps in one array: the same element-wise operations
+    t0, t1 = (origin + np.round(np.stack((starts, starts + window_n)) * period_ns
+                                ).astype(np.int64)).tolist()
+    out = []
+    for i, (bad, (a, cc, iso)) in enumerate(zip(gaps.tolist(), rms.tolist())):
+        if bad:
+            out.append(_gap_result(t0[i], t1[i]))
+        else:
+            out.append(_window_result(t_start_ns=t0[i], t_end_ns=t1[i], valid=True, reason='',
+                                      wz=wz[i], a_w_rms_mps2=a, cc_mps2=cc, iso_aw_mps2=iso))
+    return out

@@ -80,10 +80,14 @@ class PositionTracker:
         A sample is rejected (and counted) when a value is not finite or its stamp is not later
         than every stamp accepted before it, exactly as one :meth:`push` after another.
         """
-        st = self.settings
-        ok = np.isfinite(speed_mps) & np.isfinite(pose_x_m)
         last = int(self._t[-1]) if self._t.size else None
         t = np.asarray(t_ns, np.int64)
+        if (t.size and (last is None or t[0] > last) and bool((t[1:] > t[:-1]).all())
+                and bool(np.isfinite(speed_mps).all()) and bool(np.isfinite(pose_x_m).all())):
+            # the usual case, every sample kept: finite, each stamp later than all before
+            return self._keep(t, np.abs(np.asarray(speed_mps, float)),
+                              np.asarray(pose_x_m, float))
+        ok = np.isfinite(speed_mps) & np.isfinite(pose_x_m)
         if ok.any():
             # later than everything accepted before: the running max of earlier accepted stamps
             prev = np.where(ok, t, np.iinfo(np.int64).min)
@@ -91,9 +95,15 @@ class PositionTracker:
             before = np.maximum.accumulate(np.concatenate((first, prev[:-1])))
             ok &= t > before
         self.rejected += int(np.count_nonzero(~ok))
-        t, v = t[ok], np.abs(np.asarray(speed_mps, float)[ok])
+        return self._keep(t[ok], np.abs(np.asarray(speed_mps, float)[ok]),
+                          np.asarray(pose_x_m, float)[ok])
+
+    def _keep(self, t: NDArray[np.int64], v: NDArray[np.float64], pose: NDArray[np.float64]
+              ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+        """Add accepted samples (stamps, |speed|, pose x) as fixes; return them."""
+        st = self.settings
         if st.source == 'pose_x':
-            s = np.asarray(pose_x_m, float)[ok]
+            s = pose
         else:
             tt = np.concatenate((self._t[-1:], t))
             vv = np.concatenate((self._v[-1:], v))
@@ -143,6 +153,50 @@ class PositionTracker:
             return None
         v = float(self._v[k])
         return v, v, v
+
+    def windows(self, t0_ns: list[int], t1_ns: list[int]
+                ) -> tuple[list[float | None], list[tuple[float, float, float] | None]]:
+        """``[chainage_at(t1) ...]`` and ``[speed_over(t0, t1) ...]`` of several windows at once.
+
+        The same numbers: the binary searches for every window in one call, the chainage
+        formula as one array expression of the same operations in the same order, and the
+        mean of each window's speeds with the sum :meth:`speed_over` takes (min and max are
+        exact whatever the grouping).
+        """
+        t_arr, c_arr, v_arr = self._t, self._c, self._v
+        t1 = np.array(t1_ns, np.int64)
+        a = t_arr.searchsorted(np.array(t0_ns, np.int64), side='left')
+        b = t_arr.searchsorted(t1, side='right')
+        k = np.maximum(b - 1, 0)
+        if t_arr.size:
+            chain = (c_arr[k] + self.settings.direction * v_arr[k]
+                     * (t1 - t_arr[k]).astype(np.float64) * 1e-9).tolist()
+        else:
+            chain = [0.0] * t1.size
+        chains: list[float | None] = []
+        speeds: list[tuple[float, float, float] | None] = []
+        # min and max of every window in one call each (exact in any grouping): the windows'
+        # bounds as pairs of reduceat indices, over the speeds with one more element so that
+        # an end may be the last index
+        bounds = np.empty(2 * a.size, dtype=np.intp)
+        bounds[0::2] = a
+        bounds[1::2] = b
+        vv = np.append(v_arr, 0.0)
+        lows = np.minimum.reduceat(vv, bounds)[0::2].tolist() if v_arr.size else []
+        highs = np.maximum.reduceat(vv, bounds)[0::2].tolist() if v_arr.size else []
+        add = np.add.reduce
+        for i, (ai, bi, ci) in enumerate(zip(a.tolist(), b.tolist(), chain)):
+            if bi <= 0:
+                chains.append(None)
+                speeds.append(None)
+                continue
+            chains.append(ci)
+            if bi > ai:
+                speeds.append((float(add(v_arr[ai:bi])) / (bi - ai), lows[i], highs[i]))
+            else:
+                last = float(v_arr[bi - 1])
+                speeds.append((last, last, last))
+        return chains, speeds
 
     def _last_before(self, t_ns: int) -> int | None:
         k = int(self._t.searchsorted(t_ns, side='right')) - 1
