@@ -485,6 +485,11 @@ def test_fast_records_equal_the_dataclass_constructor():
              chainage_m=None, segment_id='', prediction=None)
     a2, b2 = maker(IndexRecord)(**r), IndexRecord(**r)
     assert a2 == b2 and repr(a2) == repr(b2) and vars(a2) == vars(b2)
+    import dataclasses
+    import pickle
+    for x, y in ((a, b), (a2, b2)):
+        assert pickle.loads(pickle.dumps(x)) == y and pickle.dumps(x) == pickle.dumps(y)
+        assert dataclasses.replace(x) == y
     with pytest.raises(AttributeError):
         a.wz = 1.0                                   # still frozen
     from trc_monitor.monitor.config import MonitorSettings
@@ -732,3 +737,45 @@ def test_a_long_push_keeps_the_ring_bounded_and_the_records():
     assert got == slow.push(t, x) + slow.flush()
     assert len(got) == 596
     assert fast._buf.size <= 2 * 64 * ws.hop_n + ws.window_n
+
+
+def test_a_long_push_of_many_pieces_keeps_the_window_copies_bounded(monkeypatch):
+    """10 minutes at once with an 11 s silence after every 50 s (a new piece each time, each
+    shorter than a part): the records of the piece-by-piece form, and the copies of the
+    windows taken at once stay those of one part, not of the whole push."""
+    import trc_monitor.comfort.rolling as rolling
+    from trc_monitor.comfort.resample import GridSettings
+    from trc_monitor.comfort.rolling import RollingComfort, WindowSettings
+    rows = []
+    real = rolling._Rows.__init__
+
+    def counted(self, capacity, n):
+        rows.append(capacity)
+        real(self, capacity, n)
+    monkeypatch.setattr(rolling._Rows, '__init__', counted)
+    rng = np.random.default_rng(8)
+    n = 640 * 600
+    t = (np.arange(n) * 1e9 / 640).astype(np.int64) + (np.arange(n) // (640 * 50)) * 11 * 10**9
+    x = rng.normal(0.0, 0.3, n) + 9.8
+    ws = WindowSettings(grid=GridSettings(fs_hz=640.0))
+    fast, slow = RollingComfort(ws), _loop_rolling(ws)
+    got = fast.push(t, x) + fast.flush()
+    assert got == slow.push(t, x) + slow.flush()
+    assert len(got) > 400 and rows
+    part = ws.window_n * max(1, 64 * ws.hop_n // ws.window_n)   # consume_together's part
+    # a part's windows: one per hop, two more for each piece it holds
+    assert max(rows) <= part // ws.hop_n + 2 * (-(-part // ws.window_n))
+
+
+def test_a_fast_record_needs_every_field_in_order():
+    from trc_monitor.comfort.frozen import maker
+    from trc_monitor.comfort.rolling import WindowResult
+    w = dict(t_start_ns=1, t_end_ns=2, valid=True, reason='', wz=2.5, a_w_rms_mps2=0.1,
+             cc_mps2=0.2, iso_aw_mps2=0.3)
+    make = maker(WindowResult)
+    with pytest.raises(TypeError, match='WindowResult: fields'):
+        make(t_start_ns=1)
+    with pytest.raises(TypeError):
+        make(**w, bogus=1)
+    with pytest.raises(TypeError):
+        make(**dict(reversed(list(w.items()))))

@@ -20,8 +20,9 @@ T = TypeVar('T')
 def maker(cls: type[T]) -> Callable[..., T]:
     """A keyword-only constructor of ``cls`` that skips the per-field ``__setattr__``.
 
-    Every field must be passed (no defaults are filled in); the caller's hot path passes them
-    all. Raises TypeError for a class where the shortcut would not make the same object.
+    Every field must be passed, in field order (no defaults are filled in; the order is that
+    of the instance's ``__dict__``); the made function raises TypeError otherwise. Raises
+    TypeError for a class where the shortcut would not make the same object.
     """
     if not dataclasses.is_dataclass(cls) or '__slots__' in cls.__dict__:
         raise TypeError(f'{cls!r} is not a plain dataclass')
@@ -30,8 +31,11 @@ def maker(cls: type[T]) -> Callable[..., T]:
             for f in dataclasses.fields(cls)):
         raise TypeError(f'{cls!r} has __post_init__ or fields outside __init__')
     new = object.__new__
+    names = tuple(f.name for f in dataclasses.fields(cls))
 
     def make(**fields: Any) -> T:
+        if tuple(fields) != names:          # every field, in field order (as ``__dict__``)
+            raise TypeError(f'{cls.__name__}: fields {tuple(fields)} are not {names}')
         obj = new(cls)
         obj.__dict__.update(fields)
         return obj

@@ -422,9 +422,11 @@ def consume_together(rolls: list[RollingComfort], chunk_lists: list[list[GridChu
         return [consume_together([r], [ch])[0] for r, ch in zip(rolls, chunk_lists)]
     n, h = rolls[0]._n, rolls[0]._h
     seg = n * max(1, _BATCH_ROWS * h // n)     # a whole number of pieces of n samples
-    if any(c.gap.size > seg for chs in chunk_lists for c in chs):
-        # a long push: in parts of whole pieces, so the ring and the copies of the windows
-        # stay bounded (the pieces, and so the groups, are those of the whole chunk)
+    if any(c.gap.size > seg for chs in chunk_lists for c in chs) or any(
+            sum(c.gap.size for c in chs) > seg for chs in chunk_lists):
+        # a long push (one long chunk, or many pieces after silences): in parts of whole
+        # pieces, so the ring and the copies of the windows stay bounded (the pieces, and so
+        # the groups, are those of the whole chunk)
         result = []
         for r, chs in zip(rolls, chunk_lists):
             recs: list[WindowResult] = []
