@@ -267,8 +267,10 @@ def test_a_killed_study_process_resumes_and_loses_nothing(tmp_path):
     import sys
     import time
     grid_file = tmp_path / 'g.yaml'
+    # 20 cases of ~0.4 s: with 12, a driver stalled under CI's load once received and stored
+    # every result in one burst before the signal came (kept 12 of 12)
     grid_file.write_text(TINY.replace('speeds_kmh: [60, 100]', 'speeds_kmh: [30, 40]')
-                         .replace('seeds: 2', 'seeds: 3'))   # 12 cases of ~0.4 s
+                         .replace('seeds: 2', 'seeds: 5'))
     grid = load_grid(grid_file)
     trc = str(Path(sys.executable).parent / 'trc')
     cmd = [trc, 'study', str(grid_file), '--out', str(tmp_path / 'a'), '--workers', '1']
