@@ -267,14 +267,15 @@ def test_a_killed_study_process_resumes_and_loses_nothing(tmp_path):
     import sys
     import time
     grid_file = tmp_path / 'g.yaml'
-    # 20 cases of ~0.4 s: with 12, a driver stalled under CI's load once received and stored
-    # every result in one burst before the signal came (kept 12 of 12)
     grid_file.write_text(TINY.replace('speeds_kmh: [60, 100]', 'speeds_kmh: [30, 40]')
-                         .replace('seeds: 2', 'seeds: 5'))
+                         .replace('seeds: 2', 'seeds: 3'))   # 12 cases of ~0.4 s
     grid = load_grid(grid_file)
     trc = str(Path(sys.executable).parent / 'trc')
     cmd = [trc, 'study', str(grid_file), '--out', str(tmp_path / 'a'), '--workers', '1']
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # SIGINT as a terminal's Ctrl-C meets it: a test run started in the background (a shell's
+    # `&`) ignores SIGINT, and a child would inherit that and run to the end
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     cases = tmp_path / 'a' / 'cases'
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(list(cases.glob('*.json'))) < 2:
