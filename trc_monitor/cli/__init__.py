@@ -36,8 +36,9 @@ COMMANDS = {
 
 
 #: Commands whose process runs OpenBLAS on one thread, set before numpy is loaded (unless the
-#: environment sets it): ``trc replay`` forks its reading child from a process with no other
-#: thread (storage/read_ahead.py), and its core's matrices are below OpenBLAS's threading size.
+#: environment gives a number): ``trc replay`` forks its reading child from a process with no
+#: other thread (storage/read_ahead.py), and its core's matrices are below OpenBLAS's threading
+#: size.
 ONE_BLAS_THREAD = frozenset({'replay'})
 
 

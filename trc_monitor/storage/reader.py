@@ -488,7 +488,7 @@ def _general(info: BagInfo, names: tuple[str, str],
             yield _arrays(rows)
     except AnyReaderError as err:
         raise BagError(f'{info.path}: rosbags cannot read it: {err}') from err
-    except (TrcError, GeneratorExit):
+    except TrcError:
         raise
     except Exception as err:  # noqa: BLE001 - rosbags' storage plugins raise their own kinds
         raise BagError(f'{info.path}: rosbags cannot read it: {type(err).__name__}: '
