@@ -3,13 +3,14 @@ parameter files; the Python and XML forms agree; trc_launch reads the same XML."
 import ast
 import importlib.util
 import re
+import signal
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
 
 from trc_monitor.base.errors import InputError
-from trc_monitor.ros.launch import find_executable, main
+from trc_monitor.ros.launch import exit_code, find_executable, main
 from trc_monitor.ros.launch_file import find_launch_file, read_launch_file
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -145,3 +146,11 @@ def test_node_executables_are_found_in_a_colcon_lib_folder(tmp_path, monkeypatch
     assert find_executable('trc_test_only_node') == exe
     with pytest.raises(Exception, match="executable 'trc_no_such_node' not found"):
         find_executable('trc_no_such_node')
+
+
+def test_a_child_s_end_as_the_launcher_s_exit_code():
+    assert exit_code(0, stopped=True) == 0
+    assert exit_code(2, stopped=False) == 2
+    assert exit_code(-signal.SIGINT, stopped=True) == 0          # the stop it was sent
+    assert exit_code(-signal.SIGINT, stopped=False) == 130       # a shell's 128 + 2
+    assert exit_code(-signal.SIGKILL, stopped=True) == 137       # 128 + 9, not 256 - 9

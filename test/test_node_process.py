@@ -191,21 +191,37 @@ def test_parameter_rejected_with_its_reason(run):
 
 
 def test_trc_launch_starts_the_monitor_and_stops_on_sigint():
+    # a domain of its own: the module's other monitor is not in it, so the one publisher seen
+    # is the launched monitor's, and SIGINT cannot reach it before its handler is set (a
+    # count of the shared domain, under load, once saw the other monitor late and signalled
+    # the launched one while it was still importing)
+    domain = int(os.environ['ROS_DOMAIN_ID']) + 100
     ctx = rclpy.Context()
-    rclpy.init(context=ctx)
+    rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node('trc_test_launch_probe', context=ctx)
-    time.sleep(1.0)                       # see the monitors already running (other tests)
-    before = node.count_publishers('/trc/comfort_index')
     proc = subprocess.Popen([str(BIN / 'trc_launch'), '--processes'], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                            stderr=subprocess.STDOUT, text=True,
+                            env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
     try:
         deadline = time.monotonic() + 20
-        while (node.count_publishers('/trc/comfort_index') == before
+        while (node.count_publishers('/trc/comfort_index') == 0
                and time.monotonic() < deadline):
             time.sleep(0.1)
-        assert node.count_publishers('/trc/comfort_index') == before + 1
+        assert node.count_publishers('/trc/comfort_index') == 1
     finally:
         node.destroy_node()
         rclpy.shutdown(context=ctx)
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=15) == 0
+        assert proc.wait(timeout=15) == 0, proc.stdout.read() if proc.stdout else ''
+
+
+def test_trc_launch_stopped_while_its_node_starts_exits_0():
+    # SIGINT 0.3 s after the start reaches the monitor while Python still imports it (its
+    # default handler: it dies of SIGINT); the launcher stopped it, so that is a clean stop
+    env = dict(os.environ, ROS_DOMAIN_ID=str(int(os.environ['ROS_DOMAIN_ID']) + 100))
+    proc = subprocess.Popen([str(BIN / 'trc_launch'), '--processes'], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, env=env)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=15)
+    assert proc.returncode == 0, out

@@ -85,6 +85,18 @@ def _ros_args(node: LaunchNode) -> list[str]:
     return ['--ros-args', *args]
 
 
+def exit_code(code: int, *, stopped: bool) -> int:
+    """A child's end as the launcher's exit code.
+
+    A child that the launcher stopped and that died of that SIGINT (still starting up, before
+    its handler was set: Python's default handler) ended as asked: 0. Another death by signal N
+    is ``128 + N``, as a shell reports it (``Popen`` gives ``-N``, which would exit as 256 - N).
+    """
+    if code == -signal.SIGINT and stopped:
+        return 0
+    return 128 - code if code < 0 else code
+
+
 def run_processes(nodes: list[LaunchNode]) -> int:
     """Start each node as its own process and wait; a signal or one exit stops them all."""
     try:
@@ -93,11 +105,13 @@ def run_processes(nodes: list[LaunchNode]) -> int:
         print(f'error: {err}', file=sys.stderr)
         return 2
     children = [subprocess.Popen(c) for c in commands]
+    stopped: set[int] = set()
 
     def stop(signum: int, frame: FrameType | None) -> None:
         for c in children:
             if c.poll() is None:
                 c.send_signal(signal.SIGINT)
+                stopped.add(c.pid)
 
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
@@ -107,7 +121,7 @@ def run_processes(nodes: list[LaunchNode]) -> int:
             code = c.poll()
             if code is not None:
                 children.remove(c)
-                rc = rc or code
+                rc = rc or exit_code(code, stopped=c.pid in stopped)
                 stop(signal.SIGINT, None)     # one node down: stop the rest
         time.sleep(0.1)
     return rc
