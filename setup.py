@@ -36,10 +36,10 @@ setup(
     entry_points={
         'console_scripts': [
             'trc = trc_monitor.cli:main',
-            'comfort_monitor = trc_monitor.ros.comfort_monitor:main',
-            'managed_comfort_monitor = trc_monitor.ros.managed_monitor:main',
-            'trc_launch = trc_monitor.ros.launch:main',
-            'interaction_sim = trc_monitor.ros.interaction_sim:main',
+            'comfort_monitor = trc_monitor.ros.entry:comfort_monitor',
+            'managed_comfort_monitor = trc_monitor.ros.entry:managed_comfort_monitor',
+            'trc_launch = trc_monitor.ros.entry:trc_launch',
+            'interaction_sim = trc_monitor.ros.entry:interaction_sim',
         ],
     },
 )

@@ -215,13 +215,16 @@ def test_trc_launch_starts_the_monitor_and_stops_on_sigint():
         assert proc.wait(timeout=15) == 0, proc.stdout.read() if proc.stdout else ''
 
 
-def test_trc_launch_stopped_while_its_node_starts_exits_0():
-    # SIGINT 0.3 s after the start reaches the monitor while Python still imports it (its
-    # default handler: it dies of SIGINT); the launcher stopped it, so that is a clean stop
+@pytest.mark.parametrize('exe', ['trc_launch', 'comfort_monitor', 'interaction_sim'])
+def test_stopped_while_starting_exits_0_without_a_traceback(exe):
+    # SIGINT 0.3 s after the start reaches the node while Python still imports it, before the
+    # node sets its handler (trc_launch passes it on to its monitor): a clean stop, as later
     env = dict(os.environ, ROS_DOMAIN_ID=str(int(os.environ['ROS_DOMAIN_ID']) + 100))
-    proc = subprocess.Popen([str(BIN / 'trc_launch'), '--processes'], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, env=env)
+    args = [str(BIN / exe)] + (['--processes'] if exe == 'trc_launch' else [])
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env)
     time.sleep(0.3)
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=15)
     assert proc.returncode == 0, out
+    assert 'Traceback' not in out and 'KeyboardInterrupt' not in out, out
