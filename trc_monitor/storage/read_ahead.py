@@ -285,7 +285,8 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
 
     Notes
     -----
-    Where ``fork`` fails (no process or memory to spare), ``make()`` runs here instead.
+    Where ``fork`` fails (no process or memory to spare), ``make()`` runs here instead, and
+    ``restore(state())`` after its last item, as with a child.
     """
     parent = os.getpid()
     r, w = os.pipe()
@@ -296,6 +297,7 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
         os.close(r)
         os.close(w)
         yield from make()
+        restore(state())
         return
     if pid == 0:                                       # the child: never returns
         code = 1
