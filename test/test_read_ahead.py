@@ -576,3 +576,34 @@ def test_the_split_cores_give_the_full_cores_records(faulty):
         cores['no_blocks'].iso2631()
     with pytest.raises(InputError, match="stages='some' must be one of 'all', 'blocks'"):
         MonitorCore(cfg.settings, cfg.line, make_store(cfg), stages='some')
+
+
+FAULTS = """
+import json, resource, sys
+from trc_monitor.app.replay import replay_bag
+from trc_monitor.storage import read_ahead as ahead
+if sys.argv[2] == 'trimmed':
+    ahead.keep_heap = lambda: False
+ok = ahead.available()
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+replay_bag(sys.argv[1], read_ahead=True)
+print(json.dumps([ok, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before]))
+"""
+
+
+@pytest.mark.skipif('glibc' not in os.confstr('CS_GNU_LIBC_VERSION'), reason="glibc's mallopt")
+def test_reading_ahead_keeps_the_heap_where_glibc_allows(faulty):
+    """keep_heap: glibc's mallopt takes both settings (1 for a parameter it knows). A replay
+    reading ahead then keeps its heap: its page faults (a count, not a time) are fewer than
+    half those of the same replay whose heap is trimmed after each slice (without keep_heap;
+    about a ninth in practice)."""
+    assert ahead.keep_heap() is True
+    env = dict(os.environ, OPENBLAS_NUM_THREADS='1')
+    got = {}
+    for mode in ('trimmed', 'kept'):
+        out = subprocess.run([sys.executable, '-c', FAULTS, str(faulty[720.0]), mode], env=env,
+                             capture_output=True, text=True, check=True).stdout
+        got[mode] = json.loads(out)
+    if not got['kept'][0]:
+        pytest.skip('reading ahead is not available here (one CPU or threads)')
+    assert got['kept'][1] < 0.5 * got['trimmed'][1], got
