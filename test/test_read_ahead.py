@@ -3,7 +3,6 @@
 The reference is the same iterator run in this process: every item must come back equal bit for
 bit, every error with its class and text, and a replay must give the same records both ways.
 """
-import hashlib
 import itertools
 import json
 import os
@@ -12,7 +11,7 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -446,164 +445,3 @@ def test_the_rosbags_decoder_on_damaged_bytes_gives_no_traceback(storage, tmp_pa
         assert 'Traceback' not in err and (code == 0 or err.startswith('error: '))
         codes.add(code)
     assert codes                                # 12 spoilt files went through
-
-
-def faulty_recording(seconds):
-    """A sine recording spoilt as bags are: NaN and out-of-range samples, repeated and swapped
-    stamps, a short gap (filled grid samples), a silence that restarts the grid, and a clock
-    jump back (stamps only: the messages are logged in order); odometry with NaN speeds."""
-    rec = sine_recording(seconds, custom=CUSTOM, amp=0.6)
-    rng = np.random.default_rng(17)
-    n = rec.imu_stamp_ns.size
-    log = rec.imu_stamp_ns.copy()
-    t, a = rec.imu_stamp_ns.copy(), rec.accel_mps2.copy()
-    a[rng.integers(0, n, 40)] = np.nan
-    a[rng.integers(0, n, 40), 0] = 1e5
-    d = rng.integers(1, n, 60)
-    t[d] = t[d - 1]
-    sw = rng.integers(0, n - 1, 60)
-    t[sw], t[sw + 1] = t[sw + 1], t[sw].copy()
-    t[n // 5:] += 80_000_000                          # a gap of 80 ms: filled samples
-    keep = np.ones(n, bool)
-    keep[n // 2:n // 2 + 640 * 15] = False            # a silence of 15 s: a grid restart
-    t[4 * n // 5:] -= 40_000_000_000                  # the clock jumps back 40 s
-    v = rec.speed_mps.copy()
-    v[rng.integers(0, v.size, 10)] = np.nan
-    return replace(rec, imu_stamp_ns=t[keep], accel_mps2=a[keep], imu_log_ns=log[keep],
-                   speed_mps=v)
-
-
-def digest(res):
-    """Every record of a replay, to the last bit (``repr`` of floats), in one hash."""
-    h = hashlib.sha256()
-    for part in (res.indices, res.blocks, res.segments, res.alerts,
-                 sorted(res.iso2631.items()), sorted(res.counters.items())):
-        for rec in part:
-            h.update(repr(rec).encode())
-    h.update(repr(asdict(res.report)).encode())
-    return h.hexdigest()
-
-
-@pytest.fixture(scope='module')
-def faulty(tmp_path_factory):
-    root = tmp_path_factory.mktemp('faulty')
-    return {s: write_recording(root / f'f{s:g}', faulty_recording(s)) for s in (720.0, 3.0)}
-
-
-@pytest.mark.parametrize('seconds, lateral, keep', [(720.0, '+y', True), (720.0, 'none', True),
-                                                    (720.0, '+y', False), (3.0, '+y', True),
-                                                    (3.0, 'none', True)])
-def test_a_replay_split_between_two_processes_gives_every_record_bit_for_bit(
-        faulty, forks, seconds, lateral, keep):
-    """Reading ahead, the child runs the blocks ('blocks' core) and this process the rest
-    ('no_blocks'): every record, the ISO 2631-1 results, the counters and the report hash as
-    those of one full core ('all', no read-ahead), on a bag with every kind of fault."""
-    bag = faulty[seconds]
-    runs = [replay_bag(bag, overrides={'lateral_axis': lateral}, keep_indices=keep,
-                       read_ahead=flag).result for flag in (False, True)]
-    assert len(forks) == 1 and reaped(forks)
-    serial, split = runs
-    assert digest(split) == digest(serial)
-    assert repr(split.blocks) == repr(serial.blocks) and split.iso2631 == serial.iso2631
-    c = serial.counters
-    if seconds > 100:                               # the faults were met
-        assert c['nonfinite_samples'] and c['out_of_range_samples'] and c['duplicate_samples']
-        assert c['grid_restarts'] >= 1 and c['clock_jumps_back'] == 1
-        assert serial.iso2631['vertical'] is not None
-        assert (serial.iso2631['lateral'] is None) == (lateral == 'none')
-        if keep:
-            assert len(serial.blocks) > 60 and any(not b.valid for b in serial.blocks)
-            assert any(b.block.period_end for b in serial.blocks)
-        else:
-            assert not serial.blocks and not serial.indices
-    else:                                           # shorter than one 5 s block
-        assert not serial.blocks and serial.iso2631['vertical'] is not None
-
-
-def test_the_command_prints_the_same_report_of_a_faulty_bag_both_ways(faulty, capsys, forks):
-    outs = []
-    for flag in ('--read-ahead', '--no-read-ahead'):
-        assert main(['replay', str(faulty[720.0]), flag, '--json']) == 0
-        outs.append(capsys.readouterr().out)
-    assert outs[0] == outs[1] and '"iso2631"' in outs[0] and len(forks) == 1
-
-
-def test_the_split_cores_give_the_full_cores_records(faulty):
-    """A 'blocks' core and a 'no_blocks' core pushed the same samples in random sizes: the
-    blocks and ISO 2631-1 results of the one, the windows, traverses, alerts and counters of
-    the other are those of an 'all' core."""
-    from trc_monitor.monitor.config import make_store
-    from trc_monitor.monitor.core import MonitorCore
-    from trc_monitor.storage.reader import open_bag
-
-    rec = faulty_recording(720.0)
-    done = replay_bag(open_bag(faulty[720.0]))
-    cfg = done.config
-    rng = np.random.default_rng(4)
-    cores = {s: MonitorCore(cfg.settings, cfg.line, make_store(cfg), stages=s)
-             for s in ('all', 'blocks', 'no_blocks')}
-    outs = {s: [] for s in cores}
-    i = j = 0
-    ti, a = rec.imu_stamp_ns, rec.accel_mps2
-    while i < ti.size:
-        k = int(rng.integers(1, 9000))
-        m = k // 12 + 1
-        for s, core in cores.items():
-            outs[s].append(core.push_odometry_many(rec.odom_stamp_ns[j:j + m],
-                                                   speed_mps=rec.speed_mps[j:j + m],
-                                                   pose_x_m=rec.pose_x_m[j:j + m]))
-            outs[s].append(core.push_imu(ti[i:i + k], a[i:i + k]))
-        i, j = i + k, j + m
-    for s, core in cores.items():
-        outs[s].append(core.finish())
-
-    def flat(s, part):
-        return repr([r for o in outs[s] for r in getattr(o, part)])
-
-    assert flat('blocks', 'blocks') == flat('all', 'blocks') and len(flat('all', 'blocks')) > 100
-    assert flat('no_blocks', 'blocks') == '[]'
-    assert flat('blocks', 'indices') == flat('blocks', 'segments') == '[]'
-    for part in ('indices', 'segments', 'alerts'):
-        assert flat('no_blocks', part) == flat('all', part)
-    assert repr(cores['blocks'].iso2631()) == repr(cores['all'].iso2631())
-    assert cores['no_blocks'].counters() == cores['all'].counters()
-    imu = ('imu_samples', 'late_samples', 'duplicate_samples', 'grid_restarts',
-           'nonfinite_samples', 'out_of_range_samples', 'outlier_stamps', 'clock_jumps_forward',
-           'clock_jumps_back')
-    assert {k: cores['blocks'].counters()[k] for k in imu} == {
-        k: cores['all'].counters()[k] for k in imu}
-    with pytest.raises(InputError, match="stages='no_blocks': this core runs no ISO 2631-1"):
-        cores['no_blocks'].iso2631()
-    with pytest.raises(InputError, match="stages='some' must be one of 'all', 'blocks'"):
-        MonitorCore(cfg.settings, cfg.line, make_store(cfg), stages='some')
-
-
-FAULTS = """
-import json, resource, sys
-from trc_monitor.app.replay import replay_bag
-from trc_monitor.storage import read_ahead as ahead
-if sys.argv[2] == 'trimmed':
-    ahead.keep_heap = lambda: False
-ok = ahead.available()
-before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-replay_bag(sys.argv[1], read_ahead=True)
-print(json.dumps([ok, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before]))
-"""
-
-
-@pytest.mark.skipif('glibc' not in os.confstr('CS_GNU_LIBC_VERSION'), reason="glibc's mallopt")
-def test_reading_ahead_keeps_the_heap_where_glibc_allows(faulty):
-    """keep_heap: glibc's mallopt takes both settings (1 for a parameter it knows). A replay
-    reading ahead then keeps its heap: its page faults (a count, not a time) are fewer than
-    half those of the same replay whose heap is trimmed after each slice (without keep_heap;
-    about a ninth in practice)."""
-    assert ahead.keep_heap() is True
-    env = dict(os.environ, OPENBLAS_NUM_THREADS='1')
-    got = {}
-    for mode in ('trimmed', 'kept'):
-        out = subprocess.run([sys.executable, '-c', FAULTS, str(faulty[720.0]), mode], env=env,
-                             capture_output=True, text=True, check=True).stdout
-        got[mode] = json.loads(out)
-    if not got['kept'][0]:
-        pytest.skip('reading ahead is not available here (one CPU or threads)')
-    assert got['kept'][1] < 0.5 * got['trimmed'][1], got

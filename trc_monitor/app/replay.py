@@ -6,11 +6,6 @@ stamps (a window takes the last position fix at or before its end; a grid sample
 fix after it), so this gives the numbers the live node gives when the same bag is played into it
 in log-time order, while the core is called once per 8 s of data instead of once per message.
 A slice must stay well inside the core's 30 s position history; it is capped at 10 s.
-
-Reading ahead, the work is split between two processes: the reading child also runs the EN 12299
-and ISO 2631-1 blocks (a ``stages='blocks'`` core over the same IMU slices) and sends each
-slice with the blocks it closed, and the ISO 2631-1 results at the end; this process runs the
-rest (``stages='no_blocks'``). The records are those of one core, bit for bit.
 """
 from __future__ import annotations
 
@@ -150,60 +145,21 @@ def slices(blocks: Iterator[tuple[ImuArrays, OdomArrays]], slice_ns: int
 
 
 Slices = Generator[tuple[ImuArrays, OdomArrays], None, None]
-#: slices, each with the EN 12299 blocks its IMU samples closed (None: the consumer's to make)
-Split = Generator[tuple[ImuArrays, OdomArrays, list[BlockRecord] | None], None, None]
-
-
-# -- the block stage in the reading child (reading ahead) ----------------------------------------
-@dataclass
-class _Blocks:
-    """The EN 12299 / ISO 2631-1 stage of a replay that reads ahead, for the reading child.
-
-    ``core`` is a ``stages='blocks'`` core: pushed each slice's IMU samples in the child, it
-    makes the blocks of that slice; :meth:`end` gives the blocks its finish closes and the ISO
-    2631-1 results, which come back into ``tail`` and ``iso2631`` here.
-    """
-
-    core: MonitorCore
-    tail: list[BlockRecord] = field(default_factory=list)
-    iso2631: dict[str, Iso2631Result | None] = field(default_factory=dict)
-
-    def run(self, stream: Slices) -> Split:
-        """Each slice of ``stream`` with the blocks its IMU samples closed."""
-        push = self.core.push_imu
-        with closing(stream):
-            for imu, odom in stream:
-                yield imu, odom, (push(imu.stamp_ns, imu.accel_mps2).blocks
-                                  if imu.stamp_ns.size else [])
-
-    def end(self) -> tuple[list[BlockRecord], dict[str, Iso2631Result | None]]:
-        """After the last slice: the blocks the core's finish closes, and ISO 2631-1's results."""
-        return self.core.finish().blocks, self.core.iso2631()
-
-
-def _serial(stream: Slices) -> Split:
-    with closing(stream):
-        for imu, odom in stream:
-            yield imu, odom, None
-# ------------------------------------------------------------------------------------------------
 
 
 def _sliced(info: BagInfo, imu_topic: str, odom_topic: str, decoder: Decoder, slice_ns: int,
-            report: ReadReport, blocks: _Blocks | None) -> Split:
-    """The slices of the bag; read ahead in a child that also runs ``blocks``, if given."""
+            report: ReadReport, read_ahead: bool) -> Slices:
     def make() -> Slices:
         return slices(read_streams(info, imu_topic, odom_topic, decoder=decoder,
                                    report=report), slice_ns)
 
-    if blocks is None:
-        return _serial(make())
+    if not read_ahead:
+        return make()
 
-    def restore(done: tuple[ReadReport, list[BlockRecord], dict[str, Any]]) -> None:
-        vars(report).update(vars(done[0]))
-        blocks.tail, blocks.iso2631 = done[1], done[2]
+    def restore(done: ReadReport) -> None:
+        vars(report).update(vars(done))
 
-    return ahead.read_ahead(lambda: blocks.run(make()), what=str(info.path),
-                            state=lambda: (report, *blocks.end()), restore=restore)
+    return ahead.read_ahead(make, what=str(info.path), state=lambda: report, restore=restore)
 
 
 def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_topic: str,
@@ -213,31 +169,24 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
 
     With ``read_ahead`` the bag is read and cut into slices by a child process while this one
     runs the core (:mod:`trc_monitor.storage.read_ahead`; only where
-    :func:`~trc_monitor.storage.read_ahead.available`); the child also runs the EN 12299 and
-    ISO 2631-1 blocks (see the module's notes). The records are the same either way.
+    :func:`~trc_monitor.storage.read_ahead.available`). The records are the same either way.
     """
     if not 0 < slice_s <= MAX_SLICE_S:
         raise InputError(f'{slice_s=} must be > 0 and <= {MAX_SLICE_S:g} s')
     report = ReadReport(problems=list(info.notes))
-    split = read_ahead and ahead.available()
-    core = MonitorCore(cfg.settings, cfg.line, store, stages='no_blocks' if split else 'all')
-    blocks = (_Blocks(MonitorCore(cfg.settings, cfg.line, store, stages='blocks'))
-              if split else None)
+    core = MonitorCore(cfg.settings, cfg.line, store)
     res = ReplayResult(bag=info.path, line=cfg.line.name, imu_topic=imu_topic,
                        odom_topic=odom_topic, decoder=decoder, report=report)
-    stream = _sliced(info, imu_topic, odom_topic, decoder, int(slice_s * 1e9), report, blocks)
+    stream = _sliced(info, imu_topic, odom_topic, decoder, int(slice_s * 1e9), report,
+                     read_ahead and ahead.available())
     with closing(stream):               # a child reading ahead is stopped if the core fails
-        for imu, odom, closed in stream:
+        for imu, odom in stream:
             if odom.stamp_ns.size:
                 res.add(core.push_odometry_many(odom.stamp_ns, speed_mps=odom.speed_mps,
                                                 pose_x_m=odom.pose_x_m), keep_indices)
             if imu.stamp_ns.size:
                 res.add(core.push_imu(imu.stamp_ns, imu.accel_mps2), keep_indices)
-            if closed:                  # the blocks of this slice, from the reading child
-                res.add(MonitorOutput(blocks=closed), keep_indices)
     res.add(core.finish(), keep_indices)
-    if blocks is not None:
-        res.add(MonitorOutput(blocks=blocks.tail), keep_indices)
     for name in (imu_topic, odom_topic):
         if not report.messages.get(name):
             if name == imu_topic:
@@ -246,7 +195,7 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
             report.problem(f'odometry topic {odom_topic!r} has no readable messages: no '
                            'chainage, so no segment results')
     res.counters = core.counters()
-    res.iso2631 = core.iso2631() if blocks is None else blocks.iso2631
+    res.iso2631 = core.iso2631()
     for key, what in (('late_samples', 'IMU samples stamped earlier than one already used '
                        '(time going backwards): dropped'),
                       ('duplicate_samples', 'IMU samples with a repeated stamp: the first kept'),

@@ -68,9 +68,6 @@ Decoder = Literal['fast', 'rosbags']
 ChainageSource = Literal['pose_x', 'speed']
 #: the rclpy executor a node spins on (``executor``)
 ExecutorKind = Literal['events', 'single']
-#: the stages a :class:`~trc_monitor.monitor.core.MonitorCore` runs (``stages``): all of them,
-#: only the EN 12299 / ISO 2631-1 blocks, or all but the blocks (a replay reading ahead)
-CoreStages = Literal['all', 'blocks', 'no_blocks']
 
 
 class AlertLevel(_Labelled):

@@ -10,14 +10,13 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from dataclasses import dataclass, field, replace
-from typing import get_args
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from trc_monitor.base.enums import CoreStages, DiagnosticLevel
+from trc_monitor.base.enums import DiagnosticLevel
 from trc_monitor.base.errors import InputError
-from trc_monitor.base.validate import choice, positive
+from trc_monitor.base.validate import positive
 from trc_monitor.catalog.lines import Line, Segment
 from trc_monitor.comfort.distance import SegmentAccumulator, TraverseResult, TraverseSettings
 from trc_monitor.comfort.en12299 import BLOCK_S, ComfortBlock, En12299Stream
@@ -219,21 +218,6 @@ class MonitorCore:
         The line whose segments the traverses are cut on.
     store : PredictionStore
         Where predictions come from (paper model, refit, table, messages or none).
-    stages : {'all', 'blocks', 'no_blocks'}
-        What the core computes (:data:`~trc_monitor.base.enums.CoreStages`). ``'all'`` (the
-        default, and what the live node, the fleet and calibration run) computes everything.
-        A replay reading ahead splits the work in two (:mod:`trc_monitor.app.replay`):
-
-        * ``'blocks'`` runs the IMU front (sample checks, stamp guard, axes, resampler; the same
-          code as in ``'all'``, so the same grid, gaps and restarts) and then only the EN 12299
-          blocks and the ISO 2631-1 streams: its outputs hold only ``blocks``, and
-          :meth:`iso2631` is the run's. It takes no odometry (the blocks need none:
-          :meth:`push_odometry_many` returns an empty output and counts nothing), and of
-          :meth:`counters` only the IMU ones are meaningful.
-        * ``'no_blocks'`` runs everything but the blocks: its outputs never hold blocks and
-          :meth:`iso2631` raises (the ``'blocks'`` core over the same IMU pushes has both,
-          bit for bit those of an ``'all'`` core). Its counters are all those of ``'all'``:
-          the block stage counts nothing.
 
     Notes
     -----
@@ -244,16 +228,11 @@ class MonitorCore:
     counted (:meth:`counters`), never passed on.
     """
 
-    def __init__(self, settings: MonitorSettings, line: Line, store: PredictionStore, *,
-                 stages: CoreStages = 'all') -> None:
+    def __init__(self, settings: MonitorSettings, line: Line, store: PredictionStore) -> None:
         self.settings, self.line, self.store = settings, line, store
-        self.stages = choice('stages', stages, get_args(CoreStages))
-        #: whether this core computes the EN 12299 blocks, the ISO 2631-1 streams, and the
-        #: windows, traverses and alerts
-        self._with_en, self._with_iso, self._with_rest = _STAGES[stages]
         self._base = {'late': 0, 'duplicate': 0, 'restarts': 0, 'no_position': 0}
         fs = settings.window.fs_hz
-        on = fs >= MIN_FS_HZ and _whole_block(fs) and self._with_iso
+        on = fs >= MIN_FS_HZ and _whole_block(fs)
         # ISO 2631-1 over the whole run (kept across stream restarts): Wk vertical, Wd lateral
         self._iso_v = Iso2631Stream(fs, curve='Wk') if on else None
         self._iso_l = (Iso2631Stream(fs, curve='Wd')
@@ -307,8 +286,8 @@ class MonitorCore:
         self._lateral = self.settings.axes.lateral_enabled
         if self._lateral:
             self._lroll = RollingComfort(replace(w, direction='lateral'))
-        self._en = (En12299Stream(w.fs_hz) if w.fs_hz >= MIN_FS_HZ and _whole_block(w.fs_hz)
-                    and self._with_en else None)
+        self._en = (En12299Stream(w.fs_hz)
+                    if w.fs_hz >= MIN_FS_HZ and _whole_block(w.fs_hz) else None)
         self._en_piece = -1
         self._segacc = SegmentAccumulator(
             self.line.intervals(),
@@ -352,8 +331,7 @@ class MonitorCore:
         self.out_of_range += n_finite - good
         out = MonitorOutput()
         if good < t.size:
-            if self._with_rest:
-                self._raw.add(np.empty(0, np.int64), np.empty(0), t[~ok])
+            self._raw.add(np.empty(0, np.int64), np.empty(0), t[~ok])
             t, a = t[ok], a[ok]
         self.imu_samples += good
         for tr, ar, back in self._imu_guard.push(t, a):
@@ -365,15 +343,11 @@ class MonitorCore:
     def _imu_run(self, t_ok: np.ndarray, a: np.ndarray, out: MonitorOutput) -> None:
         """Accepted samples (in range, stamps checked) into the pipeline."""
         rows = self.settings.axes.rows(a)      # vertical (gravity removed), lateral, longitudinal
-        if self._with_rest:
-            self._raw.add(t_ok, rows[0], np.empty(0, np.int64))
+        self._raw.add(t_ok, rows[0], np.empty(0, np.int64))
         self._grid(self._res.push_rows(t_ok, rows), out)
 
     def _grid(self, grid: list[GridChunk], out: MonitorOutput) -> None:
         """Grid chunks of every axis (rows) into the windows, blocks and traverses."""
-        if not self._with_rest:
-            self._blocks(grid, out)
-            return
         chunks = [row_chunk(c, 0) for c in grid]
         if self._lroll is not None:        # one rFFT call for the windows of both
             vwin, lwin = consume_together([self._vroll, self._lroll],
@@ -410,10 +384,8 @@ class MonitorCore:
         if not t.shape == v.shape == x.shape:
             raise InputError(f'odom t_ns {t.shape}, speed_mps {v.shape} and pose_x_m '
                              f'{x.shape} must have one shape')
-        out = MonitorOutput()
-        if not self._with_rest:                # the blocks need no position
-            return out
         self.odom_samples += int(t.size)
+        out = MonitorOutput()
         if not t.size:
             return out
         limit = self.settings.speed_limit_mps
@@ -441,7 +413,7 @@ class MonitorCore:
     def finish(self) -> MonitorOutput:
         """End of the stream (replay, or a node shutting down): flush what is held."""
         out = MonitorOutput()
-        for tr, vx, back in self._odom_guard.flush():       # empty in a 'blocks' core
+        for tr, vx, back in self._odom_guard.flush():
             if not back:
                 ft, fc, _ = self._pos.push_many(tr, vx[:, 0], vx[:, 1])
                 if ft.size:
@@ -456,8 +428,7 @@ class MonitorCore:
     def _finish_stream(self) -> MonitorOutput:
         out = MonitorOutput()
         self._grid(self._res.flush_rows(), out)
-        if self._with_rest:
-            self._traverses(self._segacc.finish(), out)
+        self._traverses(self._segacc.finish(), out)
         return out
 
     def _blocks(self, grid: list[GridChunk], out: MonitorOutput) -> None:
@@ -510,16 +481,7 @@ class MonitorCore:
                                               filled_samples=blk.filled_samples))
 
     def iso2631(self) -> dict[str, Iso2631Result | None]:
-        """The ISO 2631-1 evaluation of the run so far: vertical (Wk), lateral (Wd) or None.
-
-        Raises
-        ------
-        InputError
-            In a ``'no_blocks'`` core, which runs no ISO 2631-1 stream.
-        """
-        if not self._with_iso:
-            raise InputError(f"stages={self.stages!r}: this core runs no ISO 2631-1 stream (the "
-                             "'blocks' core over the same IMU samples has the results)")
+        """The ISO 2631-1 evaluation of the run so far: vertical (Wk), lateral (Wd) or None."""
         return {d: None if s is None else s.result()
                 for d, s in (('vertical', self._iso_v), ('lateral', self._iso_l))}
 
@@ -688,11 +650,6 @@ class MonitorCore:
             ('wz_predicted', 'n/a' if p is None else bounded(p.wz)),
             ('extrapolated', 'n/a' if p is None else str(p.extrapolated).lower()))))
         return reports
-
-
-#: per stage choice: (EN 12299 blocks, ISO 2631-1 streams, windows / traverses / alerts)
-_STAGES: dict[str, tuple[bool, bool, bool]] = {
-    'all': (True, True, True), 'blocks': (True, True, False), 'no_blocks': (False, False, True)}
 
 
 def _whole_block(fs_hz: float) -> bool:

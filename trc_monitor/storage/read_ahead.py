@@ -24,15 +24,6 @@ decoder's temporary copy of a compressed bag). A child still reading after
 :data:`STOP_WAIT_S` more. A child whose parent dies gets SIGTERM from Linux
 (``PR_SET_PDEATHSIG``).
 
-The heap. Both processes handle each slice's arrays and then free them; glibc's malloc would
-give the top of its heap back to the system each time (above 128 KiB free) and take it again
-for the next slice, one page fault per 4 KiB page: some 90 000 faults, a quarter of the
-parent's time, in a replay of 1.2 M messages (a replay in one process keeps its heap and has a
-tenth of them). :func:`read_ahead` therefore asks malloc (``mallopt``, where the C library
-has it) to keep up to :data:`KEEP_HEAP_BYTES` (32 MiB) free before giving memory back and to
-grow its heap by :data:`HEAP_PAD_BYTES` (4 MiB) more than asked; the child inherits it. The
-process's largest resident set does not grow (memory kept is memory it used before).
-
 Only where it is safe: Linux (``fork``; macOS's system libraries are not safe to use in a forked
 child), at least two CPUs for this process and no other thread running, the library threads
 included (forking a threaded process can leave locks held in the child): :func:`available`.
@@ -67,10 +58,6 @@ PR_SET_PDEATHSIG = 1
 #: fcntl's command that sets a pipe's capacity (linux/fcntl.h), and the capacity asked for: a
 #: few 8 s slices, within Linux's default /proc/sys/fs/pipe-max-size
 F_SETPIPE_SZ, PIPE_BYTES = 1031, 1 << 20
-#: glibc's ``mallopt`` parameters (malloc.h), and the free memory a process reading ahead keeps
-#: before trimming its heap and the extra it grows it by
-M_TRIM_THRESHOLD, M_TOP_PAD = -1, -2
-KEEP_HEAP_BYTES, HEAP_PAD_BYTES = 32 << 20, 4 << 20
 
 
 def threads() -> int:
@@ -104,22 +91,6 @@ def _widen(fd: int) -> None:
         fcntl.fcntl(fd, F_SETPIPE_SZ, PIPE_BYTES)
     except (ImportError, OSError):     # an older kernel or a lower pipe-max-size: 64 KiB
         pass
-
-
-def keep_heap() -> bool:
-    """Ask malloc to keep :data:`KEEP_HEAP_BYTES` of freed heap and to grow it by
-    :data:`HEAP_PAD_BYTES` more than asked (see the module's notes); whether it agreed.
-
-    False without ``mallopt`` (a C library other than glibc): then nothing changes.
-    """
-    try:
-        import ctypes
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
-        return False
-    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
-    return (mallopt(M_TRIM_THRESHOLD, KEEP_HEAP_BYTES) == 1
-            and mallopt(M_TOP_PAD, HEAP_PAD_BYTES) == 1)
 
 
 def _write_all(fd: int, parts: list[Any]) -> None:
@@ -314,11 +285,9 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
 
     Notes
     -----
-    Where ``fork`` fails (no process or memory to spare), ``make()`` runs here instead, and
-    ``restore(state())`` after its last item, as with a child.
+    Where ``fork`` fails (no process or memory to spare), ``make()`` runs here instead.
     """
     parent = os.getpid()
-    keep_heap()                                        # here and, inherited, in the child
     r, w = os.pipe()
     _widen(w)
     try:
@@ -327,7 +296,6 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
         os.close(r)
         os.close(w)
         yield from make()
-        restore(state())
         return
     if pid == 0:                                       # the child: never returns
         code = 1
