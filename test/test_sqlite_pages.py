@@ -53,8 +53,12 @@ def oracle(db):
         con.close()
 
 
-def direct(db):
-    """The page reader's rows of every topic id SQLite lists, or the reason it refuses."""
+def direct(db, one_pass=False):
+    """The page reader's rows of every topic id SQLite lists, or the reason it refuses.
+
+    Checked first and then read (``check`` and ``blocks``), or in the one pass (``rows``),
+    where a failed check is raised after the rows before it were given.
+    """
     con = sqlite3.connect(f'file:{db}?mode=ro', uri=True)
     raw = sqlite3.connect(f'file:{db}?mode=ro', uri=True)
     raw.text_factory = bytes                # a mutant's text need not be UTF-8
@@ -64,10 +68,11 @@ def direct(db):
         want = {t: k for k, t in enumerate(sorted(ids))} or {0: 0}
         back = {k: t for t, k in want.items()}
         with SqlitePages(db, con) as pages:
-            pages.check()
             rep = ReadReport(problems=[])
+            if not one_pass:
+                pages.check()
             rows = []
-            for b in pages.blocks(want, rep):
+            for b in (pages.rows(want) if one_pass else pages.blocks(want, rep)):
                 for s, log, at, n in zip(b.stream.tolist(), b.log_ns.tolist(),
                                          b.offsets.tolist(), b.lengths.tolist()):
                     rows.append((back[s], log, b.buf[at:at + n].tobytes()))
@@ -108,7 +113,8 @@ def test_a_bag_by_rosbags_writer_reads_as_sqlite_reads_it(tmp_path):
 @pytest.mark.parametrize('head', [sp.HEAD, 12])
 @pytest.mark.parametrize('page_size', [512, 1024, 65536])
 def test_page_sizes_and_deep_trees(tmp_path, page_size, head, monkeypatch):
-    """Also with the cells' headers parsed in place (``HEAD`` too short for any of them)."""
+    """Also with the cells' headers parsed in place (``HEAD`` too short for any of them), and
+    in one pass over blocks of 3 pages."""
     monkeypatch.setattr(sp, 'HEAD', head)
     n = 6000 if page_size < 4096 else 1500
     rows = [(1 + k % 3, 10 * k, d) for k, d in enumerate(blobs(n, 60))]
@@ -116,6 +122,8 @@ def test_page_sizes_and_deep_trees(tmp_path, page_size, head, monkeypatch):
     with SqlitePages(db, sqlite3.connect(db)) as pages:
         depth_ok = pages.layout.leaves.size > 1
     assert depth_ok and direct(db) == oracle(db) == rows
+    monkeypatch.setattr(sp, 'BLOCK_BYTES', 3 * page_size)
+    assert direct(db, one_pass=True) == rows
 
 
 @pytest.mark.parametrize('head', [sp.HEAD, 12])
@@ -357,9 +365,13 @@ def _mutant(data, rng, page):
     return bytes(b)
 
 
-def test_mutants_are_refused_or_read_as_sqlite_reads_them(tmp_path):
+@pytest.mark.parametrize('one_pass', [False, True])
+def test_mutants_are_refused_or_read_as_sqlite_reads_them(tmp_path, one_pass, monkeypatch):
     """Flipped bytes, cut files and hostile header fields: never an exception; a file the page
-    reader takes gives SQLite's rows whenever SQLite can read them."""
+    reader takes gives SQLite's rows whenever SQLite can read them. In one pass too, with
+    blocks of 8 pages (so that a mutant fails in a late block as often as in the first)."""
+    if one_pass:
+        monkeypatch.setattr(sp, 'BLOCK_BYTES', 8 * 1024)
     rows = [(1 + k % 2, 100 * k, d) for k, d in enumerate(blobs(1500, 90))]
     seed = make_db(tmp_path / 'seed.db3', rows, page_size=1024).read_bytes()
     rng = random.Random(18)
@@ -368,7 +380,7 @@ def test_mutants_are_refused_or_read_as_sqlite_reads_them(tmp_path):
         db = tmp_path / f'm{k}.db3'
         db.write_bytes(_mutant(seed, rng, 1024))
         try:
-            got = direct(db)
+            got = direct(db, one_pass)
         except (NotDirect, sqlite3.DatabaseError):
             refused_n += 1
             continue
@@ -485,3 +497,250 @@ def test_sqlites_id_ranges_reach_the_largest_id_over_a_gap(tmp_path):
            for lg, n in zip(b.log_ns, b.lengths)]
     con.close()
     assert got == [(10, 1), (20, 2)] and rep.problems == []
+
+
+# -- one pass: rows from the first block, a restart where a late check fails ----------------
+CUSTOM = {'trc_monitor.line': 'tehran_line1', 'trc_monitor.vehicle': 'tehran_metro',
+          'trc_monitor.start_chainage_m': '0.0'}
+RESTART = 'read again from the start by SQLite'
+
+
+@pytest.fixture(scope='module')
+def long_bag(tmp_path_factory):
+    """20 s of 640 Hz IMU and 50 Hz odometry, about 5 MB: 20 blocks of 256 KiB (the tests'
+    BLOCK_BYTES)."""
+    path = tmp_path_factory.mktemp('one') / 'sine'
+    return write_recording(path, sine_recording(20.0, custom=CUSTOM), storage='sqlite3')
+
+
+@pytest.fixture
+def small_blocks(monkeypatch):
+    """Blocks of 256 KiB, and reading ahead even where the test runner has threads."""
+    from trc_monitor.storage import read_ahead as ahead
+    monkeypatch.setattr(sp, 'BLOCK_BYTES', 256 << 10)
+    monkeypatch.setattr(ahead, 'available', lambda: True)
+
+
+def _copy(bag, tmp_path, sql=()):
+    """A copy of ``bag`` with the statements ``sql`` committed to its database."""
+    import shutil
+    out = tmp_path / 'bag'
+    shutil.copytree(bag, out)
+    db = next(out.glob('*.db3'))
+    con = sqlite3.connect(db)
+    for q in sql:
+        con.execute(q)
+    con.commit()
+    con.close()
+    return out, db
+
+
+def _records(done):
+    """A replay's records and report (repr: NaN fields compare equal as text)."""
+    from dataclasses import asdict
+    res = done.result
+    return repr(([asdict(x) for x in res.indices], [asdict(x) for x in res.segments],
+                 [asdict(x) for x in res.alerts], [asdict(x) for x in res.blocks],
+                 res.counters, res.iso2631)), asdict(res.report)
+
+
+def _by_sqlite(bag, monkeypatch):
+    """The replay of ``bag`` with every file read by SQLite from the start."""
+    from trc_monitor.app.replay import replay_bag
+    with monkeypatch.context() as m:
+        m.setattr(rd, '_direct', lambda *a: None)
+        return _records(replay_bag(bag, read_ahead=False))
+
+
+def _restarted_as_sqlite(bag, monkeypatch, why):
+    """Replays of ``bag``, serial and reading ahead, equal a replay read by SQLite from the
+    start, record for record and count for count; their report adds one note, the restart's
+    (a check that failed after rows were given: ``why``)."""
+    from trc_monitor.app.replay import replay_bag
+    want_records, want_report = _by_sqlite(bag, monkeypatch)
+    for ahead_ in (False, True):
+        got_records, got_report = _records(replay_bag(bag, read_ahead=ahead_))
+        notes = [p for p in got_report['problems'] if RESTART in p]
+        assert len(notes) == 1 and why in notes[0], (ahead_, got_report['problems'])
+        assert int(notes[0].rsplit('after ', 1)[1].split()[0]) > 0          # rows were given
+        got_report['problems'] = [p for p in got_report['problems'] if RESTART not in p]
+        assert got_report == want_report, ahead_
+        assert got_records == want_records, ahead_
+    return want_report
+
+
+def _ids(db):
+    con = sqlite3.connect(db)
+    try:
+        return [i for (i,) in con.execute('SELECT id FROM messages ORDER BY id')]
+    finally:
+        con.close()
+
+
+def test_damage_in_the_last_block_restarts_as_sqlite_reads_it(long_bag, tmp_path, monkeypatch,
+                                                             small_blocks):
+    """The last row's data made text: the page reader meets it in its last block, after every
+    other row was given and used; SQLite's route skips the row with a note."""
+    bag, _ = _copy(long_bag, tmp_path, ["UPDATE messages SET data = 'text, not a blob' "
+                                        'WHERE id = (SELECT MAX(id) FROM messages)'])
+    rep = _restarted_as_sqlite(bag, monkeypatch, 'a row that is not')
+    assert any('1 rows skipped' in p for p in rep['problems'])
+
+
+def test_an_overflow_row_in_a_middle_block_restarts_as_sqlite_reads_it(long_bag, tmp_path,
+                                                                       monkeypatch,
+                                                                       small_blocks):
+    """A row of 6000 B (its payload on overflow pages) half way: SQLite reads it, and the
+    decoder drops it (it is no Imu message)."""
+    bag, db = _copy(long_bag, tmp_path)
+    ids = _ids(db)
+    con = sqlite3.connect(db)
+    con.execute('UPDATE messages SET data = zeroblob(6000) WHERE id = ?', (ids[len(ids) // 2],))
+    con.commit()
+    con.close()
+    _restarted_as_sqlite(bag, monkeypatch, 'a row that is not')
+
+
+def test_a_timestamp_falling_in_a_late_block_restarts_in_play_order(long_bag, tmp_path,
+                                                                    monkeypatch,
+                                                                    small_blocks):
+    """A row near the end stamped 5 s earlier: rowid order is no longer play order, which
+    SQLite's route gives (ORDER BY timestamp, id); the page reader had used the rows up to
+    there in rowid order."""
+    bag, db = _copy(long_bag, tmp_path)
+    ids = _ids(db)
+    con = sqlite3.connect(db)
+    con.execute('UPDATE messages SET timestamp = timestamp - 5000000000 WHERE id = ?',
+                (ids[-200],))
+    con.commit()
+    con.close()
+    _restarted_as_sqlite(bag, monkeypatch, 'timestamps that fall')
+
+
+def test_a_late_page_sqlite_calls_damaged_restarts_as_sqlite_reads_it(long_bag, tmp_path,
+                                                                     monkeypatch,
+                                                                     small_blocks):
+    """A leaf page near the end without cells: SQLite calls the file malformed and its route
+    reads in id order as far as it goes (its blocks of 1000 ids here, as a file of more than
+    65536 rows), with a note; so must the replay."""
+    monkeypatch.setattr(rd, 'SQLITE_ROWS', 1000)
+    bag, db = _copy(long_bag, tmp_path)
+    con = sqlite3.connect(f'file:{db}?mode=ro', uri=True)
+    with SqlitePages(db, con) as pages:
+        leaves, page = pages.layout.leaves.tolist(), pages.layout.page_bytes
+    con.close()
+    per = sp.BLOCK_BYTES // page
+    assert len(leaves) > 3 * per                    # the damaged leaf is in a late block
+    _poke(db, (leaves[-per - 2] - 1) * page + 3, 0)
+    rep = _restarted_as_sqlite(bag, monkeypatch, 'a leaf page without cells')
+    assert any('damaged' in p or 'unreadable' in p for p in rep['problems'])
+
+
+def test_a_commit_between_blocks_restarts_with_the_file_as_committed(long_bag, tmp_path,
+                                                                    monkeypatch,
+                                                                    small_blocks):
+    """Rows of the first block deleted (a commit) after 12 blocks (some 12 s, past the first
+    8 s slice) were given: the change counter moves, the stream restarts, and the replay is the
+    one of the file as it is now, without those rows (reading on would have kept them)."""
+    from trc_monitor.app.replay import replay_bag
+    bag, db = _copy(long_bag, tmp_path)
+    real = SqlitePages.rows
+
+    def commit_after_block_12(self, want):
+        for k, b in enumerate(real(self, want)):
+            yield b
+            if k == 12:
+                con = sqlite3.connect(db)
+                con.execute('DELETE FROM messages WHERE id <= 300')
+                con.commit()
+                con.close()
+
+    results = []
+    for ahead_ in (False, True):
+        fresh, fresh_db = _copy(long_bag, tmp_path / str(ahead_))
+        db = fresh_db
+        with monkeypatch.context() as m:
+            m.setattr(SqlitePages, 'rows', commit_after_block_12)
+            results.append((fresh, _records(replay_bag(fresh, read_ahead=ahead_))))
+    for fresh, (got_records, got_report) in results:
+        want_records, want_report = _by_sqlite(fresh, monkeypatch)     # as committed
+        notes = [p for p in got_report['problems'] if RESTART in p]
+        assert len(notes) == 1 and 'change counter moved' in notes[0]
+        got_report['problems'] = [p for p in got_report['problems'] if RESTART not in p]
+        assert (got_records, got_report) == (want_records, want_report)
+    unchanged = _by_sqlite(bag, monkeypatch)
+    assert unchanged[1]['messages'] != results[0][1][1]['messages']    # 300 rows fewer
+
+
+def test_rows_flow_from_the_first_block(long_bag, small_blocks, monkeypatch):
+    """The first decoded block comes before the last leaf page is read: no pass before it."""
+    read = []
+    real = SqlitePages._read
+
+    def noting(self, nos, page, into=None):
+        read.extend(nos.tolist())
+        return real(self, nos, page, into)
+
+    monkeypatch.setattr(SqlitePages, '_read', noting)
+    db = next(long_bag.glob('*.db3'))
+    with SqlitePages(db, sqlite3.connect(db)) as pages:
+        last = int(pages.layout.leaves[-1])
+    stream = read_streams(open_bag(long_bag), '/imu/data', '/odom', report=ReadReport(),
+                          speculative=True)
+    first = next(stream)
+    assert first[0].log_ns.size > 0 and last not in read
+    rest = list(stream)
+    assert last in read and not any(isinstance(x, rd.Restart) for x in rest)
+
+
+def test_without_speculative_reading_a_late_failure_is_no_restart(long_bag, tmp_path,
+                                                                  small_blocks):
+    """read_streams' default checks the whole file first: no Restart can reach a caller that
+    did not ask for one, and the arrays are SQLite's in play order."""
+    bag, db = _copy(long_bag, tmp_path)
+    ids = _ids(db)
+    con = sqlite3.connect(db)
+    con.execute('UPDATE messages SET timestamp = timestamp - 5000000000 WHERE id = ?',
+                (ids[-200],))
+    con.commit()
+    con.close()
+    items = list(read_streams(open_bag(bag), '/imu/data', '/odom', report=ReadReport()))
+    assert all(isinstance(x, tuple) for x in items)
+    logs = np.concatenate([x[0].log_ns for x in items])
+    assert np.all(np.diff(logs) >= 0)
+
+
+def test_a_file_refused_in_its_first_block_needs_no_restart(long_bag, tmp_path, monkeypatch,
+                                                            small_blocks):
+    """Nothing given before the failed check: read by SQLite at once, and the report is the
+    SQLite route's, with no restart note."""
+    from trc_monitor.app.replay import replay_bag
+    bag, db = _copy(long_bag, tmp_path)
+    ids = _ids(db)
+    con = sqlite3.connect(db)
+    con.execute('UPDATE messages SET timestamp = timestamp - 1000 WHERE id = ?', (ids[5],))
+    con.commit()
+    con.close()
+    want = _by_sqlite(bag, monkeypatch)
+    for ahead_ in (False, True):
+        assert _records(replay_bag(bag, read_ahead=ahead_)) == want
+
+
+def test_slices_drop_what_came_before_a_restart():
+    """A Restart voids the blocks not yet cut and is passed on; the slices after it are those
+    of the blocks after it alone."""
+    from trc_monitor.app.replay import slices
+    from trc_monitor.storage.records import ImuArrays, OdomArrays, Restart
+
+    def pair(t0, n):
+        log = np.arange(t0, t0 + n, dtype=np.int64) * 1_000_000
+        return (ImuArrays(log_ns=log, stamp_ns=log, accel_mps2=np.zeros((n, 3))),
+                OdomArrays(log_ns=log[:0], stamp_ns=log[:0], pose_x_m=np.zeros(0),
+                           speed_mps=np.zeros(0)))
+
+    after = [pair(0, 2500), pair(2500, 2500)]
+    got = list(slices(iter([pair(0, 1500), pair(1500, 100), Restart(reason='x'), *after]),
+                      1_000_000_000))
+    alone = list(slices(iter(after), 1_000_000_000))
+    assert isinstance(got[1], Restart) and len(got[0][0].log_ns) == 1000
+    assert [s[0].log_ns.tolist() for s in got[2:]] == [s[0].log_ns.tolist() for s in alone]

@@ -13,7 +13,7 @@ from collections.abc import Generator, Iterator, Mapping
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
@@ -33,7 +33,14 @@ from trc_monitor.monitor.core import (
 from trc_monitor.monitor.predictions import PredictionStore
 from trc_monitor.storage import read_ahead as ahead
 from trc_monitor.storage.reader import BagInfo, bag_values, choose_topic, open_bag, read_streams
-from trc_monitor.storage.records import IMU_TYPE, ODOM_TYPE, ImuArrays, OdomArrays, ReadReport
+from trc_monitor.storage.records import (
+    IMU_TYPE,
+    ODOM_TYPE,
+    ImuArrays,
+    OdomArrays,
+    ReadReport,
+    Restart,
+)
 
 MAX_SLICE_S = 10.0
 
@@ -110,13 +117,36 @@ def _cut_odom(a: OdomArrays, n: int) -> tuple[OdomArrays, OdomArrays]:
                        speed_mps=a.speed_mps[n:]))
 
 
-def slices(blocks: Iterator[tuple[ImuArrays, OdomArrays]], slice_ns: int
-           ) -> Generator[tuple[ImuArrays, OdomArrays], None, None]:
-    """Re-cut file-order blocks into consecutive slices of log time ``[T, T + slice_ns)``."""
+Pair = tuple[ImuArrays, OdomArrays]
+
+
+@overload
+def slices(blocks: Iterator[Pair], slice_ns: int) -> Generator[Pair, None, None]:
+    ...
+
+
+@overload
+def slices(blocks: Iterator[Pair | Restart], slice_ns: int
+           ) -> Generator[Pair | Restart, None, None]:
+    ...
+
+
+def slices(blocks: Iterator[Pair | Restart], slice_ns: int
+           ) -> Generator[Pair | Restart, None, None]:
+    """Re-cut file-order blocks into consecutive slices of log time ``[T, T + slice_ns)``.
+
+    A :class:`~trc_monitor.storage.records.Restart` drops the blocks not yet cut and is passed
+    on: the slices after it start from the stream's new beginning.
+    """
     imu: list[ImuArrays] = []
     odom: list[OdomArrays] = []
     edge: int | None = None
-    for bi, bo in blocks:
+    for item in blocks:
+        if isinstance(item, Restart):
+            imu, odom, edge = [], [], None
+            yield item
+            continue
+        bi, bo = item
         imu.append(bi)
         odom.append(bo)
         logs = [x.log_ns[-1] for x in (bi, bo) if x.log_ns.size]
@@ -144,14 +174,14 @@ def slices(blocks: Iterator[tuple[ImuArrays, OdomArrays]], slice_ns: int
         yield _cat_imu(imu), _cat_odom(odom)
 
 
-Slices = Generator[tuple[ImuArrays, OdomArrays], None, None]
+Slices = Generator[Pair | Restart, None, None]
 
 
 def _sliced(info: BagInfo, imu_topic: str, odom_topic: str, decoder: Decoder, slice_ns: int,
             report: ReadReport, read_ahead: bool) -> Slices:
     def make() -> Slices:
         return slices(read_streams(info, imu_topic, odom_topic, decoder=decoder,
-                                   report=report), slice_ns)
+                                   report=report, speculative=True), slice_ns)
 
     if not read_ahead:
         return make()
@@ -170,6 +200,12 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
     With ``read_ahead`` the bag is read and cut into slices by a child process while this one
     runs the core (:mod:`trc_monitor.storage.read_ahead`; only where
     :func:`~trc_monitor.storage.read_ahead.available`). The records are the same either way.
+
+    The bag is read speculatively (:func:`~trc_monitor.storage.reader.read_streams`): a
+    sqlite3 file's rows flow from its first block. Where a check fails after that, the stream
+    says :class:`~trc_monitor.storage.records.Restart`, and the replay starts again with a new
+    core and no records (the reader resets the report and notes why): the result is the one
+    of a replay that read the file by SQLite from the start.
     """
     if not 0 < slice_s <= MAX_SLICE_S:
         raise InputError(f'{slice_s=} must be > 0 and <= {MAX_SLICE_S:g} s')
@@ -180,7 +216,12 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
     stream = _sliced(info, imu_topic, odom_topic, decoder, int(slice_s * 1e9), report,
                      read_ahead and ahead.available())
     with closing(stream):               # a child reading ahead is stopped if the core fails
-        for imu, odom in stream:
+        for item in stream:
+            if isinstance(item, Restart):   # all so far is void: start again from nothing
+                core = MonitorCore(cfg.settings, cfg.line, store)
+                res.indices, res.segments, res.alerts, res.blocks = [], [], [], []
+                continue
+            imu, odom = item
             if odom.stamp_ns.size:
                 res.add(core.push_odometry_many(odom.stamp_ns, speed_mps=odom.speed_mps,
                                                 pose_x_m=odom.pose_x_m), keep_indices)

@@ -14,6 +14,7 @@ records; the sqlite3 ``topics`` table) and the report says so. Two decoders give
 """
 from __future__ import annotations
 
+import copy
 import os
 import sqlite3
 import stat
@@ -21,7 +22,7 @@ import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, get_args
+from typing import Any, Literal, get_args, overload
 
 import numpy as np
 
@@ -37,6 +38,7 @@ from trc_monitor.storage.records import (
     OdomArrays,
     RawBlock,
     ReadReport,
+    Restart,
     TopicInfo,
 )
 from trc_monitor.storage.sqlite_pages import NotDirect, SqlitePages, streams_of
@@ -273,7 +275,13 @@ def _stored_in_time_order(con: sqlite3.Connection) -> bool:
 _GOOD_ROW = "typeof(data) = 'blob' AND typeof(timestamp) = 'integer'"
 
 
-def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Iterator[RawBlock]:
+def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport,
+                   speculative: bool = False) -> Iterator[RawBlock | Restart]:
+    """The rows of ``topics`` in play order: from the pages where they serve, else by SQLite.
+
+    Checked first (the page reader's first pass) unless ``speculative``: then in one pass, and
+    a check that fails after rows were given ends the file with a :class:`Restart`.
+    """
     if not _regular_file(f):
         raise BagError(f'{f}: not a regular file')
     try:
@@ -285,8 +293,22 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Itera
         want = {ids[name]: s for name, s in topics.items() if name in ids}
         if not want or any(not isinstance(i, int) or i < 0 for i in want):
             return
-        direct = _direct(f, con)
-        if direct is not None:
+        direct = _direct(f, con, not speculative)
+        if direct is not None and speculative:
+            with direct:
+                rows = 0
+                try:
+                    for b in direct.rows(want):
+                        rows += int(b.lengths.size)
+                        yield b
+                    return
+                except (NotDirect, OSError) as err:
+                    if rows:            # rows given: void them, then SQLite from the start
+                        yield Restart(reason=f'{f.name}: read again from the start by SQLite: '
+                                      f'the page reader met {_why(err)} after {rows} rows')
+                        return
+                # nothing given yet: SQLite reads it, as a file refused at once
+        elif direct is not None:
             with direct:
                 if not direct.changed():        # still as checked: read from the pages
                     yield from direct.blocks(want, report)
@@ -312,16 +334,27 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport) -> Itera
         con.close()
 
 
-def _direct(f: Path, con: sqlite3.Connection) -> SqlitePages | None:
+def _why(err: BaseException) -> str:
+    """A page reader's failure in words: the check's reason, or the read's error."""
+    if isinstance(err, OSError):
+        return f'a read error ({err.strerror or err})'
+    return str(err)
+
+
+def _direct(f: Path, con: sqlite3.Connection, check: bool = True) -> SqlitePages | None:
     """The file's pages, checked, when it is in the layout :mod:`.sqlite_pages` reads; else None.
 
     Anything else (WAL mode, overflow pages, rows out of time order, a tree SQLite would call
-    damaged, a file changed while checked) is read by SQLite below.
+    damaged, a file changed while checked) is read by SQLite below. Without ``check`` only the
+    header, the schema and the tree above the leaves are checked here; the leaves are checked
+    as they are read (:meth:`SqlitePages.rows`).
     """
     try:
         pages = SqlitePages(f, con)
     except (NotDirect, OSError, *SQLITE_ERRORS):
         return None
+    if not check:
+        return pages
     try:
         pages.check()
     except (NotDirect, OSError):
@@ -444,17 +477,31 @@ def _decode(block: RawBlock, names: tuple[str, str],
             OdomArrays(log_ns=ol, stamp_ns=ost, pose_x_m=ox, speed_mps=ov))
 
 
-def _fast(info: BagInfo, names: tuple[str, str],
-          report: ReadReport) -> Iterator[tuple[ImuArrays, OdomArrays]]:
+def _fast(info: BagInfo, names: tuple[str, str], report: ReadReport,
+          speculative: bool = False) -> Iterator[tuple[ImuArrays, OdomArrays] | Restart]:
+    """Decoded blocks of every file; after a :class:`Restart`, every file again from the first,
+    the file that gave it read by SQLite (so at most one restart per file)."""
     topics = {names[0]: IMU, names[1]: ODOM}
-    for f in info.files:
-        if info.storage == 'mcap':
-            # each block is decoded before the next is read: the chunk buffers are reused
-            blocks: Iterator[RawBlock] = McapScanner(f, report).blocks(topics, reuse=True)
-        else:
-            blocks = _sqlite_blocks(f, topics, report)
-        for b in blocks:
-            yield _decode(b, names, report)
+    by_sqlite: set[int] = set()
+    again = True
+    while again:
+        again = False
+        for k, f in enumerate(info.files):
+            if info.storage == 'mcap':
+                # each block is decoded before the next is read: the chunk buffers are reused
+                blocks: Iterator[RawBlock | Restart] = McapScanner(f, report).blocks(
+                    topics, reuse=True)
+            else:       # (the same holds for the one-pass page reader's buffer)
+                blocks = _sqlite_blocks(f, topics, report, speculative and k not in by_sqlite)
+            for b in blocks:
+                if isinstance(b, Restart):
+                    by_sqlite.add(k)
+                    again = True
+                    yield b
+                else:
+                    yield _decode(b, names, report)
+            if again:
+                break
 
 
 # -- the general decoder (rosbags) -----------------------------------------------------------
@@ -527,18 +574,53 @@ def _arrays(rows: tuple[list[Any], list[Any]]) -> tuple[ImuArrays, OdomArrays]:
                        speed_mps=o[:, 3].astype(np.float64)))
 
 
+Pair = tuple[ImuArrays, OdomArrays]
+
+
+@overload
 def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: Decoder = 'fast',
-                 report: ReadReport) -> Iterator[tuple[ImuArrays, OdomArrays]]:
-    """Decoded IMU and odometry, block by block in file order; problems go to ``report``."""
+                 report: ReadReport, speculative: Literal[False] = False) -> Iterator[Pair]:
+    ...
+
+
+@overload
+def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: Decoder = 'fast',
+                 report: ReadReport, speculative: Literal[True]) -> Iterator[Pair | Restart]:
+    ...
+
+
+def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: Decoder = 'fast',
+                 report: ReadReport, speculative: bool = False) -> Iterator[Pair | Restart]:
+    """Decoded IMU and odometry, block by block in file order; problems go to ``report``.
+
+    With ``speculative`` a sqlite3 file's rows flow from its first block, its pages checked as
+    they are read, and the stream may give a :class:`~.records.Restart`: the items before it
+    are void and the stream starts again from the first file (the one that failed a check read
+    by SQLite). ``report`` is then reset to what it was when the stream started, and the
+    restart's reason noted in it. Without it (the default) no such item comes: a sqlite3 file
+    is checked whole before its first row is given.
+    """
     choice('decoder', decoder, DECODERS)
     names = (imu_topic, odom_topic)
     if decoder == 'fast' and info.compression_mode in ('message', 'file'):
         report.problem(f'{info.path.name}: compression_mode {info.compression_mode!r}; read with '
                        'the general (rosbags) decoder')
         decoder = 'rosbags'
-    gen = _fast(info, names, report) if decoder == 'fast' else _general(info, names, report)
+    gen = (_fast(info, names, report, speculative) if decoder == 'fast'
+           else _general(info, names, report))
+    start = copy.deepcopy(report)         # what a restart resets it to
+    restarts: list[str] = []
     last: dict[str, int | None] = {imu_topic: None, odom_topic: None}
-    for imu, odom in gen:
+    for item in gen:
+        if isinstance(item, Restart):
+            vars(report).update(vars(copy.deepcopy(start)))
+            restarts.append(item.reason)
+            for why in restarts:
+                report.problem(why)
+            last = {imu_topic: None, odom_topic: None}
+            yield item
+            continue
+        imu, odom = item
         for name, arr in ((imu_topic, imu), (odom_topic, odom)):
             n = int(arr.log_ns.size)
             report.count(report.messages, name, n)

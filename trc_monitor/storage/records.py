@@ -36,6 +36,20 @@ class RawBlock:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Restart:
+    """An item of a speculative stream: everything it gave so far is void; it starts again.
+
+    A sqlite3 file read from its pages in one pass (:mod:`trc_monitor.storage.sqlite_pages`)
+    can fail a check after some of its rows were given. The stream then gives this item and
+    starts again from its first row, the failed file read by SQLite. A consumer drops whatever
+    it made of the items before it (``replay`` starts a new core); the reading report is reset
+    by :func:`~trc_monitor.storage.reader.read_streams`, which notes ``reason`` once.
+    """
+
+    reason: str
+
+
+@dataclass(frozen=True, kw_only=True)
 class ImuArrays:
     """A block of IMU messages: log and header stamps [ns] and the (n, 3) accelerations [m/s^2]."""
 

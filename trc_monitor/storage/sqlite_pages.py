@@ -95,7 +95,21 @@ def _u32(b: NDArray[np.uint8], at: NDArray[np.int64]) -> NDArray[np.int64]:
     return gather(b, '>u4', at).astype(np.int64)
 
 
-_HIGH = np.uint64(0x8080808080808080)
+_HIGH = np.uint64(0x8080808080808080)        # each byte's high bit: another byte follows
+_LOW7 = np.uint64(0x7F7F7F7F7F7F7F7F)        # each byte's seven bits of value
+_RANK = np.uint64(0x0102030405060708)        # byte i from the top holds i + 1
+#: three steps that pack eight 7-bit groups, one a byte, into 56 bits: pairs of groups into
+#: 16-bit lanes, pairs of those into 32-bit lanes, then the two halves
+_PACK = tuple((np.uint64(keep), np.uint64(move), np.uint64(by)) for keep, move, by in (
+    (0x007F007F007F007F, 0x7F007F007F007F00, 1),
+    (0x00003FFF00003FFF, 0x3FFF00003FFF0000, 2),
+    (0x000000000FFFFFFF, 0x0FFFFFFF00000000, 4)))
+
+
+def _pack(v: NDArray[np.uint64]) -> NDArray[np.uint64]:
+    for keep, move, by in _PACK:
+        v = (v & keep) | ((v & move) >> by)
+    return v
 
 
 def varints(b: NDArray[np.uint8], at: NDArray[np.int64]) -> tuple[NDArray[np.int64],
@@ -104,24 +118,26 @@ def varints(b: NDArray[np.uint8], at: NDArray[np.int64]) -> tuple[NDArray[np.int
 
     A varint is 1 to 9 bytes, big-endian, 7 bits from each byte whose high bit says another
     follows; a ninth byte gives all 8 bits. ``b`` must extend 9 bytes past every offset.
-    The count is found from the first byte whose high bit is clear in the 8 bytes read as one
-    big-endian word; the value is then put together once for each count present.
+    The 8 bytes at each offset are read as one big-endian word. The count is one more than the
+    index of the first byte whose high bit is clear: byte-swapped, that byte's high bit is the
+    word's lowest set bit of those, isolated as ``x & -x`` (``2 ** (8 i + 7)``), and a multiply
+    by :data:`_RANK` moves ``i + 1`` into the top byte. The value is the word's first ``count``
+    bytes with their high bits cleared, their groups packed together (:func:`_pack`); no branch
+    on the count but for nine-byte varints, which are rare.
     """
     word = gather(b, '>u8', at).astype(np.uint64)
     ends = ~word & _HIGH                           # the high bits of the bytes that end one
-    top = np.frexp(ends.astype(np.float64))[1]     # 1 + the index of the highest set bit
-    size = np.where(ends == 0, 9, (64 - top) // 8 + 1).astype(np.int64)
-    value = np.zeros(at.size, np.uint64)
-    counts = np.bincount(size, minlength=10)
-    for n in np.flatnonzero(counts).tolist():
-        sel = slice(None) if counts[n] == at.size else size == n
-        w = word[sel]
-        v = np.zeros(w.shape, np.uint64)
-        for i in range(min(n, 8)):
-            v = (v << np.uint64(7)) | ((w >> np.uint64(56 - 8 * i)) & np.uint64(0x7F))
-        if n == 9:
-            v = (v << np.uint64(8)) | b[at[sel] + 8].astype(np.uint64)
-        value[sel] = v
+    first = ends.byteswap()                        # the varint's first byte lowest
+    low = first & (~first + np.uint64(1))
+    count = ((low >> np.uint64(7)) * _RANK) >> np.uint64(56)       # 0 where nine bytes
+    nine = ends == 0
+    # (a shift by 64 where nine bytes gives 0 in numpy; those are set below)
+    value = _pack((word >> (np.uint64(64) - (count << np.uint64(3)))) & _LOW7)
+    size = count.astype(np.int64)
+    if nine.any():
+        value[nine] = (_pack(word[nine] & _LOW7) << np.uint64(8)) | b[at[nine] + 8].astype(
+            np.uint64)
+        size[nine] = 9
     return value.view(np.int64), size
 
 
@@ -381,6 +397,34 @@ class SqlitePages:
             raise NotDirect('the file changed while it was checked')
         return n
 
+    def _wanted(self, buf: NDArray[np.uint8], cells: dict[str, NDArray[np.int64]],
+                want: dict[int, int]) -> RawBlock | None:
+        """The block's rows of the topics ``want``, or None if it has none of them."""
+        stream = streams_of(cells['topic'], want)
+        keep = stream >= 0
+        if not keep.any():
+            return None
+        if keep.all():
+            return RawBlock(stream=stream, log_ns=cells['log'], buf=buf, offsets=cells['data'],
+                            lengths=cells['length'])
+        return RawBlock(stream=stream[keep], log_ns=cells['log'][keep], buf=buf,
+                        offsets=cells['data'][keep], lengths=cells['length'][keep])
+
+    def rows(self, want: dict[int, int]) -> Iterator[RawBlock]:
+        """The one pass: each block checked, then its rows of the topics ``want``, in order.
+
+        Raises :class:`NotDirect` (or the ``OSError`` of a read) at the first block that fails a
+        check or that was read while the change counter moved, after the blocks before it were
+        given: the caller must then void them (:class:`~.records.Restart`). One buffer serves
+        every block: a block's bytes are valid until the next block is asked for.
+        """
+        for buf, cells in self._blocks(reuse=True):
+            if self.changed():
+                raise NotDirect('its change counter moved')
+            block = self._wanted(buf, cells, want)
+            if block is not None:
+                yield block
+
     def blocks(self, want: dict[int, int], report: ReadReport) -> Iterator[RawBlock]:
         """The second pass: the rows of the topics ``want`` (topic id to stream), in order.
 
@@ -392,12 +436,10 @@ class SqlitePages:
             for buf, cells in self._blocks():
                 if self.changed():
                     raise NotDirect('its change counter moved')
-                stream = streams_of(cells['topic'], want)
-                keep = stream >= 0
                 done += int(cells['rowid'].size)
-                if keep.any():
-                    yield RawBlock(stream=stream[keep], log_ns=cells['log'][keep], buf=buf,
-                                   offsets=cells['data'][keep], lengths=cells['length'][keep])
+                block = self._wanted(buf, cells, want)
+                if block is not None:
+                    yield block
         except NotDirect as err:
             report.problem(f'{self.path.name}: changed while read ({err}); read up to row '
                            f'{done}', stopped_at=done)
