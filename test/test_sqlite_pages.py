@@ -744,3 +744,40 @@ def test_slices_drop_what_came_before_a_restart():
     alone = list(slices(iter(after), 1_000_000_000))
     assert isinstance(got[1], Restart) and len(got[0][0].log_ns) == 1000
     assert [s[0].log_ns.tolist() for s in got[2:]] == [s[0].log_ns.tolist() for s in alone]
+
+
+def test_a_restart_in_a_second_file_reads_the_first_again(long_bag, tmp_path, monkeypatch,
+                                                          small_blocks):
+    """A bag of two files, the second failing a check late: the restart voids the first file's
+    rows too, the stream reads it again (from its pages) and the second by SQLite; the replay
+    is the one that read both by SQLite."""
+    import yaml
+    bag, db = _copy(long_bag, tmp_path)
+    ids = _ids(db)
+    half = ids[len(ids) // 2]
+    second = db.with_name('second.db3')
+    second.write_bytes(db.read_bytes())
+    for path, keep in ((db, 'id <= ?'), (second, 'id > ?')):
+        con = sqlite3.connect(path)
+        con.execute(f'DELETE FROM messages WHERE NOT ({keep})', (half,))
+        con.commit()
+        con.execute('VACUUM')
+        con.close()
+    con = sqlite3.connect(second)
+    con.execute('UPDATE messages SET timestamp = timestamp - 3000000000 WHERE id = ?',
+                (ids[-100],))
+    con.commit()
+    con.close()
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())
+    meta['rosbag2_bagfile_information']['relative_file_paths'] = [db.name, second.name]
+    (bag / 'metadata.yaml').write_text(yaml.safe_dump(meta))
+    reads = []
+    real = SqlitePages.rows
+
+    def noting(self, want):
+        reads.append(self.path.name)
+        yield from real(self, want)
+
+    monkeypatch.setattr(SqlitePages, 'rows', noting)
+    _restarted_as_sqlite(bag, monkeypatch, 'timestamps that fall')
+    assert reads == [db.name, second.name, db.name]      # serial (the child's calls are its own)

@@ -23,17 +23,36 @@ it does not is left to SQLite (:mod:`trc_monitor.storage.reader`), which gives t
 * the rowids rise and the timestamps never fall from one row to the next in rowid order (then
   rowid order is rosbag2's play order, ``ORDER BY timestamp, id``).
 
-The file is checked in a first pass over all leaf pages (the cells' headers only), so a file
-that fails a check is handed to SQLite before one row is used; the second pass reads the same
-pages again and gathers the wanted rows. The file change counter (header offset 24, which
-SQLite moves at every commit) is compared after the check and before every block: a file
-changed after its check goes to SQLite, one changed while read is read up to there with a
-noted problem. Reading uses ``os.preadv`` into buffers (never a memory map, which a file cut
-short while mapped would turn into a crash). Memory is one block of :data:`BLOCK_BYTES` of
-pages at a time, plus 8 bytes per leaf page for the list of leaves (0.2 % of a file of 4 KiB
-pages), and the cells' arrays: their count is checked before they are allocated, at most
-``(page size - 8) / 6`` per page (about 700 k for a block, some 60 MB of arrays, at worst) and,
-on an interior page, no more than the pages left in the file.
+Two ways to read, with the same checks and the same rows for a file that passes them all:
+
+* checked first (:meth:`SqlitePages.check`, then :meth:`SqlitePages.blocks`): a first pass
+  over all leaf pages (the cells' headers only), so that a file that fails a check is handed
+  to SQLite before one row is used; the second pass reads the same pages again and gathers
+  the wanted rows. The file change counter (header offset 24, which SQLite moves at every
+  commit) is compared after the check and before every block: a file changed after its check
+  goes to SQLite, one changed while read is read up to there with a noted problem.
+* in one pass (:meth:`SqlitePages.rows`): each block is checked and gathered together, so
+  rows flow from the first block and each page is read once. A check, or the change counter
+  compared before each block is given, can then fail at a block after the rows of the blocks
+  before it were given. The caller must void them: :mod:`trc_monitor.storage.reader` ends the
+  stream with a :class:`~trc_monitor.storage.records.Restart`, and the stream starts again
+  from its beginning with the file read by SQLite, as a file refused at once is (the reason
+  noted once). A failure before any row was given needs no restart. Going on through SQLite
+  from the last row given instead would be exact only where SQLite's rows after it, in play
+  order, are the ones the pages would have given next: not when the failure is a timestamp
+  that falls (that row plays before rows already used), nor where the SQLite route's choice
+  of order and its skipped-row counts are taken over the whole file, nor after a commit (the
+  counter says that the file changed, not where). Proving it costs queries over the whole
+  file, the cost the one pass saves; a restart costs at most one more reading, only of a
+  file the page reader does not take, and its outcome is the SQLite route's by construction.
+  ``replay`` reads this way; ``read_streams`` without ``speculative`` checks first.
+
+Reading uses ``os.preadv`` into buffers (never a memory map, which a file cut short while
+mapped would turn into a crash). Memory is one block of :data:`BLOCK_BYTES` of pages at a time
+(one buffer for all in one pass), plus 8 bytes per leaf page for the list of leaves (0.2 % of
+a file of 4 KiB pages), and the cells' arrays: their count is checked before they are
+allocated, at most ``(page size - 8) / 6`` per page (about 700 k for a block, some 60 MB of
+arrays, at worst) and, on an interior page, no more than the pages left in the file.
 """
 from __future__ import annotations
 
