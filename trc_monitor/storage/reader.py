@@ -589,6 +589,12 @@ def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: Dec
     ...
 
 
+@overload
+def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: Decoder = 'fast',
+                 report: ReadReport, speculative: bool) -> Iterator[Pair | Restart]:
+    ...
+
+
 def read_streams(info: BagInfo, imu_topic: str, odom_topic: str, *, decoder: Decoder = 'fast',
                  report: ReadReport, speculative: bool = False) -> Iterator[Pair | Restart]:
     """Decoded IMU and odometry, block by block in file order; problems go to ``report``.
