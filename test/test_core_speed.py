@@ -679,19 +679,63 @@ def _loop_place(self, tk, v, g, piece, ch, idx, unknown=None):
     return out
 
 
+def _drain_before(self, *, final):
+    """SegmentAccumulator._drain before the one-interval look-up: every chunk's samples looked
+    up one by one (``index``) and placed with their indices."""
+    from trc_monitor.comfort.distance import UNKNOWN
+    out = []
+    if not self._fix_t.size:
+        if final:
+            self.no_position += sum(p[0].size for p in self._pending)
+            self._pending.clear()
+        return out
+    base = int(self._fix_t[0])
+    first = base if self._first_fix_ns is None else self._first_fix_ns
+    t_first = float(first - base)
+    last = float(self._fix_t[-1] - base)
+    ft = (self._fix_t - base).astype(np.float64)
+    while self._pending:
+        tk, v, g, piece = self._pending[0]
+        rel = tk - base
+        if rel[-1] > last and not final:
+            n = int(rel.searchsorted(last, side='right'))
+            if n == 0:
+                break
+            self._pending[0] = (tk[n:], v[n:], g[n:], piece)
+            tk, v, g, rel = tk[:n], v[:n], g[:n], rel[:n]
+        else:
+            self._pending.pop(0)
+        ch = np.interp(rel, ft, self._fix_c)
+        idx = self._iv.index(ch)
+        unknown = 0
+        if rel[0] < t_first or rel[-1] > last:
+            far = (rel < t_first) | (rel > last)
+            idx[far] = UNKNOWN
+            unknown = int(np.count_nonzero(far))
+        out.extend(self._place(tk, v, g, piece, ch, idx, unknown))
+        self._placed_until = float(tk[-1])
+    if self._placed_until is not None and self._fix_t.size > 2:
+        j = int(np.searchsorted(self._fix_t, self._placed_until, side='right')) - 1
+        if j > 0:
+            self._fix_t, self._fix_c = self._fix_t[j:], self._fix_c[j:]
+    return out
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), sizes=st.lists(st.integers(1, 4000), min_size=1,
                                                      max_size=6))
 def test_traverse_placement_equals_the_run_by_run_form(seed, sizes):
-    """SegmentAccumulator._place (the runs' bounds read in one step) against the form before,
-    on a train going back and forth over adjacent and separate segments, with a gap, a
-    restart and the length limit."""
+    """SegmentAccumulator._place (the runs' bounds read in one step) and _drain (a chunk
+    within one interval placed as one run without the per-sample look-up) against the forms
+    before, on a train going back and forth over adjacent and separate segments, standing
+    still inside one, with a gap, a restart and the length limit."""
     from trc_monitor.base.interval import Interval
     from trc_monitor.comfort.distance import SegmentAccumulator, TraverseSettings
     from trc_monitor.comfort.resample import GridSettings, UniformResampler
 
     class LoopAcc(SegmentAccumulator):
         _place = _loop_place
+        _drain = _drain_before
 
     rng = np.random.default_rng(seed)
     ivs = [Interval(segment_id='a', start_m=0.0, end_m=40.0),
@@ -705,6 +749,8 @@ def test_traverse_placement_equals_the_run_by_run_form(seed, sizes):
     x = rng.normal(0.0, 0.3, n)
     fix_t = np.arange(int(t[0]) - 10 ** 9, int(t[-1]) + 2 * 10 ** 9, 20_000_000)
     fix_c = 100.0 + 110.0 * np.sin(np.arange(fix_t.size) * rng.uniform(0.002, 0.02))
+    if rng.random() < 0.3:                    # standing still: every chunk in one interval
+        fix_c[:] = float(rng.choice([20.0, 40.0, 100.0, 150.0]))
     accs = [SegmentAccumulator(ivs, ts), LoopAcc(ivs, ts)]
     outs: list[list] = [[], []]
     for acc, out in zip(accs, outs):
@@ -779,3 +825,120 @@ def test_a_fast_record_needs_every_field_in_order():
         make(**w, bogus=1)
     with pytest.raises(TypeError):
         make(**dict(reversed(list(w.items()))))
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 400), spread=st.sampled_from(
+    [0.0, 1e-9, 0.5, 30.0, 500.0]))
+def test_one_interval_look_up_equals_the_look_up_of_every_sample(seed, n, spread):
+    """_Intervals.index_one gives the index every sample shares, or None when they do not
+    share one (chunks near edges, across edges, on edges, off the line, with a NaN)."""
+    from trc_monitor.base.interval import Interval
+    from trc_monitor.comfort.distance import _Intervals
+    rng = np.random.default_rng(seed)
+    iv = _Intervals([Interval(segment_id='a', start_m=0.0, end_m=40.0),
+                     Interval(segment_id='b', start_m=40.0, end_m=90.0),
+                     Interval(segment_id='c', start_m=120.0, end_m=200.0)])
+    centre = float(rng.choice([-5.0, 0.0, 20.0, 40.0, 89.999, 90.0, 105.0, 120.0, 200.0,
+                               250.0]))
+    c = centre + rng.uniform(-spread, spread, n)
+    if rng.random() < 0.1:
+        c[rng.integers(0, n)] = np.nan
+    full = iv.index(c)
+    one = iv.index_one(c)
+    if one is None:
+        assert np.isnan(c).any() or np.unique(full).size > 1
+    else:
+        assert not np.isnan(c).any()
+        assert full.tolist() == [one] * n
+    assert iv.index_one(np.empty(0)) is None
+
+
+def _grid_kernel_before(off_ns, x, k_start, period_ns, max_gap_ns):
+    """resample._grid_kernel before the one-sample-per-interval case: the brackets gathered."""
+    from trc_monitor.comfort.resample import _BLOCK, _grid_count, _grid_counts
+    lead = x.shape[:-1]
+    if off_ns.size < 2:
+        return np.empty((*lead, 0)), np.empty(0, dtype=bool)
+    n = off_ns.size
+    k_end = _grid_count(float(off_ns[-1]), period_ns)
+    if k_end <= k_start:
+        return np.empty((*lead, 0)), np.empty(0, dtype=bool)
+    vals = np.empty((*lead, k_end - k_start))
+    gap = np.empty(k_end - k_start, dtype=bool)
+    for a in range(1, n, _BLOCK):
+        b = min(a + _BLOCK, n)
+        o, v = off_ns[a - 1:b], x[..., a - 1:b]
+        c = np.maximum(_grid_counts(o, period_ns), k_start)
+        if a == 1:
+            c[0] = k_start
+        i = np.repeat(np.arange(1, o.size), c[1:] - c[:-1])
+        g = np.arange(c[0], c[-1], dtype=np.float64) * period_ns
+        im1 = i - 1
+        o0, x0 = o.take(im1), v.take(im1, axis=-1)
+        span = o.take(i) - o0
+        vals[..., c[0] - k_start:c[-1] - k_start] = x0 + (v.take(i, axis=-1) - x0) * (
+            (g - o0) / span)
+        gap[c[0] - k_start:c[-1] - k_start] = span > max_gap_ns
+    return vals, gap
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 3000), kind=st.sampled_from(
+    ['regular', 'phase', 'jitter', 'slow', 'fast', 'one_off']), rows=st.integers(1, 3))
+def test_grid_kernel_equals_the_gathered_form(seed, n, kind, rows):
+    """_grid_kernel (an interval per grid sample read as the arrays' ends) against the form
+    before: stamps at the grid rate in phase and out of it, jittered, slower and faster than
+    the grid, one interval holding two samples; continued from a later k_start too."""
+    from trc_monitor.comfort.resample import _grid_kernel
+    rng = np.random.default_rng(seed)
+    p = 1e9 / 640
+    k = np.arange(n, dtype=np.float64)
+    off = {'regular': k * p, 'phase': k * p + 0.3 * p, 'jitter': k * p + rng.uniform(
+        0, 0.4 * p, n), 'slow': k * p * 1.7, 'fast': k * p * 0.6, 'one_off': k * p}[kind]
+    if kind == 'one_off' and n > 3:
+        off[n // 2:] += p                      # a hole of one grid period
+    off = np.unique(off)
+    x = rng.normal(0.0, 1.0, (rows, off.size)) + 9.8
+    for k_start in (0, int(rng.integers(0, max(1, off.size // 2) + 1))):
+        if k_start and off[0] > k_start * p:
+            continue
+        got = _grid_kernel(off, x, k_start, p, 1.5 * p)
+        want = _grid_kernel_before(off, x, k_start, p, 1.5 * p)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+
+
+class _DebouncedBefore:
+    """alerts._Debounced before the steady-level shortcut: both scans on every update."""
+
+    def __init__(self, n_up, n_down):
+        self.level = 0
+        self._up = deque(maxlen=n_up)
+        self._down = deque(maxlen=n_down)
+
+    def update(self, raw, hold):
+        self._up.append(raw)
+        self._down.append(hold)
+        if len(self._up) == self._up.maxlen and min(self._up) > self.level:
+            self.level = min(self._up)
+            return self.level
+        if len(self._down) == self._down.maxlen and max(self._down) < self.level:
+            self.level = max(self._down)
+            return self.level
+        return None
+
+
+@settings(max_examples=80, deadline=None)
+@given(n_up=st.integers(1, 7), n_down=st.integers(1, 7), levels=st.lists(
+    st.tuples(st.integers(0, 2), st.integers(-1, 1)), min_size=1, max_size=200))
+def test_debounced_level_equals_the_scan_on_every_update(n_up, n_down, levels):
+    """_Debounced.update (no scan unless the newest sample could move the level) against the
+    form that scans both deques on every update: the same changes, the same levels."""
+    from trc_monitor.base.enums import AlertLevel
+    from trc_monitor.monitor.alerts import _Debounced
+    fast, slow = _Debounced(n_up, n_down), _DebouncedBefore(n_up, n_down)
+    for raw, drop in levels:
+        hold = AlertLevel(max(0, min(raw, raw + drop)))
+        raw = AlertLevel(raw)
+        assert fast.update(raw, hold) == slow.update(raw, hold)
+        assert fast.level == slow.level

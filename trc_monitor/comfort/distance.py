@@ -14,6 +14,7 @@ it exceeds ``max_traverse_s`` (``'too_long'``, a standing train; memory stays bo
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -44,6 +45,8 @@ UNKNOWN = -2   # no position for this sample
 #: traverses up to this many samples keep their spectral plan (16 at most, about 0.2 MB each)
 _PLAN_KEEP_N = 8192
 OUTSIDE = -1   # a known position outside every interval
+_EMPTY_INDEX = np.empty(0, np.int64)
+_min, _max = np.minimum.reduce, np.maximum.reduce
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -114,6 +117,23 @@ class _Intervals:
     def index(self, chainage_m: NDArray[np.float64]) -> NDArray[np.int64]:
         pos = np.searchsorted(self._edges, chainage_m, side='right')
         return np.where(pos & 1, pos >> 1, OUTSIDE).astype(np.int64)
+
+    def index_one(self, chainage_m: NDArray[np.float64]) -> int | None:
+        """The one :meth:`index` of every element of ``chainage_m`` when they all have the
+        same, else None (the usual case: a chunk within one interval, or outside all).
+
+        The search is monotonic in the chainage, so the elements share the smallest's and the
+        largest's position among the edges exactly when those two do (a NaN fails the test).
+        """
+        if not chainage_m.size:
+            return None
+        lo, hi = _min(chainage_m), _max(chainage_m)
+        if not lo <= hi:
+            return None
+        p0, p1 = self._edges.searchsorted((lo, hi), side='right').tolist()
+        if p0 != p1:
+            return None
+        return p0 >> 1 if p0 & 1 else OUTSIDE
 
     def index_by_starts(self, chainage_m: NDArray[np.float64]) -> NDArray[np.int64]:
         """The form of :meth:`index` before issue 18 (for the tests)."""
@@ -235,13 +255,17 @@ class SegmentAccumulator:
             else:
                 self._pending.pop(0)
             ch = np.interp(rel, ft, self._fix_c)
-            idx = self._iv.index(ch)
             unknown = 0
             if rel[0] < t_first or rel[-1] > last:
+                idx = self._iv.index(ch)
                 far = (rel < t_first) | (rel > last)
                 idx[far] = UNKNOWN
                 unknown = int(np.count_nonzero(far))
-            out.extend(self._place(tk, v, g, piece, ch, idx, unknown))
+                one = None
+            else:
+                one = self._iv.index_one(ch)
+                idx = self._iv.index(ch) if one is None else _EMPTY_INDEX
+            out.extend(self._place(tk, v, g, piece, ch, idx, unknown, one))
             self._placed_until = float(tk[-1])
         # keep only the fixes still needed: from the last one at or before the last placed sample
         if self._placed_until is not None and self._fix_t.size > 2:
@@ -252,23 +276,30 @@ class SegmentAccumulator:
 
     def _place(self, tk: NDArray[np.float64], v: NDArray[np.float64], g: NDArray[np.bool_],
                piece: int, ch: NDArray[np.float64], idx: NDArray[np.int64],
-               unknown: int) -> list[TraverseResult]:
-        """Samples into runs; ``unknown`` of them have no position (``idx == UNKNOWN``)."""
+               unknown: int, one: int | None = None) -> list[TraverseResult]:
+        """Samples into runs; ``unknown`` of them have no position (``idx == UNKNOWN``).
+
+        ``one``: the index of every sample when they share one (then ``idx`` is not read):
+        one run, its values taken from the ends of the arrays (the same floats)."""
         out: list[TraverseResult] = []
         self.no_position += unknown
-        cuts = np.flatnonzero(idx[1:] != idx[:-1]) + 1
-        first = np.empty(cuts.size + 1, dtype=np.intp)      # the runs' first and last samples
-        first[0] = 0
-        first[1:] = cuts
-        last = np.empty_like(first)
-        last[:-1] = cuts - 1
-        last[-1] = idx.size - 1
         any_gap = bool(g.any())
-        # the values each run needs, as Python numbers in one step (the same floats)
-        for a, b1, k, t_a, t_b, c_a, c_b in zip(first.tolist(), last.tolist(),
-                                                idx[first].tolist(), tk[first].tolist(),
-                                                tk[last].tolist(), ch[first].tolist(),
-                                                ch[last].tolist()):
+        if one is not None:
+            runs: Iterable[tuple[int, int, int, float, float, float, float]] = (
+                (0, tk.size - 1, one, float(tk[0]), float(tk[-1]), float(ch[0]),
+                 float(ch[-1])),)
+        else:
+            cuts = np.flatnonzero(idx[1:] != idx[:-1]) + 1
+            first = np.empty(cuts.size + 1, dtype=np.intp)  # the runs' first and last samples
+            first[0] = 0
+            first[1:] = cuts
+            last = np.empty_like(first)
+            last[:-1] = cuts - 1
+            last[-1] = idx.size - 1
+            # the values each run needs, as Python numbers in one step (the same floats)
+            runs = zip(first.tolist(), last.tolist(), idx[first].tolist(), tk[first].tolist(),
+                       tk[last].tolist(), ch[first].tolist(), ch[last].tolist())
+        for a, b1, k, t_a, t_b, c_a, c_b in runs:
             b = b1 + 1
             run = self._run
             if run is not None and (run.piece != piece or run.idx != k):

@@ -95,13 +95,18 @@ def _grid_kernel(
         if a == 1:
             c[0] = k_start  # a grid sample on off[0] itself is bracketed by (off[0], off[1])
         # grid samples c[i-1] <= k < c[i] lie in (o[i-1], o[i]]: interval i brackets them
-        i = np.repeat(np.arange(1, o.size), c[1:] - c[:-1])
+        per = c[1:] - c[:-1]
         g = np.arange(c[0], c[-1], dtype=np.float64) * period_ns
-        im1 = i - 1
-        o0, x0 = o.take(im1), v.take(im1, axis=-1)
-        span = o.take(i) - o0
-        vals[..., c[0] - k_start:c[-1] - k_start] = x0 + (v.take(i, axis=-1) - x0) * (
-            (g - o0) / span)
+        if c[-1] - c[0] == per.size and bool((per == 1).all()):
+            # one grid sample per interval (stamps at the grid rate, in phase): interval i
+            # brackets sample i - 1, so the gathers below are the arrays' ends (the same values)
+            o0, x0, o1, x1 = o[:-1], v[..., :-1], o[1:], v[..., 1:]
+        else:
+            i = np.repeat(np.arange(1, o.size), per)
+            im1 = i - 1
+            o0, x0, o1, x1 = o.take(im1), v.take(im1, axis=-1), o.take(i), v.take(i, axis=-1)
+        span = o1 - o0
+        vals[..., c[0] - k_start:c[-1] - k_start] = x0 + (x1 - x0) * ((g - o0) / span)
         gap[c[0] - k_start:c[-1] - k_start] = span > max_gap_ns
     return vals, gap
 

@@ -117,10 +117,13 @@ class _Debounced:
     def update(self, raw: AlertLevel, hold: AlertLevel) -> AlertLevel | None:
         self._up.append(raw)
         self._down.append(hold)
-        if len(self._up) == self._up.maxlen and min(self._up) > self.level:
+        level = self.level
+        # the newest sample is in each deque: no rise unless it is above the level, no fall
+        # unless it is below (the usual case, a steady level, skips both scans)
+        if raw > level and len(self._up) == self._up.maxlen and min(self._up) > level:
             self.level = min(self._up)
             return self.level
-        if len(self._down) == self._down.maxlen and max(self._down) < self.level:
+        if hold < level and len(self._down) == self._down.maxlen and max(self._down) < level:
             self.level = max(self._down)
             return self.level
         return None
