@@ -831,8 +831,9 @@ def test_a_fast_record_needs_every_field_in_order():
 @given(seed=st.integers(0, 10_000), n=st.integers(1, 400), spread=st.sampled_from(
     [0.0, 1e-9, 0.5, 30.0, 500.0]))
 def test_one_interval_look_up_equals_the_look_up_of_every_sample(seed, n, spread):
-    """_Intervals.index_one gives the index every sample shares, or None when they do not
-    share one (chunks near edges, across edges, on edges, off the line, with a NaN)."""
+    """_Intervals.index_one gives the index every sample shares when it answers, and answers
+    unless the samples lie between different edges or one is NaN (chunks near edges, across
+    edges, on edges, off the line in one gap or in several)."""
     from trc_monitor.base.interval import Interval
     from trc_monitor.comfort.distance import _Intervals
     rng = np.random.default_rng(seed)
@@ -847,7 +848,8 @@ def test_one_interval_look_up_equals_the_look_up_of_every_sample(seed, n, spread
     full = iv.index(c)
     one = iv.index_one(c)
     if one is None:
-        assert np.isnan(c).any() or np.unique(full).size > 1
+        between = np.searchsorted(iv._edges, c, side='right')
+        assert np.isnan(c).any() or np.unique(between).size > 1
     else:
         assert not np.isnan(c).any()
         assert full.tolist() == [one] * n

@@ -119,8 +119,9 @@ class _Intervals:
         return np.where(pos & 1, pos >> 1, OUTSIDE).astype(np.int64)
 
     def index_one(self, chainage_m: NDArray[np.float64]) -> int | None:
-        """The one :meth:`index` of every element of ``chainage_m`` when they all have the
-        same, else None (the usual case: a chunk within one interval, or outside all).
+        """The one :meth:`index` of every element of ``chainage_m`` when they all lie between
+        the same two edges, else None (then look each up; the usual case: a chunk within one
+        interval, or in one gap between intervals).
 
         The search is monotonic in the chainage, so the elements share the smallest's and the
         largest's position among the edges exactly when those two do (a NaN fails the test).
