@@ -502,7 +502,7 @@ def test_sqlites_id_ranges_reach_the_largest_id_over_a_gap(tmp_path):
 # -- one pass: rows from the first block, a restart where a late check fails ----------------
 CUSTOM = {'trc_monitor.line': 'tehran_line1', 'trc_monitor.vehicle': 'tehran_metro',
           'trc_monitor.start_chainage_m': '0.0'}
-RESTART = 'read again from the start by SQLite'
+RESTART = 'the bag read again from the start'
 
 
 @pytest.fixture(scope='module')
@@ -746,38 +746,109 @@ def test_slices_drop_what_came_before_a_restart():
     assert [s[0].log_ns.tolist() for s in got[2:]] == [s[0].log_ns.tolist() for s in alone]
 
 
-def test_a_restart_in_a_second_file_reads_the_first_again(long_bag, tmp_path, monkeypatch,
-                                                          small_blocks):
-    """A bag of two files, the second failing a check late: the restart voids the first file's
-    rows too, the stream reads it again (from its pages) and the second by SQLite; the replay
-    is the one that read both by SQLite."""
+def _split(long_bag, tmp_path, parts, falling):
+    """``long_bag`` as a bag of ``parts`` files of consecutive ids; in each file of ``falling``
+    a row 100 rows before its end stamped 3 s early (a late check fails there)."""
     import yaml
     bag, db = _copy(long_bag, tmp_path)
     ids = _ids(db)
-    half = ids[len(ids) // 2]
-    second = db.with_name('second.db3')
-    second.write_bytes(db.read_bytes())
-    for path, keep in ((db, 'id <= ?'), (second, 'id > ?')):
+    edges = [ids[len(ids) * k // parts] for k in range(1, parts)]
+    files = [db] + [db.with_name(f'part{k}.db3') for k in range(1, parts)]
+    for f in files[1:]:
+        f.write_bytes(db.read_bytes())
+    bounds = [ids[0] - 1, *edges, ids[-1]]
+    for k, path in enumerate(files):
+        lo, hi = bounds[k], bounds[k + 1]
         con = sqlite3.connect(path)
-        con.execute(f'DELETE FROM messages WHERE NOT ({keep})', (half,))
+        con.execute('DELETE FROM messages WHERE NOT (id > ? AND id <= ?)', (lo, hi))
         con.commit()
         con.execute('VACUUM')
+        if k in falling:
+            mine = [i for (i,) in con.execute('SELECT id FROM messages ORDER BY id')]
+            con.execute('UPDATE messages SET timestamp = timestamp - 3000000000 WHERE id = ?',
+                        (mine[-100],))
+            con.commit()
         con.close()
-    con = sqlite3.connect(second)
-    con.execute('UPDATE messages SET timestamp = timestamp - 3000000000 WHERE id = ?',
-                (ids[-100],))
-    con.commit()
-    con.close()
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())
-    meta['rosbag2_bagfile_information']['relative_file_paths'] = [db.name, second.name]
+    meta['rosbag2_bagfile_information']['relative_file_paths'] = [f.name for f in files]
     (bag / 'metadata.yaml').write_text(yaml.safe_dump(meta))
-    reads = []
+    return bag, [f.name for f in files]
+
+
+def _noting_passes(monkeypatch):
+    """The files read in one pass (``rows``) and checked whole first (``check``), in order."""
+    seen = []
+    rows, check = SqlitePages.rows, SqlitePages.check
+
+    def noting_rows(self, want):
+        seen.append(('rows', self.path.name))
+        yield from rows(self, want)
+
+    def noting_check(self):
+        seen.append(('check', self.path.name))
+        return check(self)
+
+    monkeypatch.setattr(SqlitePages, 'rows', noting_rows)
+    monkeypatch.setattr(SqlitePages, 'check', noting_check)
+    return seen
+
+
+def test_a_restart_in_a_second_file_reads_the_first_again(long_bag, tmp_path, monkeypatch,
+                                                          small_blocks):
+    """A bag of two files, the second failing a check late: the restart voids the first file's
+    rows too, the stream reads it again (checked whole first, then from its pages) and the
+    second by SQLite; the replay is the one that read both by SQLite."""
+    bag, (first, second) = _split(long_bag, tmp_path, 2, {1})
+    seen = _noting_passes(monkeypatch)
+    _restarted_as_sqlite(bag, monkeypatch, 'timestamps that fall')
+    # serial (the reading child's calls are its own)
+    assert seen == [('rows', first), ('rows', second), ('check', first), ('check', second)]
+
+
+def test_late_failures_in_many_files_restart_once(long_bag, tmp_path, monkeypatch,
+                                                  small_blocks):
+    """Four files, each failing a check late: one restart, at the first failure; from then on
+    every file is checked whole before its rows are used, so each later failure goes to SQLite
+    at once (a restart per file would read the bag again per file: quadratic in the files)."""
+    bag, names = _split(long_bag, tmp_path, 4, {0, 1, 2, 3})
+    seen = _noting_passes(monkeypatch)
+    _restarted_as_sqlite(bag, monkeypatch, 'timestamps that fall')
+    assert seen == [('rows', names[0])] + [('check', n) for n in names]
+
+
+def test_a_writers_spilled_pages_are_not_read_as_rows(long_bag, tmp_path, monkeypatch,
+                                                      small_blocks):
+    """After the first block, a writer begins a transaction that rewrites two thirds of the
+    rows with a page cache too small to hold them: SQLite spills the changed pages into the
+    file before any commit, and the change counter stays. It rolls back 0.5 s later. The page
+    reader takes SQLite's read lock for each block, so it waits for the rollback and reads the
+    committed rows: the replay is the unchanged file's (without the lock it read 20 k rows of
+    zeros that SQLite never returns)."""
+    import hashlib
+    import threading
+
+    from trc_monitor.app.replay import replay_bag
+    bag, db = _copy(long_bag, tmp_path)
+    want = _by_sqlite(bag, monkeypatch)
+    ids = _ids(db)
+    spilled = []
     real = SqlitePages.rows
 
-    def noting(self, want):
-        reads.append(self.path.name)
-        yield from real(self, want)
+    def writer_after_the_first_block(self, want):
+        for b in real(self, want):
+            yield b
+            if spilled:
+                continue
+            before = hashlib.sha256(db.read_bytes()).digest()
+            w = sqlite3.connect(db, isolation_level=None, check_same_thread=False)
+            w.execute('PRAGMA cache_size=5')
+            w.execute('BEGIN')
+            w.execute('UPDATE messages SET data = zeroblob(length(data)) WHERE id > ?',
+                      (ids[len(ids) // 3],))
+            spilled.append(hashlib.sha256(db.read_bytes()).digest() != before)
+            threading.Timer(0.5, lambda w=w: (w.execute('ROLLBACK'), w.close())).start()
 
-    monkeypatch.setattr(SqlitePages, 'rows', noting)
-    _restarted_as_sqlite(bag, monkeypatch, 'timestamps that fall')
-    assert reads == [db.name, second.name, db.name]      # serial (the child's calls are its own)
+    monkeypatch.setattr(SqlitePages, 'rows', writer_after_the_first_block)
+    got = _records(replay_bag(bag, read_ahead=False))
+    assert spilled == [True]                   # the uncommitted pages were in the file
+    assert got == want

@@ -304,8 +304,9 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport,
                     return
                 except (NotDirect, OSError) as err:
                     if rows:            # rows given: void them, then SQLite from the start
-                        yield Restart(reason=f'{f.name}: read again from the start by SQLite: '
-                                      f'the page reader met {_why(err)} after {rows} rows')
+                        yield Restart(reason=f'{f.name}: {_why(err)} after {rows} rows were '
+                                      'used: the bag read again from the start, each file '
+                                      'checked whole first')
                         return
                 # nothing given yet: SQLite reads it, as a file refused at once
         elif direct is not None:
@@ -480,22 +481,21 @@ def _decode(block: RawBlock, names: tuple[str, str],
 def _fast(info: BagInfo, names: tuple[str, str], report: ReadReport,
           speculative: bool = False) -> Iterator[tuple[ImuArrays, OdomArrays] | Restart]:
     """Decoded blocks of every file; after a :class:`Restart`, every file again from the first,
-    the file that gave it read by SQLite (so at most one restart per file)."""
+    each checked whole before its first row (so one restart at most, however many files)."""
     topics = {names[0]: IMU, names[1]: ODOM}
-    by_sqlite: set[int] = set()
     again = True
     while again:
         again = False
-        for k, f in enumerate(info.files):
+        for f in info.files:
             if info.storage == 'mcap':
                 # each block is decoded before the next is read: the chunk buffers are reused
                 blocks: Iterator[RawBlock | Restart] = McapScanner(f, report).blocks(
                     topics, reuse=True)
             else:       # (the same holds for the one-pass page reader's buffer)
-                blocks = _sqlite_blocks(f, topics, report, speculative and k not in by_sqlite)
+                blocks = _sqlite_blocks(f, topics, report, speculative)
             for b in blocks:
                 if isinstance(b, Restart):
-                    by_sqlite.add(k)
+                    speculative = False
                     again = True
                     yield b
                 else:

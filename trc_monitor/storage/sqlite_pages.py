@@ -36,21 +36,27 @@ Two ways to read, with the same checks and the same rows for a file that passes 
   compared before each block is given, can then fail at a block after the rows of the blocks
   before it were given. The caller must void them: :mod:`trc_monitor.storage.reader` ends the
   stream with a :class:`~trc_monitor.storage.records.Restart`, and the stream starts again
-  from its beginning with the file read by SQLite, as a file refused at once is (the reason
-  noted once). A failure before any row was given needs no restart. Going on through SQLite
+  from its beginning with every file checked whole first (the two passes above; a file that
+  fails goes to SQLite, as a file refused at once does), so a bag restarts once at most,
+  however many files fail (the reason noted once). A failure before any row was given needs
+  no restart. Going on through SQLite
   from the last row given instead would be exact only where SQLite's rows after it, in play
   order, are the ones the pages would have given next: not when the failure is a timestamp
   that falls (that row plays before rows already used), nor where the SQLite route's choice
   of order and its skipped-row counts are taken over the whole file, nor after a commit (the
   counter says that the file changed, not where). Proving it costs queries over the whole
-  file, the cost the one pass saves; a restart costs at most one more reading, only of a
-  file the page reader does not take, and its outcome is the SQLite route's by construction.
+  file, the cost the one pass saves; a restart costs one more reading of the files before the
+  failure and the check of each file after it, and its outcome is the checked-first route's by
+  construction.
   ``replay`` reads this way; ``read_streams`` without ``speculative`` checks first.
 
-Reading uses ``os.preadv`` into buffers (never a memory map, which a file cut short while
-mapped would turn into a crash). Memory is one block of :data:`BLOCK_BYTES` of pages at a time
-(one buffer for all in one pass), plus 8 bytes per leaf page for the list of leaves (0.2 % of
-a file of 4 KiB pages), and the cells' arrays: their count is checked before they are
+Each block's pages are read, and the change counter compared, under SQLite's SHARED lock (a
+read transaction on the connection, :meth:`SqlitePages._shared`): a writer's uncommitted pages,
+which SQLite may spill into the file before its commit without moving the counter, cannot be
+there then. Reading uses ``os.preadv`` into buffers (never a memory map, which a file cut short
+while mapped would turn into a crash). Memory is one block of :data:`BLOCK_BYTES` of pages at a
+time (one buffer for all in one pass), plus 8 bytes per leaf page for the list of leaves (0.2 %
+of a file of 4 KiB pages), and the cells' arrays: their count is checked before they are
 allocated, at most ``(page size - 8) / 6`` per page (about 700 k for a block, some 60 MB of
 arrays, at worst) and, on an interior page, no more than the pages left in the file.
 """
@@ -59,6 +65,7 @@ from __future__ import annotations
 import os
 import sqlite3
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -215,11 +222,42 @@ class SqlitePages:
             if Path(f'{path}{side}').exists():
                 raise NotDirect(f'a {side[1:]} file is beside it')
         self._fd = os.open(path, os.O_RDONLY)
+        self._con = con
         try:
-            self.layout = self._layout(con)
+            with self._shared():
+                self.layout = self._layout(con)
         except BaseException:
             os.close(self._fd)
             raise
+
+    @contextmanager
+    def _shared(self) -> Iterator[None]:
+        """SQLite's SHARED lock on the file, held while pages are read (a read transaction).
+
+        A writer's transaction may spill its changed pages into the database file before it
+        commits (a small page cache; rosbag2's in-memory journal leaves no file beside it), and
+        the change counter moves only at the commit: without a lock such pages would be read
+        as rows. A writer writes the file only under its EXCLUSIVE lock, which it cannot take
+        while this is held; while it holds one, taking this waits for its commit or rollback
+        (the connection's busy timeout, Python's 5 s), and a file still locked after that is
+        left to SQLite (:class:`NotDirect`). Held for one block's read (a few ms), so a live
+        writer's commits wait no longer than for a SELECT of SQLite's own.
+        """
+        con = self._con
+        began = not con.in_transaction
+        try:
+            if began:
+                con.execute('BEGIN')
+            con.execute('SELECT count(*) FROM sqlite_master').fetchall()   # takes SHARED
+        except sqlite3.Error as err:
+            if began and con.in_transaction:
+                con.rollback()
+            raise NotDirect(f'no read lock on the file ({err})') from err
+        try:
+            yield
+        finally:
+            if began and con.in_transaction:
+                con.rollback()              # a read transaction: nothing to keep
 
     def close(self) -> None:
         """Close the file."""
@@ -391,7 +429,10 @@ class SqlitePages:
         into = np.zeros(per * lay.page_bytes + _PAD, np.uint8) if reuse else None
         for a in range(0, lay.leaves.size, per):
             nos = lay.leaves[a:a + per]
-            buf = self._read(nos, lay.page_bytes, into)
+            with self._shared():      # committed pages only, of the version opened
+                buf = self._read(nos, lay.page_bytes, into)
+                if self.changed():
+                    raise NotDirect('the change counter moved (a commit)')
             cells = self._cells(buf, nos.size)
             r, g = cells['rowid'], cells['log']
             if r.size:
@@ -439,7 +480,7 @@ class SqlitePages:
         """
         for buf, cells in self._blocks(reuse=True):
             if self.changed():
-                raise NotDirect('its change counter moved')
+                raise NotDirect('the change counter moved (a commit)')
             block = self._wanted(buf, cells, want)
             if block is not None:
                 yield block
@@ -454,7 +495,7 @@ class SqlitePages:
         try:
             for buf, cells in self._blocks():
                 if self.changed():
-                    raise NotDirect('its change counter moved')
+                    raise NotDirect('the change counter moved (a commit)')
                 done += int(cells['rowid'].size)
                 block = self._wanted(buf, cells, want)
                 if block is not None:
