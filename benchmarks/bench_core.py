@@ -1,7 +1,7 @@
-"""The monitor core alone (issue 18): ``MonitorCore`` fed pre-decoded 16 s slices, as by replay.
+"""The monitor core alone (issue 18): ``MonitorCore`` fed pre-decoded 8 s slices, as by replay.
 
 The recording is :func:`bench_replay.recording` (640 Hz Imu, 50 Hz odometry, the train lapping
-the 1 km Tehran line), cut into slices of 16 s of log time the way ``trc replay`` pushes them:
+the 1 km Tehran line), cut into slices of 8 s of log time the way ``trc replay`` pushes them:
 per slice ``push_odometry_many`` then ``push_imu``, and ``finish`` at the end. Nothing is read
 from a bag: this times the core only.
 
@@ -25,13 +25,12 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
-SLICE_NS = 16_000_000_000     # app/replay.SLICE_S (a constant here: an older tree may lack it)
+SLICE_NS = 8_000_000_000
 
 
 def _child(n: int) -> None:
@@ -51,12 +50,8 @@ def _child(n: int) -> None:
     data = [(ti[a:b], rec.accel_mps2[a:b], to[c:d], rec.speed_mps[c:d], rec.pose_x_m[c:d])
             for a, b, c, d in zip(ci[:-1], ci[1:], co[:-1], co[1:])]
 
-    pos = CFG.settings.position         # as replay_settings: fixes kept for a slice longer
-    settings = replace(CFG.settings, position=replace(pos, history_s=pos.history_s
-                                                      + SLICE_NS * 1e-9))
-
     def go() -> tuple[MonitorCore, MonitorOutput]:
-        core = MonitorCore(settings, CFG.line, make_store(CFG))
+        core = MonitorCore(CFG.settings, CFG.line, make_store(CFG))
         out = MonitorOutput()
         for t, a, tod, v, x in data:
             out.extend(core.push_odometry_many(tod, speed_mps=v, pose_x_m=x))

@@ -54,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from trc_monitor.app.replay import SLICE_S, ReplayResult, replay, replay_settings, slices
+from trc_monitor.app.replay import ReplayResult, replay, slices
 from trc_monitor.monitor.config import build_config, make_store
 from trc_monitor.monitor.core import MonitorCore
 from trc_monitor.storage.reader import open_bag, read_streams
@@ -257,12 +257,11 @@ def core_alone_s(bag: Path, repeat: int) -> float:
     With reading in a child process, this plus a process's start-up is the critical path.
     """
     data = list(slices(read_streams(open_bag(bag), '/imu/data', '/odom', report=ReadReport()),
-                       int(SLICE_S * 1e9)))
-    settings = replay_settings(CFG.settings, SLICE_S)
+                       8_000_000_000))
     best = float('inf')
     for _ in range(repeat):
         t0 = time.perf_counter()
-        core = MonitorCore(settings, CFG.line, make_store(CFG))
+        core = MonitorCore(CFG.settings, CFG.line, make_store(CFG))
         for imu, odom in data:
             core.push_odometry_many(odom.stamp_ns, speed_mps=odom.speed_mps,
                                     pose_x_m=odom.pose_x_m)
