@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from trc_monitor.app.replay import replay, slices
-from trc_monitor.base.errors import BagError, InputError
+from trc_monitor.base.errors import BagError
 from trc_monitor.monitor.config import build_config, make_store
 from trc_monitor.monitor.core import MonitorCore
 from trc_monitor.storage.cdr import decode_imu_bulk, decode_odometry_bulk
@@ -494,28 +494,3 @@ def test_per_message_and_whole_file_compression_use_the_general_path(tmp_path, m
     assert any('general (rosbags) decoder' in p for p in rep.problems)
     assert np.array_equal(imu, rec.imu_stamp_ns) and np.array_equal(acc, rec.accel_mps2)
     assert np.array_equal(ox, rec.pose_x_m)
-
-
-def test_a_long_slice_finds_every_fix_a_short_one_does(tmp_path, monkeypatch):
-    # a 30 s slice pushes 30 s of odometry before its first IMU sample: with the node's 30 s
-    # position history alone, a window early in the slice would lose the fixes of its first
-    # seconds, and its mean speed would change (the train speeds up from 2 m/s at 0.05 m/s^2)
-    rec = sine_recording(70.0, speed_mps=2.0)
-    to = (rec.odom_stamp_ns - T0) * 1e-9
-    rec = replace(rec, speed_mps=2.0 + 0.05 * to, pose_x_m=2.0 * to + 0.025 * to ** 2)
-    write_recording(tmp_path / 'b', rec)
-    short = run_replay(tmp_path / 'b', slice_s=2.0)
-    long = run_replay(tmp_path / 'b', slice_s=30.0)
-    assert len(short.indices) == len(long.indices) > 50
-    same([w.chainage_m for w in long.indices], [w.chainage_m for w in short.indices])
-    same([w.speed_mps for w in long.indices], [w.speed_mps for w in short.indices])
-    same([w.vertical.wz for w in long.indices], [w.vertical.wz for w in short.indices])
-    assert [s.traverse.segment_id for s in long.segments] == [
-        s.traverse.segment_id for s in short.segments]
-    assert long.counters == short.counters
-
-
-def test_a_slice_longer_than_allowed_is_refused(tmp_path):
-    write_recording(tmp_path / 'b', sine_recording(3.0))
-    with pytest.raises(InputError, match='slice_s=31.0 must be > 0 and <= 30 s'):
-        run_replay(tmp_path / 'b', slice_s=31.0)

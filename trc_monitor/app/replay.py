@@ -4,21 +4,14 @@ The decoded streams are handed to the core in slices of ``slice_s`` of recorded 
 each slice the odometry first, then the IMU samples. The core's answers depend only on the
 stamps (a window takes the last position fix at or before its end; a grid sample waits for the
 fix after it), so this gives the numbers the live node gives when the same bag is played into it
-in log-time order, while the core is called once per 16 s of data instead of once per message.
-Other slices change only the order of floating-point sums (about 1e-13 relative).
-
-Within a slice the odometry runs ahead of the IMU samples by up to ``slice_s``, so the replay's
-core keeps position fixes for ``slice_s`` longer than the node's (:func:`replay_settings`):
-a look-up then finds every fix the node would have. A slice is at most :data:`MAX_SLICE_S`.
-Why 16 s: the core pays a fixed cost per call (about 0.85 ms, some 35 steps), so longer slices
-cost less per message, down to about 16-24 s; beyond that the slice's arrays outgrow the CPU's
-caches and it costs more again (docs/benchmarks.md, 2026-12-22).
+in log-time order, while the core is called once per 8 s of data instead of once per message.
+A slice must stay well inside the core's 30 s position history; it is capped at 10 s.
 """
 from __future__ import annotations
 
 from collections.abc import Generator, Iterator, Mapping
 from contextlib import closing
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, overload
 
@@ -35,7 +28,6 @@ from trc_monitor.monitor.core import (
     IndexRecord,
     MonitorCore,
     MonitorOutput,
-    MonitorSettings,
     SegmentRecord,
 )
 from trc_monitor.monitor.predictions import PredictionStore
@@ -50,19 +42,7 @@ from trc_monitor.storage.records import (
     Restart,
 )
 
-#: the replay's slice of log time [s] by default, and the longest one allowed
-SLICE_S, MAX_SLICE_S = 16.0, 30.0
-
-
-def replay_settings(settings: MonitorSettings, slice_s: float) -> MonitorSettings:
-    """The core settings of a replay in slices of ``slice_s``: position fixes kept longer.
-
-    A slice pushes its odometry before its IMU samples, so the newest fix can be up to
-    ``slice_s`` ahead of the samples being placed; the position history is lengthened by that
-    much, so that no fix the live node would still hold is dropped.
-    """
-    pos = settings.position
-    return replace(settings, position=replace(pos, history_s=pos.history_s + slice_s))
+MAX_SLICE_S = 10.0
 
 
 @dataclass
@@ -213,7 +193,7 @@ def _sliced(info: BagInfo, imu_topic: str, odom_topic: str, decoder: Decoder, sl
 
 
 def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_topic: str,
-           odom_topic: str, decoder: Decoder = 'fast', slice_s: float = SLICE_S,
+           odom_topic: str, decoder: Decoder = 'fast', slice_s: float = 8.0,
            keep_indices: bool = True, read_ahead: bool = False) -> ReplayResult:
     """Run the monitor core over a bag; the per-window, per-segment and alert records.
 
@@ -230,8 +210,7 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
     if not 0 < slice_s <= MAX_SLICE_S:
         raise InputError(f'{slice_s=} must be > 0 and <= {MAX_SLICE_S:g} s')
     report = ReadReport(problems=list(info.notes))
-    settings = replay_settings(cfg.settings, slice_s)
-    core = MonitorCore(settings, cfg.line, store)
+    core = MonitorCore(cfg.settings, cfg.line, store)
     res = ReplayResult(bag=info.path, line=cfg.line.name, imu_topic=imu_topic,
                        odom_topic=odom_topic, decoder=decoder, report=report)
     stream = _sliced(info, imu_topic, odom_topic, decoder, int(slice_s * 1e9), report,
@@ -239,7 +218,7 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
     with closing(stream):               # a child reading ahead is stopped if the core fails
         for item in stream:
             if isinstance(item, Restart):   # all so far is void: start again from nothing
-                core = MonitorCore(settings, cfg.line, store)
+                core = MonitorCore(cfg.settings, cfg.line, store)
                 res.indices, res.segments, res.alerts, res.blocks = [], [], [], []
                 continue
             imu, odom = item
