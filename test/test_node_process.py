@@ -228,3 +228,27 @@ def test_stopped_while_starting_exits_0_without_a_traceback(exe):
     out, _ = proc.communicate(timeout=15)
     assert proc.returncode == 0, out
     assert 'Traceback' not in out and 'KeyboardInterrupt' not in out, out
+
+
+def test_ctrl_c_while_trc_launch_starts_its_nodes_leaves_none_running(monkeypatch):
+    # the SIGINT lands while the second of the sim launch's two nodes starts: the first, already
+    # running, must be stopped too (before the fix the launcher exited 0 and left it orphaned)
+    from trc_monitor.ros import launch
+    from trc_monitor.ros.launch_file import find_launch_file, read_launch_file
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(int(os.environ['ROS_DOMAIN_ID']) + 100))
+    real = subprocess.Popen
+    started = []
+
+    def popen(*args, **kw):
+        if started:
+            os.kill(os.getpid(), signal.SIGINT)       # Ctrl-C, as the second child starts
+        started.append(real(*args, **kw))
+        return started[-1]
+
+    monkeypatch.setattr(launch.subprocess, 'Popen', popen)
+    before = signal.getsignal(signal.SIGINT)
+    nodes = read_launch_file(find_launch_file('comfort_monitor_sim'), {})
+    assert len(nodes) == 2
+    assert launch.run_processes(nodes) == 0
+    assert len(started) == 2 and all(c.poll() is not None for c in started)
+    assert signal.getsignal(signal.SIGINT) is before       # the caller's handler back

@@ -98,33 +98,53 @@ def exit_code(code: int, *, stopped: bool) -> int:
 
 
 def run_processes(nodes: list[LaunchNode]) -> int:
-    """Start each node as its own process and wait; a signal or one exit stops them all."""
+    """Start each node as its own process and wait; a signal or one exit stops them all.
+
+    The signal handlers are set before the first child starts, so a Ctrl-C while the children
+    start stops those already started (none is left running without its launcher); the
+    previous handlers are restored at the end.
+    """
     try:
         commands = [[str(find_executable(n.executable)), *_ros_args(n)] for n in nodes]
     except TrcError as err:
         print(f'error: {err}', file=sys.stderr)
         return 2
-    children = [subprocess.Popen(c) for c in commands]
+    children: list[subprocess.Popen[bytes]] = []
     stopped: set[int] = set()
+    asked: list[int] = []
 
     def stop(signum: int, frame: FrameType | None) -> None:
-        for c in children:
+        asked.append(signum)
+        for c in children:            # a second Ctrl-C is passed on again
             if c.poll() is None:
                 c.send_signal(signal.SIGINT)
                 stopped.add(c.pid)
 
-    signal.signal(signal.SIGINT, stop)
-    signal.signal(signal.SIGTERM, stop)
-    rc = 0
-    while children:
-        for c in list(children):
-            code = c.poll()
-            if code is not None:
-                children.remove(c)
-                rc = rc or exit_code(code, stopped=c.pid in stopped)
-                stop(signal.SIGINT, None)     # one node down: stop the rest
-        time.sleep(0.1)
-    return rc
+    before = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        for command in commands:
+            if asked:                 # stopped while starting: start no more
+                break
+            children.append(subprocess.Popen(command))
+        if asked:
+            stop(signal.SIGINT, None)  # a child started after the signal
+        rc = 0
+        while children:
+            for c in list(children):
+                code = c.poll()
+                if code is not None:
+                    children.remove(c)
+                    rc = rc or exit_code(code, stopped=c.pid in stopped)
+                    stop(signal.SIGINT, None)     # one node down: stop the rest
+            time.sleep(0.1)
+        return rc
+    finally:
+        for c in children:            # only after an error of this loop itself
+            if c.poll() is None:
+                c.send_signal(signal.SIGINT)
+                c.wait()
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
 
 
 def run_one_process(nodes: list[LaunchNode]) -> int:
