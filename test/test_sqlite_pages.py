@@ -601,12 +601,8 @@ def test_an_overflow_row_in_a_middle_block_restarts_as_sqlite_reads_it(long_bag,
     _restarted_as_sqlite(bag, monkeypatch, 'a row that is not')
 
 
-def test_a_timestamp_falling_in_a_late_block_restarts_in_play_order(long_bag, tmp_path,
-                                                                    monkeypatch,
-                                                                    small_blocks):
-    """A row near the end stamped 5 s earlier: rowid order is no longer play order, which
-    SQLite's route gives (ORDER BY timestamp, id); the page reader had used the rows up to
-    there in rowid order."""
+def _with_an_early_row(long_bag, tmp_path):
+    """A copy of ``long_bag`` whose row 200 rows before the end is stamped 5 s early."""
     bag, db = _copy(long_bag, tmp_path)
     ids = _ids(db)
     con = sqlite3.connect(db)
@@ -614,6 +610,16 @@ def test_a_timestamp_falling_in_a_late_block_restarts_in_play_order(long_bag, tm
                 (ids[-200],))
     con.commit()
     con.close()
+    return bag
+
+
+def test_a_timestamp_falling_in_a_late_block_restarts_in_play_order(long_bag, tmp_path,
+                                                                    monkeypatch,
+                                                                    small_blocks):
+    """A row near the end stamped 5 s earlier: rowid order is no longer play order, which
+    SQLite's route gives (ORDER BY timestamp, id); the page reader had used the rows up to
+    there in rowid order."""
+    bag = _with_an_early_row(long_bag, tmp_path)
     _restarted_as_sqlite(bag, monkeypatch, 'timestamps that fall')
 
 
@@ -697,13 +703,7 @@ def test_without_speculative_reading_a_late_failure_is_no_restart(long_bag, tmp_
                                                                   small_blocks):
     """read_streams' default checks the whole file first: no Restart can reach a caller that
     did not ask for one, and the arrays are SQLite's in play order."""
-    bag, db = _copy(long_bag, tmp_path)
-    ids = _ids(db)
-    con = sqlite3.connect(db)
-    con.execute('UPDATE messages SET timestamp = timestamp - 5000000000 WHERE id = ?',
-                (ids[-200],))
-    con.commit()
-    con.close()
+    bag = _with_an_early_row(long_bag, tmp_path)
     items = list(read_streams(open_bag(bag), '/imu/data', '/odom', report=ReadReport()))
     assert all(isinstance(x, tuple) for x in items)
     logs = np.concatenate([x[0].log_ns for x in items])
