@@ -142,7 +142,11 @@ def run_processes(nodes: list[LaunchNode]) -> int:
         for c in children:            # only after an error of this loop itself
             if c.poll() is None:
                 c.send_signal(signal.SIGINT)
-                c.wait()
+                try:
+                    c.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    c.kill()
+                    c.wait()
         for sig, handler in before.items():
             signal.signal(sig, handler)
 
