@@ -9,10 +9,10 @@ change of the shared machine's speed hits both alike:
 * reading ahead, in a process of its own: how long the parent (the monitor core) waited for
   the reading child's frames in all, and when the first frame came (from the replay's start).
 
-Usage::
+Usage (without bags it writes bench_replay.py's two sqlite3 bags, about 1.1 GB, into a
+temporary folder; ``--messages`` to make them smaller)::
 
-    python benchmarks/bench_sqlite_pass.py --against /path/to/main-checkout \\
-        /tmp/bb/r-sqlite3 /tmp/bb/p-sqlite3
+    python benchmarks/bench_sqlite_pass.py --against /path/to/main-checkout [BAG ...]
 """
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -96,16 +97,34 @@ def wait_ab(trees: dict[str, Path], bag: Path, repeat: int) -> dict[str, dict[st
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('bags', nargs='+', type=Path)
+    ap.add_argument('bags', nargs='*', type=Path,
+                    help='sqlite3 bags (default: the two of bench_replay.py, written here)')
     ap.add_argument('--against', required=True, type=Path, metavar='TREE',
                     help='the checkout to compare with (e.g. main)')
     ap.add_argument('--repeat', type=int, default=5)
+    ap.add_argument('--messages', type=int, default=1_200_000,
+                    help='Imu messages of the bags written when none are given')
     a = ap.parse_args()
     trees = {'now': Path(__file__).resolve().parents[1], 'before': a.against}
     for tree in trees.values():
         _check_tree(tree)
-    for bag in a.bags:
-        waits = wait_ab(trees, bag, a.repeat)
+    with tempfile.TemporaryDirectory(prefix='trc-sqlite-pass-') as tmp:
+        return _run(trees, a.bags or _bags(Path(tmp), a.messages), a.repeat)
+
+
+def _bags(out: Path, n: int) -> list[Path]:
+    """bench_replay.py's recording as a sqlite3 bag by rosbags' Writer and by this project's."""
+    from bench_replay import recording, rosbags_bag
+
+    from trc_monitor.storage.writer import write_recording
+    rec = recording(n)
+    return [rosbags_bag(out / 'r-sqlite3', rec, 'sqlite3'),
+            write_recording(out / 'p-sqlite3', rec, storage='sqlite3')]
+
+
+def _run(trees: dict[str, Path], bags: list[Path], repeat: int) -> int:
+    for bag in bags:
+        waits = wait_ab(trees, bag, repeat)
         imu = waits['now']['imu']
         print(f'{bag}: {imu} Imu messages')
         for name in trees:
@@ -113,7 +132,7 @@ def main() -> int:
             print(f'  {name:6s} reading ahead: parent waits {w["wait_s"]:.3f} s in all, first '
                   f'frame at {w["first_s"]:.3f} s, replay {w["total_s"]:.3f} s')
         for ahead in (True, False):
-            best, same = process_ab(trees, bag, ahead, a.repeat)
+            best, same = process_ab(trees, bag, ahead, repeat)
             mode = 'read-ahead   ' if ahead else 'no-read-ahead'
             print(f'  process {mode}: now {best["now"]:.3f} s ({imu / best["now"] / 1e6:.2f} M '
                   f'Imu/s), before {best["before"]:.3f} s ({imu / best["before"] / 1e6:.2f} M '
