@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from bag_data import sine_recording
 
+from trc_monitor.base.errors import BagError
 from trc_monitor.storage import reader as rd
 from trc_monitor.storage import sqlite_pages as sp
 from trc_monitor.storage.reader import open_bag, read_streams
@@ -802,18 +803,19 @@ def test_a_restart_in_a_second_file_reads_the_first_again(long_bag, tmp_path, mo
     seen = _noting_passes(monkeypatch)
     _restarted_as_sqlite(bag, monkeypatch, 'timestamps that fall')
     # serial (the reading child's calls are its own)
-    assert seen == [('rows', first), ('rows', second), ('check', first), ('check', second)]
+    assert seen == [('rows', first), ('rows', second), ('check', first)]    # second: SQLite
 
 
 def test_late_failures_in_many_files_restart_once(long_bag, tmp_path, monkeypatch,
                                                   small_blocks):
     """Four files, each failing a check late: one restart, at the first failure; from then on
-    every file is checked whole before its rows are used, so each later failure goes to SQLite
-    at once (a restart per file would read the bag again per file: quadratic in the files)."""
+    that file is read by SQLite and every other checked whole before its rows are used, so each
+    later failure goes to SQLite at once (a restart per file would read the bag again per file:
+    quadratic in the files)."""
     bag, names = _split(long_bag, tmp_path, 4, {0, 1, 2, 3})
     seen = _noting_passes(monkeypatch)
     _restarted_as_sqlite(bag, monkeypatch, 'timestamps that fall')
-    assert seen == [('rows', names[0])] + [('check', n) for n in names]
+    assert seen == [('rows', names[0])] + [('check', n) for n in names[1:]]   # 0: SQLite
 
 
 def test_a_writers_spilled_pages_are_not_read_as_rows(long_bag, tmp_path, monkeypatch,
@@ -852,3 +854,21 @@ def test_a_writers_spilled_pages_are_not_read_as_rows(long_bag, tmp_path, monkey
     got = _records(replay_bag(bag, read_ahead=False))
     assert spilled == [True]                   # the uncommitted pages were in the file
     assert got == want
+
+
+def test_a_file_locked_longer_than_the_wait_is_one_error_naming_the_lock(long_bag, tmp_path,
+                                                                        monkeypatch):
+    """A writer holds SQLite's EXCLUSIVE lock (``BEGIN EXCLUSIVE``) past the busy timeout: the
+    page reader cannot take its read lock, SQLite's route cannot either, and the replay ends
+    in one error that says the file is locked, not that it is unreadable."""
+    from trc_monitor.app.replay import replay_bag
+    monkeypatch.setattr(rd, 'LOCK_WAIT_S', 0.2)
+    bag, db = _copy(long_bag, tmp_path)
+    w = sqlite3.connect(db, isolation_level=None)
+    w.execute('BEGIN EXCLUSIVE')
+    try:
+        with pytest.raises(BagError, match='locked by another connection .* longer than 0.2 s'):
+            replay_bag(bag, read_ahead=False)
+    finally:
+        w.execute('ROLLBACK')
+        w.close()

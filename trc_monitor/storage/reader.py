@@ -275,17 +275,24 @@ def _stored_in_time_order(con: sqlite3.Connection) -> bool:
 _GOOD_ROW = "typeof(data) = 'blob' AND typeof(timestamp) = 'integer'"
 
 
+#: how long a read waits for another connection's lock on a sqlite3 file (a writer's
+#: transaction) before it gives up [s]: Python's default busy timeout, named
+LOCK_WAIT_S = 5.0
+
+
 def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport,
-                   speculative: bool = False) -> Iterator[RawBlock | Restart]:
+                   speculative: bool = False, pages: bool = True
+                   ) -> Iterator[RawBlock | Restart]:
     """The rows of ``topics`` in play order: from the pages where they serve, else by SQLite.
 
     Checked first (the page reader's first pass) unless ``speculative``: then in one pass, and
-    a check that fails after rows were given ends the file with a :class:`Restart`.
+    a check that fails after rows were given ends the file with a :class:`Restart`. Without
+    ``pages`` SQLite reads it.
     """
     if not _regular_file(f):
         raise BagError(f'{f}: not a regular file')
     try:
-        con = sqlite3.connect(f'file:{f}?mode=ro', uri=True)
+        con = sqlite3.connect(f'file:{f}?mode=ro', uri=True, timeout=LOCK_WAIT_S)
     except SQLITE_ERRORS as err:
         raise BagError(f'{f}: cannot open: {err}') from err
     try:
@@ -293,7 +300,7 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport,
         want = {ids[name]: s for name, s in topics.items() if name in ids}
         if not want or any(not isinstance(i, int) or i < 0 for i in want):
             return
-        direct = _direct(f, con, not speculative)
+        direct = _direct(f, con, not speculative) if pages else None
         if direct is not None and speculative:
             with direct:
                 rows = 0
@@ -305,8 +312,8 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport,
                 except (NotDirect, OSError) as err:
                     if rows:            # rows given: void them, then SQLite from the start
                         yield Restart(reason=f'{f.name}: {_why(err)} after {rows} rows were '
-                                      'used: the bag read again from the start, each file '
-                                      'checked whole first')
+                                      'used: the bag read again from the start, this file by '
+                                      'SQLite and the others checked whole first')
                         return
                 # nothing given yet: SQLite reads it, as a file refused at once
         elif direct is not None:
@@ -330,6 +337,10 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport,
         else:
             yield from _sqlite_sorted(con, f, want, report)
     except SQLITE_ERRORS as err:
+        if isinstance(err, sqlite3.OperationalError) and 'locked' in str(err):
+            raise BagError(f'{f}: locked by another connection (a writer in a transaction) for '
+                           f'longer than {LOCK_WAIT_S:g} s; read it once the writer has '
+                           'committed') from err
         raise BagError(f'{f}: not a readable rosbag2 sqlite3 file: {err}') from err
     finally:
         con.close()
@@ -480,23 +491,24 @@ def _decode(block: RawBlock, names: tuple[str, str],
 
 def _fast(info: BagInfo, names: tuple[str, str], report: ReadReport,
           speculative: bool = False) -> Iterator[tuple[ImuArrays, OdomArrays] | Restart]:
-    """Decoded blocks of every file; after a :class:`Restart`, every file again from the first,
-    each checked whole before its first row (so one restart at most, however many files)."""
+    """Decoded blocks of every file; after a :class:`Restart`, every file again from the first:
+    the one that gave it by SQLite (a file that changed, as a bag being recorded does, may change
+    again), the others checked whole before their first row, so one restart at most."""
     topics = {names[0]: IMU, names[1]: ODOM}
+    by_sqlite: int | None = None
     again = True
     while again:
         again = False
-        for f in info.files:
+        for k, f in enumerate(info.files):
             if info.storage == 'mcap':
                 # each block is decoded before the next is read: the chunk buffers are reused
                 blocks: Iterator[RawBlock | Restart] = McapScanner(f, report).blocks(
                     topics, reuse=True)
             else:       # (the same holds for the one-pass page reader's buffer)
-                blocks = _sqlite_blocks(f, topics, report, speculative)
+                blocks = _sqlite_blocks(f, topics, report, speculative, pages=k != by_sqlite)
             for b in blocks:
                 if isinstance(b, Restart):
-                    speculative = False
-                    again = True
+                    speculative, by_sqlite, again = False, k, True
                     yield b
                 else:
                     yield _decode(b, names, report)

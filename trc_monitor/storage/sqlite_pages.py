@@ -36,8 +36,9 @@ Two ways to read, with the same checks and the same rows for a file that passes 
   compared before each block is given, can then fail at a block after the rows of the blocks
   before it were given. The caller must void them: :mod:`trc_monitor.storage.reader` ends the
   stream with a :class:`~trc_monitor.storage.records.Restart`, and the stream starts again
-  from its beginning with every file checked whole first (the two passes above; a file that
-  fails goes to SQLite, as a file refused at once does), so a bag restarts once at most,
+  from its beginning, the file that failed read by SQLite and every other checked whole first
+  (the two passes above; a file that fails goes to SQLite, as a file refused at once does), so
+  a bag restarts once at most,
   however many files fail (the reason noted once). A failure before any row was given needs
   no restart. Going on through SQLite
   from the last row given instead would be exact only where SQLite's rows after it, in play
@@ -239,9 +240,9 @@ class SqlitePages:
         the change counter moves only at the commit: without a lock such pages would be read
         as rows. A writer writes the file only under its EXCLUSIVE lock, which it cannot take
         while this is held; while it holds one, taking this waits for its commit or rollback
-        (the connection's busy timeout, Python's 5 s), and a file still locked after that is
-        left to SQLite (:class:`NotDirect`). Held for one block's read (a few ms), so a live
-        writer's commits wait no longer than for a SELECT of SQLite's own.
+        (the connection's busy timeout, ``reader.LOCK_WAIT_S``), and a file still locked after
+        that is left to SQLite (:class:`NotDirect`). Held for one block's read (a few ms), so a
+        live writer's commits wait no longer than for a SELECT of SQLite's own.
         """
         con = self._con
         began = not con.in_transaction
