@@ -32,7 +32,14 @@ from trc_monitor.monitor.core import (
 )
 from trc_monitor.monitor.predictions import PredictionStore
 from trc_monitor.storage import read_ahead as ahead
-from trc_monitor.storage.reader import BagInfo, bag_values, choose_topic, open_bag, read_streams
+from trc_monitor.storage.reader import (
+    BagInfo,
+    Pair,
+    bag_values,
+    choose_topic,
+    open_bag,
+    read_streams,
+)
 from trc_monitor.storage.records import (
     IMU_TYPE,
     ODOM_TYPE,
@@ -115,9 +122,6 @@ def _cut_odom(a: OdomArrays, n: int) -> tuple[OdomArrays, OdomArrays]:
                        speed_mps=a.speed_mps[:n]),
             OdomArrays(log_ns=a.log_ns[n:], stamp_ns=a.stamp_ns[n:], pose_x_m=a.pose_x_m[n:],
                        speed_mps=a.speed_mps[n:]))
-
-
-Pair = tuple[ImuArrays, OdomArrays]
 
 
 @overload
