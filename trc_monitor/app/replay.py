@@ -3,9 +3,11 @@
 The decoded streams are handed to the core in slices of ``slice_s`` of recorded (log) time: in
 each slice the odometry first, then the IMU samples. The core's answers depend only on the
 stamps (a window takes the last position fix at or before its end; a grid sample waits for the
-fix after it), so this gives the numbers the live node gives when the same bag is played into it
-in log-time order, while the core is called once per 8 s of data instead of once per message.
-A slice must stay well inside the core's 30 s position history; it is capped at 10 s.
+fix after it; the tracker keeps the fixes a result still to come may read), so this gives the
+numbers the live node gives when the same bag is played into it in log-time order, while the
+core is called once per slice instead of once per message. Where the order of the two streams
+does show (an odometry outage or clock jump, odometry logged late), the slice is cut again so
+the core sees the node's order (:mod:`trc_monitor.app.slicing`, :func:`_fed`; docs/bags.md).
 """
 from __future__ import annotations
 
@@ -13,24 +15,29 @@ from collections.abc import Generator, Iterator, Mapping
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, overload
+from typing import Any
 
 import numpy as np
 
+from trc_monitor.app.slicing import NodeOrder, slices
 from trc_monitor.base.enums import Decoder
 from trc_monitor.base.errors import BagError, InputError
 from trc_monitor.base.resources import load_yaml
+from trc_monitor.comfort.distance import MAX_PENDING_S
 from trc_monitor.comfort.iso2631 import Iso2631Result
 from trc_monitor.monitor.alerts import Alert
 from trc_monitor.monitor.config import PARAMETERS, MonitorConfig, build_config, make_store
 from trc_monitor.monitor.core import (
+    POSE_LIMIT_M,
     BlockRecord,
     IndexRecord,
     MonitorCore,
     MonitorOutput,
+    MonitorSettings,
     SegmentRecord,
 )
 from trc_monitor.monitor.predictions import PredictionStore
+from trc_monitor.monitor.stamps import odom_guard
 from trc_monitor.storage import read_ahead as ahead
 from trc_monitor.storage.reader import (
     BagInfo,
@@ -49,7 +56,7 @@ from trc_monitor.storage.records import (
     Restart,
 )
 
-MAX_SLICE_S = 10.0
+MAX_SLICE_S = 30.0
 
 
 @dataclass
@@ -95,97 +102,22 @@ class ReplayResult:
         self.alerts += out.alerts
 
 
-def _cat_imu(parts: list[ImuArrays]) -> ImuArrays:
-    if len(parts) == 1:
-        return parts[0]
-    return ImuArrays(log_ns=np.concatenate([p.log_ns for p in parts]),
-                     stamp_ns=np.concatenate([p.stamp_ns for p in parts]),
-                     accel_mps2=np.concatenate([p.accel_mps2 for p in parts]))
-
-
-def _cat_odom(parts: list[OdomArrays]) -> OdomArrays:
-    if len(parts) == 1:
-        return parts[0]
-    return OdomArrays(log_ns=np.concatenate([p.log_ns for p in parts]),
-                      stamp_ns=np.concatenate([p.stamp_ns for p in parts]),
-                      pose_x_m=np.concatenate([p.pose_x_m for p in parts]),
-                      speed_mps=np.concatenate([p.speed_mps for p in parts]))
-
-
-def _cut_imu(a: ImuArrays, n: int) -> tuple[ImuArrays, ImuArrays]:
-    return (ImuArrays(log_ns=a.log_ns[:n], stamp_ns=a.stamp_ns[:n], accel_mps2=a.accel_mps2[:n]),
-            ImuArrays(log_ns=a.log_ns[n:], stamp_ns=a.stamp_ns[n:], accel_mps2=a.accel_mps2[n:]))
-
-
-def _cut_odom(a: OdomArrays, n: int) -> tuple[OdomArrays, OdomArrays]:
-    return (OdomArrays(log_ns=a.log_ns[:n], stamp_ns=a.stamp_ns[:n], pose_x_m=a.pose_x_m[:n],
-                       speed_mps=a.speed_mps[:n]),
-            OdomArrays(log_ns=a.log_ns[n:], stamp_ns=a.stamp_ns[n:], pose_x_m=a.pose_x_m[n:],
-                       speed_mps=a.speed_mps[n:]))
-
-
-@overload
-def slices(blocks: Iterator[Pair], slice_ns: int) -> Generator[Pair, None, None]:
-    ...
-
-
-@overload
-def slices(blocks: Iterator[Pair | Restart], slice_ns: int
-           ) -> Generator[Pair | Restart, None, None]:
-    ...
-
-
-def slices(blocks: Iterator[Pair | Restart], slice_ns: int
-           ) -> Generator[Pair | Restart, None, None]:
-    """Re-cut file-order blocks into consecutive slices of log time ``[T, T + slice_ns)``.
-
-    A :class:`~trc_monitor.storage.records.Restart` drops the blocks not yet cut and is passed
-    on: the slices after it start from the stream's new beginning.
-    """
-    imu: list[ImuArrays] = []
-    odom: list[OdomArrays] = []
-    edge: int | None = None
-    for item in blocks:
-        if isinstance(item, Restart):
-            imu, odom, edge = [], [], None
-            yield item
-            continue
-        bi, bo = item
-        imu.append(bi)
-        odom.append(bo)
-        logs = [x.log_ns[-1] for x in (bi, bo) if x.log_ns.size]
-        if not logs:
-            continue
-        if edge is None:
-            firsts = [x.log_ns[0] for p in (imu, odom) for x in p if x.log_ns.size]
-            edge = int(min(firsts)) + slice_ns
-        newest = int(max(logs))
-        if newest < edge:
-            continue
-        ai, ao = _cat_imu(imu), _cat_odom(odom)
-        while newest >= edge:
-            ni = int(np.searchsorted(ai.log_ns, edge, side='left'))
-            no = int(np.searchsorted(ao.log_ns, edge, side='left'))
-            if ni == 0 and no == 0:               # a hole in the recording: skip it at once
-                edge = int(min(x.log_ns[0] for x in (ai, ao) if x.log_ns.size)) + slice_ns
-                continue
-            si, ai = _cut_imu(ai, ni)
-            so, ao = _cut_odom(ao, no)
-            yield si, so
-            edge += slice_ns
-        imu, odom = [ai], [ao]
-    if imu:
-        yield _cat_imu(imu), _cat_odom(odom)
-
-
 Slices = Generator[Pair | Restart, None, None]
 
 
+def node_order(settings: MonitorSettings) -> NodeOrder:
+    """The core's odometry rules a replay's slices follow (:class:`~.slicing.NodeOrder`)."""
+    guard = odom_guard(settings.odom_timeout_s)
+    return NodeOrder(tolerance_ns=guard.tolerance_ns, confirm=guard.confirm,
+                     pending_ns=int(MAX_PENDING_S * 1e9) // 2,
+                     speed_limit_mps=settings.speed_limit_mps, pose_limit_m=POSE_LIMIT_M)
+
+
 def _sliced(info: BagInfo, imu_topic: str, odom_topic: str, decoder: Decoder, slice_ns: int,
-            report: ReadReport, read_ahead: bool) -> Slices:
+            order: NodeOrder, report: ReadReport, read_ahead: bool) -> Slices:
     def make() -> Slices:
         return slices(read_streams(info, imu_topic, odom_topic, decoder=decoder,
-                                   report=report, speculative=True), slice_ns)
+                                   report=report, speculative=True), slice_ns, order)
 
     if not read_ahead:
         return make()
@@ -194,6 +126,57 @@ def _sliced(info: BagInfo, imu_topic: str, odom_topic: str, decoder: Decoder, sl
         vars(report).update(vars(done))
 
     return ahead.read_ahead(make, what=str(info.path), state=lambda: report, restore=restore)
+
+
+def _late_fix(imu: ImuArrays, odom: OdomArrays, reorder_ns: int) -> bool:
+    """Whether a window this piece completes could need a fix logged after its IMU sample.
+
+    A window is completed by the first IMU sample stamped ``reorder_ns`` past its end, and
+    takes the fixes stamped at or before its end: a fix matters to it only when an IMU sample
+    logged before the fix is stamped at least ``reorder_ns`` after the fix. (At one log time,
+    the IMU sample comes first, as the writers order them.)
+    """
+    if not (imu.stamp_ns.size and odom.stamp_ns.size):
+        return False
+    before = np.searchsorted(imu.log_ns, odom.log_ns, side='right')
+    top = np.maximum.accumulate(imu.stamp_ns)
+    newest = top[np.maximum(before - 1, 0)]
+    return bool(((before > 0) & (newest - odom.stamp_ns >= reorder_ns)).any())
+
+
+def _fed(core: MonitorCore, imu: ImuArrays, odom: OdomArrays, reorder_ns: int
+         ) -> Iterator[MonitorOutput]:
+    """One piece of a slice into the core, with the windows the live node would give.
+
+    Usually the piece's fixes, then its IMU samples, in two calls. When the odometry lags the
+    IMU (:func:`_late_fix`), the node completes a window before some fixes stamped before its
+    end have come; then the IMU samples go up to each window's due stamp
+    (:meth:`MonitorCore.next_due_ns`, the stamp at which the node hands its batch over), each
+    call after the fixes logged before that sample: the node's order, one call per window.
+    """
+    ost, ist = odom.stamp_ns, imu.stamp_ns
+    if not _late_fix(imu, odom, reorder_ns):
+        if ost.size:
+            yield core.push_odometry_many(ost, speed_mps=odom.speed_mps, pose_x_m=odom.pose_x_m)
+        if ist.size:
+            yield core.push_imu(ist, imu.accel_mps2)
+        return
+    ii = oi = 0
+    n = ist.size
+    while ii < n:
+        due = core.next_due_ns()
+        hit = np.flatnonzero(ist[ii:] >= due) if due is not None else np.zeros(1, np.intp)
+        j = ii + int(hit[0]) if hit.size else n - 1
+        k = int(np.searchsorted(odom.log_ns, imu.log_ns[j], side='left'))
+        if k > oi:
+            yield core.push_odometry_many(ost[oi:k], speed_mps=odom.speed_mps[oi:k],
+                                          pose_x_m=odom.pose_x_m[oi:k])
+            oi = k
+        yield core.push_imu(ist[ii:j + 1], imu.accel_mps2[ii:j + 1])
+        ii = j + 1
+    if oi < ost.size:
+        yield core.push_odometry_many(ost[oi:], speed_mps=odom.speed_mps[oi:],
+                                      pose_x_m=odom.pose_x_m[oi:])
 
 
 def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_topic: str,
@@ -217,20 +200,17 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
     core = MonitorCore(cfg.settings, cfg.line, store)
     res = ReplayResult(bag=info.path, line=cfg.line.name, imu_topic=imu_topic,
                        odom_topic=odom_topic, decoder=decoder, report=report)
-    stream = _sliced(info, imu_topic, odom_topic, decoder, int(slice_s * 1e9), report,
-                     read_ahead and ahead.available())
+    reorder_ns = int(round(cfg.settings.window.grid.reorder_s * 1e9))
+    stream = _sliced(info, imu_topic, odom_topic, decoder, int(slice_s * 1e9),
+                     node_order(cfg.settings), report, read_ahead and ahead.available())
     with closing(stream):               # a child reading ahead is stopped if the core fails
         for item in stream:
             if isinstance(item, Restart):   # all so far is void: start again from nothing
                 core = MonitorCore(cfg.settings, cfg.line, store)
                 res.indices, res.segments, res.alerts, res.blocks = [], [], [], []
                 continue
-            imu, odom = item
-            if odom.stamp_ns.size:
-                res.add(core.push_odometry_many(odom.stamp_ns, speed_mps=odom.speed_mps,
-                                                pose_x_m=odom.pose_x_m), keep_indices)
-            if imu.stamp_ns.size:
-                res.add(core.push_imu(imu.stamp_ns, imu.accel_mps2), keep_indices)
+            for out in _fed(core, *item, reorder_ns):
+                res.add(out, keep_indices)
     res.add(core.finish(), keep_indices)
     for name in (imu_topic, odom_topic):
         if not report.messages.get(name):

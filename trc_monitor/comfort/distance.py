@@ -42,6 +42,8 @@ from trc_monitor.comfort.sperling import MIN_WINDOW_S, wz_from_rms
 from trc_monitor.comfort.weighting import DIRECTIONS
 
 UNKNOWN = -2   # no position for this sample
+#: how long grid samples wait for a position fix [s]; the oldest beyond it are dropped
+MAX_PENDING_S = 5.0
 #: traverses up to this many samples keep their spectral plan (16 at most, about 0.2 MB each)
 _PLAN_KEEP_N = 8192
 OUTSIDE = -1   # a known position outside every interval
@@ -168,7 +170,7 @@ class SegmentAccumulator:
     """
 
     def __init__(self, intervals: list[Interval], settings: TraverseSettings, *,
-                 max_pending_s: float = 5.0) -> None:
+                 max_pending_s: float = MAX_PENDING_S) -> None:
         self.settings = settings
         self._iv = _Intervals(intervals)
         self._p = settings.grid.period_ns
@@ -176,16 +178,26 @@ class SegmentAccumulator:
         self._max_pending = int(round(positive('max_pending_s', max_pending_s) * settings.fs_hz))
         self._fix_t = np.empty(0, dtype=np.int64)
         self._fix_c = np.empty(0)
-        self._pending: list[tuple[NDArray[np.float64], NDArray[np.float64],
+        self._pending: list[tuple[NDArray[np.int64], NDArray[np.float64],
                                   NDArray[np.bool_], int]] = []
         self._run: _Run | None = None
         self._prev: tuple[int, int] | None = None   # (piece, idx) of the last sample placed
         self._first_fix_ns: int | None = None
-        self._placed_until: float | None = None
+        self._placed_until: int | None = None
         self._weighting = (sperling_weighting(settings.direction),)
         self._plans: dict[int, SpectralPlan] = {}
         self.no_position = 0
         self.late_fixes = 0
+
+    @property
+    def open_since_ns(self) -> int | None:
+        """The first stamp of the traverse still open (None when none is)."""
+        return None if self._run is None else self._run.t_start_ns
+
+    @property
+    def waiting_since_ns(self) -> int | None:
+        """The stamp of the oldest sample waiting for a fix (None when none waits)."""
+        return int(self._pending[0][0][0]) if self._pending else None
 
     def push_position(self, t_ns: ArrayLike, chainage_m: ArrayLike) -> list[TraverseResult]:
         """Add position fixes (increasing stamps; an older one is counted and dropped)."""
@@ -214,15 +226,26 @@ class SegmentAccumulator:
     def consume_grid(self, chunks: list[GridChunk]) -> list[TraverseResult]:
         """Add grid samples from a resampler."""
         for ch in chunks:
-            tk = np.asarray(ch.origin_ns + np.arange(ch.k0, ch.k0 + ch.values.size) * self._p,
-                            dtype=np.float64)
+            # integer-ns stamps (grid_time_ns): compared with the fixes' stamps exactly,
+            # whatever fix the offsets are taken from
+            tk = ch.origin_ns + np.round(
+                np.arange(ch.k0, ch.k0 + ch.values.size) * self._p).astype(np.int64)
             self._pending.append((tk, ch.values, ch.gap, ch.piece))
         out = self._drain(final=False)
-        total = sum(p[0].size for p in self._pending)
-        while total > self._max_pending and self._pending:
-            drop = self._pending.pop(0)
-            self.no_position += drop[0].size
-            total -= drop[0].size
+        # the oldest samples beyond the wait are dropped one by one, so the samples kept are
+        # the newest ``max_pending_s`` whatever the sizes of the chunks (the node's and a
+        # replay's differ)
+        excess = sum(p[0].size for p in self._pending) - self._max_pending
+        while excess > 0 and self._pending:
+            tk, v, g, piece = self._pending[0]
+            if tk.size <= excess:
+                self._pending.pop(0)
+                gone = tk.size
+            else:
+                self._pending[0] = (tk[excess:], v[excess:], g[excess:], piece)
+                gone = excess
+            self.no_position += gone
+            excess -= gone
         return out
 
     def finish(self) -> list[TraverseResult]:
@@ -246,7 +269,7 @@ class SegmentAccumulator:
         ft = (self._fix_t - base).astype(np.float64)
         while self._pending:
             tk, v, g, piece = self._pending[0]
-            rel = tk - base                          # increasing: the ready ones lead
+            rel = (tk - base).astype(np.float64)     # increasing: the ready ones lead
             if rel[-1] > last and not final:
                 n = int(rel.searchsorted(last, side='right'))
                 if n == 0:
@@ -267,7 +290,7 @@ class SegmentAccumulator:
                 one = self._iv.index_one(ch)
                 idx = self._iv.index(ch) if one is None else _EMPTY_INDEX
             out.extend(self._place(tk, v, g, piece, ch, idx, unknown, one))
-            self._placed_until = float(tk[-1])
+            self._placed_until = int(tk[-1])
         # keep only the fixes still needed: from the last one at or before the last placed sample
         if self._placed_until is not None and self._fix_t.size > 2:
             j = int(np.searchsorted(self._fix_t, self._placed_until, side='right')) - 1
@@ -275,7 +298,7 @@ class SegmentAccumulator:
                 self._fix_t, self._fix_c = self._fix_t[j:], self._fix_c[j:]
         return out
 
-    def _place(self, tk: NDArray[np.float64], v: NDArray[np.float64], g: NDArray[np.bool_],
+    def _place(self, tk: NDArray[np.int64], v: NDArray[np.float64], g: NDArray[np.bool_],
                piece: int, ch: NDArray[np.float64], idx: NDArray[np.int64],
                unknown: int, one: int | None = None) -> list[TraverseResult]:
         """Samples into runs; ``unknown`` of them have no position (``idx == UNKNOWN``).
@@ -287,7 +310,7 @@ class SegmentAccumulator:
         any_gap = bool(g.any())
         if one is not None:
             runs: Iterable[tuple[int, int, int, float, float, float, float]] = (
-                (0, tk.size - 1, one, float(tk[0]), float(tk[-1]), float(ch[0]),
+                (0, tk.size - 1, one, int(tk[0]), int(tk[-1]), float(ch[0]),
                  float(ch[-1])),)
         else:
             cuts = np.flatnonzero(idx[1:] != idx[:-1]) + 1

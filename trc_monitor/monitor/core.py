@@ -57,6 +57,7 @@ SPEED_LIMIT_MPS = 100.0
 SPEED_LIMIT_MAX_MPS = 200.0
 #: |pose x| beyond 10 000 km is not a position on a line
 POSE_LIMIT_M = 1e7
+_INT_MIN = int(np.iinfo(np.int64).min)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -238,7 +239,9 @@ class MonitorCore:
         self._iso_l = (Iso2631Stream(fs, curve='Wd')
                        if on and settings.axes.lateral_enabled else None)
         self._new_stream()
-        self._pos = PositionTracker(settings.position)
+        self._pos = PositionTracker(settings.position, hold_limit_s=settings.max_traverse_s)
+        # a window's span with a period to spare: the fixes its look-ups take
+        self._window_ns = int(round((settings.window.window_s + 1.0 / fs) * 1e9))
         self._period_ns = 1e9 / settings.window.fs_hz
         self._seg_sorted = sorted(line.segments, key=lambda g: g.start_m)
         self._seg_starts = [g.start_m for g in self._seg_sorted]
@@ -404,17 +407,38 @@ class MonitorCore:
         for tr, vx, back in self._odom_guard.push(tok, vxok):
             if back:
                 self._rejected_base += self._pos.rejected
-                self._pos = PositionTracker(self.settings.position)
+                self._pos = PositionTracker(self.settings.position,
+                                            hold_limit_s=self.settings.max_traverse_s)
+            self._pos.hold_from_ns = self._hold_from()
             ft, fc, _ = self._pos.push_many(tr, vx[:, 0], vx[:, 1])
             if ft.size:
                 self._traverses(self._segacc.push_position(ft, fc), out)
         return out
+
+    def _hold_from(self) -> int:
+        """The oldest stamp whose fixes a result still to come may take.
+
+        The open traverse's start (its speed is taken over its fixes when it closes), the
+        oldest sample waiting for a fix (a traverse may start there) and the next window's
+        start; before the first IMU sample, every fix. The tracker keeps the fixes from there
+        on, up to ``max_traverse_s`` back, however far the odometry runs ahead of the IMU, so
+        the answers do not depend on when the fixes came (a replay and the node agree).
+        """
+        end = self._vroll.next_window_end_ns()
+        if end is None:
+            return _INT_MIN
+        starts = [end - self._window_ns]
+        for t in (self._segacc.open_since_ns, self._segacc.waiting_since_ns):
+            if t is not None:
+                starts.append(t)
+        return min(starts)
 
     def finish(self) -> MonitorOutput:
         """End of the stream (replay, or a node shutting down): flush what is held."""
         out = MonitorOutput()
         for tr, vx, back in self._odom_guard.flush():
             if not back:
+                self._pos.hold_from_ns = self._hold_from()
                 ft, fc, _ = self._pos.push_many(tr, vx[:, 0], vx[:, 1])
                 if ft.size:
                     self._traverses(self._segacc.push_position(ft, fc), out)

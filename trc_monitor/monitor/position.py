@@ -58,8 +58,12 @@ class PositionTracker:
     a batch of samples (:meth:`push_many`, the replay's path) costs one array operation.
     """
 
-    def __init__(self, settings: PositionSettings) -> None:
+    def __init__(self, settings: PositionSettings, *, hold_limit_s: float = 0.0) -> None:
         self.settings = settings
+        #: fixes from this stamp on are kept beyond ``history_s`` (an open traverse's start,
+        #: whose speed is taken over its fixes when it closes), at most ``hold_limit_s`` back
+        self.hold_from_ns: int | None = None
+        self._hold_limit_ns = int(hold_limit_s * 1e9)
         self._t = np.empty(0, np.int64)
         self._c = np.empty(0)
         self._v = np.empty(0)
@@ -119,7 +123,10 @@ class PositionTracker:
         self._c = np.concatenate((self._c, c))
         self._v = np.concatenate((self._v, v))
         if self._t.size > 2:
-            horizon = int(self._t[-1]) - int(st.history_s * 1e9)
+            newest = int(self._t[-1])
+            horizon = newest - int(st.history_s * 1e9)
+            if self.hold_from_ns is not None:
+                horizon = min(horizon, max(self.hold_from_ns, newest - self._hold_limit_ns))
             # drop fixes older than the horizon, keeping the last one before it
             cut = int(np.searchsorted(self._t, horizon, side='left')) - 1
             cut = min(cut, self._t.size - 2)

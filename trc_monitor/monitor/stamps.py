@@ -60,6 +60,11 @@ class StampGuard:
         """Samples held in an undecided candidate."""
         return len(self._held_t)
 
+    @property
+    def newest_ns(self) -> int | None:
+        """The newest accepted stamp (None before the first)."""
+        return self._ref
+
     def push(self, t_ns: NDArray[np.int64], x: NDArray[np.float64]
              ) -> list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]:
         """Filter one batch; return the accepted runs ``(t, rows, after_backward_jump)``.

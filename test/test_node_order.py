@@ -1,0 +1,199 @@
+"""A replay gives the live node's records on bags where the order of the streams matters.
+
+The reference is the node's own feeding rule, written out slowly: every message in log order
+(at one log time the IMU sample first, as the writers order them), IMU samples batched and
+handed over when 32 are held, when one reaches the core's due stamp, and before each odometry
+message (trc_monitor/ros/monitor_io.py). The replay cuts its slices where that order shows
+(trc_monitor/app/slicing.py) and must give the same records: odometry outages, clock jumps
+and outlier stamps in the odometry, odometry logged late, IMU logged late, and a slow train
+whose traverses outlast the position history.
+"""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from bag_data import sine_recording
+
+from trc_monitor.app.replay import MAX_SLICE_S, replay
+from trc_monitor.app.slicing import NodeOrder
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.interval import Interval
+from trc_monitor.comfort.distance import SegmentAccumulator, TraverseSettings
+from trc_monitor.comfort.resample import GridChunk, GridSettings
+from trc_monitor.monitor.config import build_config, make_store
+from trc_monitor.monitor.core import MonitorCore
+from trc_monitor.monitor.position import PositionSettings, PositionTracker
+from trc_monitor.storage.reader import open_bag
+from trc_monitor.storage.writer import write_recording
+
+SETTINGS = {'line': 'tehran_line1', 'vehicle': 'tehran_metro', 'start_chainage_m': 0.0,
+            'lateral_axis': 'none'}
+
+
+def node_records(rec, cfg):
+    """The live node's feeding rule over the recording, one message at a time."""
+    core = MonitorCore(cfg.settings, cfg.line, make_store(cfg))
+    ilog = rec.imu_stamp_ns if rec.imu_log_ns is None else rec.imu_log_ns
+    olog = rec.odom_stamp_ns if rec.odom_log_ns is None else rec.odom_log_ns
+    events = sorted([(int(t), 0, k, 'imu') for k, t in enumerate(ilog)]
+                    + [(int(t), 1, k, 'odom') for k, t in enumerate(olog)])
+    segs, idx, alerts, batch, due = [], [], [], [], 0
+
+    def take(out):
+        segs.extend(out.segments)
+        idx.extend(out.indices)
+        alerts.extend(out.alerts)
+
+    def flush():
+        nonlocal due
+        if batch:
+            take(core.push_imu(rec.imu_stamp_ns[batch], rec.accel_mps2[batch]))
+            batch.clear()
+            nxt = core.next_due_ns()
+            due = 0 if nxt is None else nxt
+
+    for _, _, k, kind in events:
+        if kind == 'imu':
+            batch.append(k)
+            if len(batch) >= 32 or rec.imu_stamp_ns[k] >= due:
+                flush()
+        else:
+            flush()
+            take(core.push_odometry(int(rec.odom_stamp_ns[k]), speed_mps=rec.speed_mps[k],
+                                    pose_x_m=rec.pose_x_m[k]))
+    flush()
+    take(core.finish())
+    return segs, idx, alerts, core.counters()
+
+
+def approx(x):
+    return x if x is None else pytest.approx(x, rel=1e-12, abs=1e-12)
+
+
+def seg_keys(segs):
+    return [(s.traverse.segment_id, s.traverse.complete, s.traverse.n_samples,
+             approx(s.traverse.wz), None if s.speed is None else tuple(map(approx, s.speed)))
+            for s in segs]
+
+
+def index_keys(idx):
+    return [(w.t_end_ns, w.segment_id, approx(w.chainage_m), approx(w.speed_mps),
+             approx(w.vertical.wz)) for w in idx]
+
+
+def assert_replay_is_the_node(tmp_path, rec, slices_s):
+    cfg = build_config(SETTINGS)
+    segs, idx, alerts, counters = node_records(rec, cfg)
+    write_recording(tmp_path / 'b', rec)
+    for slice_s in slices_s:
+        res = replay(open_bag(tmp_path / 'b'), cfg, make_store(cfg), imu_topic='/imu/data',
+                     odom_topic='/odom', slice_s=slice_s)
+        assert res.counters == counters, slice_s
+        assert seg_keys(res.segments) == seg_keys(segs), slice_s
+        assert index_keys(res.indices) == index_keys(idx), slice_s
+        assert [(a.t_ns, a.active, a.reason, a.segment_id) for a in res.alerts] == [
+            (a.t_ns, a.active, a.reason, a.segment_id) for a in alerts], slice_s
+    return segs, counters
+
+
+def without_odometry(rec, start_s, length_s):
+    t = (rec.odom_stamp_ns - rec.odom_stamp_ns[0]) * 1e-9
+    keep = (t < start_s) | (t >= start_s + length_s)
+    return replace(rec, odom_stamp_ns=rec.odom_stamp_ns[keep], pose_x_m=rec.pose_x_m[keep],
+                   speed_mps=rec.speed_mps[keep])
+
+
+@pytest.mark.parametrize('start_s,length_s', [(20.0, 20.0), (10.0, 6.0), (12.0, 5.1)])
+def test_an_odometry_outage(tmp_path, start_s, length_s):
+    """The review's case (2026-12-22): 19 segments in 8 s slices against the node's 20."""
+    rec = without_odometry(sine_recording(60.0, odom_hz=20.0), start_s, length_s)
+    segs, counters = assert_replay_is_the_node(tmp_path, rec, (2.0, 8.0, 16.0))
+    # the samples of the outage beyond the accumulator's 5 s wait had no position
+    assert counters['samples_without_position'] > (length_s - 5.0) * 100
+
+
+def test_clock_jump_and_outlier_stamps_in_the_odometry(tmp_path):
+    rec = sine_recording(50.0, odom_hz=20.0)
+    s = rec.odom_stamp_ns.copy()
+    s[200:] += 7 * 10**9                  # the odometry's clock set 7 s on at 10 s
+    s[500] -= 400 * 10**9                 # and one stamp 400 s off at 25 s
+    rec = replace(rec, odom_stamp_ns=s, odom_log_ns=rec.odom_stamp_ns)
+    _, counters = assert_replay_is_the_node(tmp_path, rec, (8.0, 16.0))
+    assert counters['odometry_clock_jumps'] == 1 and counters['odometry_outlier_stamps'] == 1
+
+
+def test_odometry_logged_late(tmp_path):
+    """Fixes logged 0.3 s after their stamps: the node has windows decided without them."""
+    rec = sine_recording(30.0, odom_hz=20.0)
+    rec = replace(rec, odom_log_ns=rec.odom_stamp_ns + 300_000_000,
+                  speed_mps=rec.speed_mps * (1 + 0.2 * np.sin(np.arange(rec.speed_mps.size))))
+    assert_replay_is_the_node(tmp_path, rec, (8.0,))
+
+
+def test_imu_logged_late(tmp_path):
+    """IMU samples logged 25 s after their stamps: the odometry runs far ahead of them."""
+    rec = sine_recording(60.0, odom_hz=20.0)
+    t = (rec.odom_stamp_ns - rec.odom_stamp_ns[0]) * 1e-9
+    v = 10.0 * (1 + 0.3 * np.sin(2 * np.pi * t / 17.0))
+    x = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))))
+    rec = replace(rec, imu_log_ns=rec.imu_stamp_ns + 25 * 10**9, speed_mps=v, pose_x_m=x)
+    assert_replay_is_the_node(tmp_path, rec, (8.0, MAX_SLICE_S))
+
+
+def test_a_traverse_longer_than_the_position_history(tmp_path):
+    """At 0.5-1.5 m/s a 40 m segment takes about 39 s, more than the 30 s of fixes kept for the
+    windows: its speed is over all of its fixes (an independent mean of the recorded speeds)."""
+    rec = sine_recording(150.0, odom_hz=10.0)
+    t = (rec.odom_stamp_ns - rec.odom_stamp_ns[0]) * 1e-9
+    v = 1.0 + 0.5 * np.sin(2 * np.pi * t / 37.0)
+    x = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))))
+    rec = replace(rec, speed_mps=v, pose_x_m=x)
+    segs, _ = assert_replay_is_the_node(tmp_path, rec, (8.0, 16.0))
+    long = [s for s in segs if s.traverse.t_end_ns - s.traverse.t_start_ns > 35e9]
+    assert long
+    for s in long:
+        inside = (rec.odom_stamp_ns >= s.traverse.t_start_ns) & (
+            rec.odom_stamp_ns <= s.traverse.t_end_ns)
+        assert s.speed[0] == pytest.approx(v[inside].mean(), rel=1e-12)
+        assert (s.speed[1], s.speed[2]) == (v[inside].min(), v[inside].max())
+
+
+def test_the_wait_for_a_fix_keeps_the_newest_samples_whatever_the_chunks():
+    """The 5 s wait drops the oldest samples one by one: 20 s of grid in one chunk or in 400
+    keeps the same newest 5 s, and a fix after them places the same samples."""
+    grid = GridSettings(fs_hz=100.0)
+    far = [Interval(segment_id='A', start_m=1000.0, end_m=1040.0)]
+    accs = [SegmentAccumulator(far, TraverseSettings(grid=grid)) for _ in range(2)]
+    for a in accs:
+        a.push_position([0], [0.0])
+    k = np.arange(2000)
+    whole = GridChunk(origin_ns=0, k0=1, values=np.ones(2000), gap=np.zeros(2000, bool),
+                      piece=0)
+    accs[0].consume_grid([whole])
+    for lo in range(0, 2000, 5):
+        accs[1].consume_grid([GridChunk(origin_ns=0, k0=1 + lo, values=np.ones(5),
+                                        gap=np.zeros(5, bool), piece=0)])
+    for a in accs:
+        assert a.no_position == 2000 - 500          # 5 s at 100 Hz kept
+        a.push_position([int(k[-1] + 1) * 10_000_000], [1.0])
+        a.finish()
+        assert a.no_position == 1500
+
+
+def test_the_tracker_keeps_the_fixes_it_is_told_to_hold():
+    """Fixes are dropped older than the horizon, the last one before it kept: 1 s of history,
+    or back to ``hold_from_ns`` but no more than ``hold_limit_s``."""
+    pos = PositionTracker(PositionSettings(history_s=1.0), hold_limit_s=5.0)
+    pos.hold_from_ns = 0
+    t = np.arange(100) * 10**8                       # 0 - 9.9 s at 10 Hz
+    pos.push_many(t, np.ones(t.size), t * 1e-9)
+    assert pos._t[0] == 48 * 10**8                   # the horizon 9.9 - 5 s, one before it
+    pos.hold_from_ns = None
+    pos.push_many(np.array([100 * 10**8]), np.ones(1), np.ones(1))
+    assert pos._t[0] == 89 * 10**8                   # 10 - 1 s, one before it
+
+
+def test_node_order_bounds_are_checked():
+    with pytest.raises(InputError, match='confirm=0'):
+        NodeOrder(tolerance_ns=1, confirm=0, pending_ns=1, speed_limit_mps=1.0,
+                  pose_limit_m=1.0)

@@ -1,0 +1,216 @@
+"""A replay's slices: the decoded streams cut by log time, and where the live node's order shows.
+
+:func:`slices` cuts file-order blocks into consecutive stretches of recorded (log) time. The
+replay hands each stretch to the core as one odometry call, then one IMU call. That is the
+live node's result only where no odometry fix is needed in its own place; where one is (an
+odometry outage, a clock jump, the first fixes), :class:`NodeOrder` cuts the stretch again
+at that fix, so the IMU samples logged before it reach the core before it, as in the node.
+
+Why a fix may go ahead of the IMU samples logged before it, and when not (the core's rules;
+docs/bags.md, "The node's order"):
+
+- a window takes the fixes stamped at or before its end, and a grid sample the fixes around
+  its stamp, so a fix stamped later than the samples it passes changes neither;
+- the odometry guard (:mod:`trc_monitor.monitor.stamps`) holds a fix that steps more than its
+  tolerance from the one before, and the first fixes of a stream, until ``confirm`` more have
+  followed; those fixes and the ones that decide them go in their own place;
+- the segment accumulator drops the oldest samples waiting for a fix beyond
+  ``max_pending_s``; a fix whose IMU before it runs more than half that past the fix before
+  it goes in its own place.
+"""
+from __future__ import annotations
+
+from collections.abc import Generator, Iterator
+from dataclasses import dataclass
+from typing import overload
+
+import numpy as np
+from numpy.typing import NDArray
+
+from trc_monitor.base.errors import InputError
+from trc_monitor.monitor.stamps import StampGuard
+from trc_monitor.storage.reader import Pair
+from trc_monitor.storage.records import ImuArrays, OdomArrays, Restart
+
+_INT_MIN = np.iinfo(np.int64).min
+
+
+@dataclass(frozen=True, kw_only=True)
+class NodeOrder:
+    """The core's odometry rules that decide where a slice is cut again (module docstring).
+
+    Attributes
+    ----------
+    tolerance_ns : int
+        The odometry guard's tolerance (``odom_timeout_s``): a larger step opens a candidate.
+    confirm : int
+        Fixes after a candidate that decide it (the guard's ``confirm``).
+    pending_ns : int
+        Half the segment accumulator's wait for a fix (``max_pending_s``).
+    speed_limit_mps, pose_limit_m : float
+        The core drops odometry beyond these (and non-finite values) before its guard.
+    """
+
+    tolerance_ns: int
+    confirm: int
+    pending_ns: int
+    speed_limit_mps: float
+    pose_limit_m: float
+
+    def __post_init__(self) -> None:
+        for name in ('tolerance_ns', 'confirm', 'pending_ns'):
+            if getattr(self, name) < 1:
+                raise InputError(f'{name}={getattr(self, name)!r} must be >= 1')
+
+
+class _Cutter:
+    """Where a slice is cut again. It runs its own copy of the core's odometry guard over the
+    fixes, so it knows which ones the guard holds or decides with; that state carries."""
+
+    def __init__(self, rule: NodeOrder) -> None:
+        self.rule = rule
+        self._guard = StampGuard(tolerance_ns=rule.tolerance_ns, confirm=rule.confirm, width=1)
+
+    def split(self, imu: ImuArrays, odom: OdomArrays) -> Iterator[Pair]:
+        """The slice as consecutive pieces, each starting at a fix that keeps its place."""
+        starts = self.places(imu, odom)
+        if not starts.size:
+            yield imu, odom
+            return
+        at = np.searchsorted(imu.log_ns, odom.log_ns[starts], side='right').tolist()
+        o_bounds = [0, *starts.tolist(), odom.log_ns.size]
+        i_bounds = [0, *at, imu.log_ns.size]
+        for k in range(len(o_bounds) - 1):
+            i0, i1, o0, o1 = i_bounds[k], i_bounds[k + 1], o_bounds[k], o_bounds[k + 1]
+            if i1 > i0 or o1 > o0:
+                yield _take_imu(imu, i0, i1), _take_odom(odom, o0, o1)
+
+    def places(self, imu: ImuArrays, odom: OdomArrays) -> NDArray[np.intp]:
+        """Indices of the slice's fixes that must reach the core in their own place."""
+        r, g = self.rule, self._guard
+        v, x = odom.speed_mps, odom.pose_x_m
+        with np.errstate(invalid='ignore'):
+            used = (np.abs(v) <= r.speed_limit_mps) & (np.abs(x) <= r.pose_limit_m)
+        s = odom.stamp_ns[used]
+        n = s.size
+        keep = np.zeros(n, bool)
+        ref = np.empty(n, np.int64)           # the guard's newest accepted stamp before each
+        if n:
+            first, tol = g.newest_ns, r.tolerance_ns
+            step = np.diff(s)
+            if (not g.holding and first is not None and first <= s[0] <= first + tol
+                    and (n == 1 or (step.min() >= 0 and step.max() <= tol))):
+                ref[0] = first                 # the guard's fast path: every fix regular
+                ref[1:] = s[:-1]
+                g.push(s, np.zeros((n, 1)))
+            else:
+                none = np.zeros((1, 1))
+                for k, t in enumerate(s.tolist()):
+                    held = g.holding
+                    ref[k] = _INT_MIN if g.newest_ns is None else g.newest_ns
+                    g.push(np.array([t], np.int64), none)
+                    keep[k] = bool(held or g.holding)
+        if n and imu.stamp_ns.size:
+            # the newest IMU stamp logged before each fix, against the newest fix before it:
+            # far ahead, the samples waiting for a fix may be dropped before this one comes
+            before = np.searchsorted(imu.log_ns, odom.log_ns[used], side='left')
+            top = np.maximum.accumulate(imu.stamp_ns)
+            newest = top[np.maximum(before - 1, 0)]
+            known = (before > 0) & (ref != _INT_MIN)
+            gap = np.where(known, newest, 0) - np.where(known, ref, 0)
+            keep |= known & (gap > r.pending_ns)
+        return np.flatnonzero(used)[keep]
+
+
+def _take_imu(a: ImuArrays, i0: int, i1: int) -> ImuArrays:
+    return ImuArrays(log_ns=a.log_ns[i0:i1], stamp_ns=a.stamp_ns[i0:i1],
+                     accel_mps2=a.accel_mps2[i0:i1])
+
+
+def _take_odom(a: OdomArrays, i0: int, i1: int) -> OdomArrays:
+    return OdomArrays(log_ns=a.log_ns[i0:i1], stamp_ns=a.stamp_ns[i0:i1],
+                      pose_x_m=a.pose_x_m[i0:i1], speed_mps=a.speed_mps[i0:i1])
+
+
+def _cat_imu(parts: list[ImuArrays]) -> ImuArrays:
+    if len(parts) == 1:
+        return parts[0]
+    return ImuArrays(log_ns=np.concatenate([p.log_ns for p in parts]),
+                     stamp_ns=np.concatenate([p.stamp_ns for p in parts]),
+                     accel_mps2=np.concatenate([p.accel_mps2 for p in parts]))
+
+
+def _cat_odom(parts: list[OdomArrays]) -> OdomArrays:
+    if len(parts) == 1:
+        return parts[0]
+    return OdomArrays(log_ns=np.concatenate([p.log_ns for p in parts]),
+                      stamp_ns=np.concatenate([p.stamp_ns for p in parts]),
+                      pose_x_m=np.concatenate([p.pose_x_m for p in parts]),
+                      speed_mps=np.concatenate([p.speed_mps for p in parts]))
+
+
+@overload
+def slices(blocks: Iterator[Pair], slice_ns: int, order: NodeOrder | None = None
+           ) -> Generator[Pair, None, None]:
+    ...
+
+
+@overload
+def slices(blocks: Iterator[Pair | Restart], slice_ns: int, order: NodeOrder | None = None
+           ) -> Generator[Pair | Restart, None, None]:
+    ...
+
+
+def slices(blocks: Iterator[Pair | Restart], slice_ns: int, order: NodeOrder | None = None
+           ) -> Generator[Pair | Restart, None, None]:
+    """Re-cut file-order blocks into consecutive slices of log time ``[T, T + slice_ns)``.
+
+    With ``order``, a slice is cut again before each fix that must keep its place among the
+    IMU samples (:class:`NodeOrder`); the pieces stay consecutive. A
+    :class:`~trc_monitor.storage.records.Restart` drops the blocks not yet cut and is passed
+    on: the slices after it start from the stream's new beginning (and a new cutter).
+    """
+    cutter = _Cutter(order) if order is not None else None
+
+    def out(si: ImuArrays, so: OdomArrays) -> Iterator[Pair]:
+        if cutter is None:
+            yield si, so
+        else:
+            yield from cutter.split(si, so)
+
+    imu: list[ImuArrays] = []
+    odom: list[OdomArrays] = []
+    edge: int | None = None
+    for item in blocks:
+        if isinstance(item, Restart):
+            imu, odom, edge = [], [], None
+            cutter = _Cutter(order) if order is not None else None
+            yield item
+            continue
+        bi, bo = item
+        imu.append(bi)
+        odom.append(bo)
+        logs = [x.log_ns[-1] for x in (bi, bo) if x.log_ns.size]
+        if not logs:
+            continue
+        if edge is None:
+            firsts = [x.log_ns[0] for p in (imu, odom) for x in p if x.log_ns.size]
+            edge = int(min(firsts)) + slice_ns
+        newest = int(max(logs))
+        if newest < edge:
+            continue
+        ai, ao = _cat_imu(imu), _cat_odom(odom)
+        while newest >= edge:
+            ni = int(np.searchsorted(ai.log_ns, edge, side='left'))
+            no = int(np.searchsorted(ao.log_ns, edge, side='left'))
+            if ni == 0 and no == 0:               # a hole in the recording: skip it at once
+                edge = int(min(x.log_ns[0] for x in (ai, ao) if x.log_ns.size)) + slice_ns
+                continue
+            si, so = _take_imu(ai, 0, ni), _take_odom(ao, 0, no)
+            ai = _take_imu(ai, ni, ai.log_ns.size)
+            ao = _take_odom(ao, no, ao.log_ns.size)
+            yield from out(si, so)
+            edge += slice_ns
+        imu, odom = [ai], [ao]
+    if imu:
+        yield from out(_cat_imu(imu), _cat_odom(odom))
