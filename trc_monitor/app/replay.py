@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from trc_monitor.app.slicing import NodeOrder, slices
 from trc_monitor.base.enums import Decoder
@@ -57,6 +58,7 @@ from trc_monitor.storage.records import (
 )
 
 MAX_SLICE_S = 30.0
+MIN_SLICE_S = 0.001
 
 
 @dataclass
@@ -105,11 +107,16 @@ class ReplayResult:
 Slices = Generator[Pair | Restart, None, None]
 
 
+#: a fix whose IMU before it runs this much short of the accumulator's wait past the fix before
+#: it keeps its place (a grid period or two, with room to spare)
+PENDING_MARGIN_S = 0.1
+
+
 def node_order(settings: MonitorSettings) -> NodeOrder:
     """The core's odometry rules a replay's slices follow (:class:`~.slicing.NodeOrder`)."""
     guard = odom_guard(settings.odom_timeout_s)
     return NodeOrder(tolerance_ns=guard.tolerance_ns, confirm=guard.confirm,
-                     pending_ns=int(MAX_PENDING_S * 1e9) // 2,
+                     pending_ns=int((MAX_PENDING_S - PENDING_MARGIN_S) * 1e9),
                      speed_limit_mps=settings.speed_limit_mps, pose_limit_m=POSE_LIMIT_M)
 
 
@@ -128,34 +135,52 @@ def _sliced(info: BagInfo, imu_topic: str, odom_topic: str, decoder: Decoder, sl
     return ahead.read_ahead(make, what=str(info.path), state=lambda: report, restore=restore)
 
 
-def _late_fix(imu: ImuArrays, odom: OdomArrays, reorder_ns: int) -> bool:
+def _late_fix(imu: ImuArrays, odom: OdomArrays, ahead_ns: int) -> bool:
     """Whether a window this piece completes could need a fix logged after its IMU sample.
 
-    A window is completed by the first IMU sample stamped ``reorder_ns`` past its end, and
-    takes the fixes stamped at or before its end: a fix matters to it only when an IMU sample
-    logged before the fix is stamped at least ``reorder_ns`` after the fix. (At one log time,
-    the IMU sample comes first, as the writers order them.)
+    A window ending at ``t1`` (its last grid sample one period before) is completed by the
+    first IMU sample stamped ``reorder_s`` past that last sample, and takes the fixes stamped
+    at or before ``t1``: a fix matters to it only when an IMU sample logged before the fix is
+    stamped at least ``ahead_ns`` (``reorder_s`` less one grid period) after the fix. (At one
+    log time, the IMU sample comes first, as the writers order them.)
     """
     if not (imu.stamp_ns.size and odom.stamp_ns.size):
         return False
     before = np.searchsorted(imu.log_ns, odom.log_ns, side='right')
     top = np.maximum.accumulate(imu.stamp_ns)
     newest = top[np.maximum(before - 1, 0)]
-    return bool(((before > 0) & (newest - odom.stamp_ns >= reorder_ns)).any())
+    return bool(((before > 0) & (newest - odom.stamp_ns >= ahead_ns)).any())
 
 
-def _fed(core: MonitorCore, imu: ImuArrays, odom: OdomArrays, reorder_ns: int
+def _odd_imu(core: MonitorCore, stamps: NDArray[np.int64]) -> tuple[bool, NDArray[np.intp]]:
+    """Whether the core's IMU guard holds samples, and the piece's samples that open a
+    candidate (farther than its tolerance from the newest stamp before them): a clock jump
+    back, confirmed a few samples on, ends the stream there (the samples waiting for a fix
+    then have none), so it is decided with the fixes logged before it, as in the node."""
+    held, newest, tol = core.imu_stamps()
+    if not stamps.size:
+        return bool(held), np.empty(0, np.intp)
+    first = stamps[:1] if newest is None else np.array([newest], np.int64)
+    before = np.maximum.accumulate(np.concatenate((first, stamps)))[:-1]
+    return bool(held), np.flatnonzero(np.abs(stamps - before) > tol)
+
+
+def _fed(core: MonitorCore, imu: ImuArrays, odom: OdomArrays, ahead_ns: int
          ) -> Iterator[MonitorOutput]:
-    """One piece of a slice into the core, with the windows the live node would give.
+    """One piece of a slice into the core, with the records the live node would give.
 
     Usually the piece's fixes, then its IMU samples, in two calls. When the odometry lags the
     IMU (:func:`_late_fix`), the node completes a window before some fixes stamped before its
-    end have come; then the IMU samples go up to each window's due stamp
-    (:meth:`MonitorCore.next_due_ns`, the stamp at which the node hands its batch over), each
-    call after the fixes logged before that sample: the node's order, one call per window.
+    end have come; when the IMU's stamps jump (:func:`_odd_imu`), it may end its stream before
+    some fixes have come. Then the IMU samples go up to each window's due stamp
+    (:meth:`MonitorCore.next_due_ns`, the stamp at which the node hands its batch over), up
+    to each sample that opens a candidate and one at a time while the guard holds samples,
+    each call after the fixes logged before that sample: the node's order, one call per
+    window and a few per jump.
     """
     ost, ist = odom.stamp_ns, imu.stamp_ns
-    if not _late_fix(imu, odom, reorder_ns):
+    held, odd = _odd_imu(core, ist)
+    if not held and not odd.size and not _late_fix(imu, odom, ahead_ns):
         if ost.size:
             yield core.push_odometry_many(ost, speed_mps=odom.speed_mps, pose_x_m=odom.pose_x_m)
         if ist.size:
@@ -165,8 +190,14 @@ def _fed(core: MonitorCore, imu: ImuArrays, odom: OdomArrays, reorder_ns: int
     n = ist.size
     while ii < n:
         due = core.next_due_ns()
-        hit = np.flatnonzero(ist[ii:] >= due) if due is not None else np.zeros(1, np.intp)
-        j = ii + int(hit[0]) if hit.size else n - 1
+        if due is None or core.imu_stamps()[0]:
+            j = ii
+        else:
+            hit = np.flatnonzero(ist[ii:] >= due)
+            j = ii + int(hit[0]) if hit.size else n - 1
+            k = int(np.searchsorted(odd, ii, side='left'))
+            if k < odd.size:
+                j = min(j, int(odd[k]))
         k = int(np.searchsorted(odom.log_ns, imu.log_ns[j], side='left'))
         if k > oi:
             yield core.push_odometry_many(ost[oi:k], speed_mps=odom.speed_mps[oi:k],
@@ -194,13 +225,14 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
     core and no records (the reader resets the report and notes why): the result is the one
     of a replay that read the file by SQLite from the start.
     """
-    if not 0 < slice_s <= MAX_SLICE_S:
-        raise InputError(f'{slice_s=} must be > 0 and <= {MAX_SLICE_S:g} s')
+    if not MIN_SLICE_S <= slice_s <= MAX_SLICE_S:
+        raise InputError(f'{slice_s=} must be >= {MIN_SLICE_S:g} and <= {MAX_SLICE_S:g} s')
     report = ReadReport(problems=list(info.notes))
     core = MonitorCore(cfg.settings, cfg.line, store)
     res = ReplayResult(bag=info.path, line=cfg.line.name, imu_topic=imu_topic,
                        odom_topic=odom_topic, decoder=decoder, report=report)
-    reorder_ns = int(round(cfg.settings.window.grid.reorder_s * 1e9))
+    grid = cfg.settings.window.grid
+    ahead_ns = int(round(grid.reorder_s * 1e9 - grid.period_ns))
     stream = _sliced(info, imu_topic, odom_topic, decoder, int(slice_s * 1e9),
                      node_order(cfg.settings), report, read_ahead and ahead.available())
     with closing(stream):               # a child reading ahead is stopped if the core fails
@@ -209,7 +241,7 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
                 core = MonitorCore(cfg.settings, cfg.line, store)
                 res.indices, res.segments, res.alerts, res.blocks = [], [], [], []
                 continue
-            for out in _fed(core, *item, reorder_ns):
+            for out in _fed(core, *item, ahead_ns):
                 res.add(out, keep_indices)
     res.add(core.finish(), keep_indices)
     for name in (imu_topic, odom_topic):

@@ -15,8 +15,8 @@ docs/bags.md, "The node's order"):
   tolerance from the one before, and the first fixes of a stream, until ``confirm`` more have
   followed; those fixes and the ones that decide them go in their own place;
 - the segment accumulator drops the oldest samples waiting for a fix beyond
-  ``max_pending_s``; a fix whose IMU before it runs more than half that past the fix before
-  it goes in its own place.
+  ``max_pending_s``; a fix whose IMU before it runs nearly that far (0.1 s short of it) past
+  the fix before it goes in its own place.
 """
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ class NodeOrder:
     confirm : int
         Fixes after a candidate that decide it (the guard's ``confirm``).
     pending_ns : int
-        Half the segment accumulator's wait for a fix (``max_pending_s``).
+        The segment accumulator's wait for a fix (``max_pending_s``) less a margin.
     speed_limit_mps, pose_limit_m : float
         The core drops odometry beyond these (and non-finite values) before its guard.
     """
@@ -95,29 +95,33 @@ class _Cutter:
         n = s.size
         keep = np.zeros(n, bool)
         ref = np.empty(n, np.int64)           # the guard's newest accepted stamp before each
-        if n:
-            first, tol = g.newest_ns, r.tolerance_ns
-            step = np.diff(s)
-            if (not g.holding and first is not None and first <= s[0] <= first + tol
-                    and (n == 1 or (step.min() >= 0 and step.max() <= tol))):
-                ref[0] = first                 # the guard's fast path: every fix regular
-                ref[1:] = s[:-1]
-                g.push(s, np.zeros((n, 1)))
-            else:
-                none = np.zeros((1, 1))
-                for k, t in enumerate(s.tolist()):
-                    held = g.holding
-                    ref[k] = _INT_MIN if g.newest_ns is None else g.newest_ns
-                    g.push(np.array([t], np.int64), none)
-                    keep[k] = bool(held or g.holding)
+        k, tol, row = 0, r.tolerance_ns, np.zeros((1, 1))
+        while k < n:
+            newest = g.newest_ns
+            if not g.holding and newest is not None:
+                # the guard's regular run from k: each fix within the tolerance of the newest
+                # accepted stamp before it, pushed at once (the guard decides it the same way)
+                before = np.maximum.accumulate(np.concatenate(([newest], s[k:])))[:-1]
+                odd = np.flatnonzero(np.abs(s[k:] - before) > tol)
+                m = s.size - k if not odd.size else int(odd[0])
+                if m:
+                    ref[k:k + m] = before[:m]
+                    g.push(s[k:k + m], np.zeros((m, 1)))
+                    k += m
+                    continue
+            held = g.holding                   # one at a time: held, or deciding a hold
+            ref[k] = _INT_MIN if newest is None else newest
+            g.push(s[k:k + 1], row)
+            keep[k] = bool(held or g.holding)
+            k += 1
         if n and imu.stamp_ns.size:
             # the newest IMU stamp logged before each fix, against the newest fix before it:
             # far ahead, the samples waiting for a fix may be dropped before this one comes
             before = np.searchsorted(imu.log_ns, odom.log_ns[used], side='left')
             top = np.maximum.accumulate(imu.stamp_ns)
-            newest = top[np.maximum(before - 1, 0)]
+            latest = top[np.maximum(before - 1, 0)]
             known = (before > 0) & (ref != _INT_MIN)
-            gap = np.where(known, newest, 0) - np.where(known, ref, 0)
+            gap = np.where(known, latest, 0) - np.where(known, ref, 0)
             keep |= known & (gap > r.pending_ns)
         return np.flatnonzero(used)[keep]
 

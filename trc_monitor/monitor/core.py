@@ -358,9 +358,15 @@ class MonitorCore:
         else:
             vwin, lwin = self._vroll.consume_grid(chunks), []
         trav = self._segacc.consume_grid(chunks)
+        first = len(out.alerts)
         self._windows(vwin, lwin, out)
         self._blocks(grid, out)
         self._traverses(trav, out)
+        if len(out.alerts) - first > 1:
+            # the alerts of windows and traverses decided in one call, in stamp order: the
+            # order in which the node, fed message by message, decides them (a traverse whose
+            # last fix came before the IMU closes in an odometry call of its own)
+            out.alerts[first:] = sorted(out.alerts[first:], key=lambda a: a.t_ns)
 
     def next_due_ns(self) -> int | None:
         """The IMU stamp that completes the next window (None before the first sample)."""
@@ -368,6 +374,12 @@ class MonitorCore:
         if end is None:
             return None
         return end + int(round(self.settings.window.grid.reorder_s * 1e9))
+
+    def imu_stamps(self) -> tuple[int, int | None, int]:
+        """The IMU stamp guard's state: samples held, the newest accepted stamp and its
+        tolerance [ns] (a sample farther than that from the newest opens a candidate)."""
+        g = self._imu_guard
+        return g.holding, g.newest_ns, g.tolerance_ns
 
     def push_odometry(self, t_ns: int, *, speed_mps: float, pose_x_m: float) -> MonitorOutput:
         """One odometry sample: forward speed (m/s, twist.linear.x) and pose x (m)."""

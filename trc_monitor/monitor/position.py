@@ -64,9 +64,15 @@ class PositionTracker:
         #: whose speed is taken over its fixes when it closes), at most ``hold_limit_s`` back
         self.hold_from_ns: int | None = None
         self._hold_limit_ns = int(hold_limit_s * 1e9)
-        self._t = np.empty(0, np.int64)
-        self._c = np.empty(0)
-        self._v = np.empty(0)
+        # the fixes kept are views [lo:hi] of buffers that grow by doubling, so adding a fix
+        # costs the same however many are kept (a traverse may hold minutes of them)
+        self._tb = np.empty(64, np.int64)
+        self._cb = np.empty(64)
+        self._vb = np.empty(64)
+        self._lo = self._hi = 0
+        self._t = self._tb[:0]
+        self._c = self._cb[:0]
+        self._v = self._vb[:0]
         self._s = 0.0
         self.rejected = 0      # non-finite or out-of-order odometry samples, counted
 
@@ -119,9 +125,7 @@ class PositionTracker:
             if s.size:
                 self._s = float(s[-1])
         c = st.start_chainage_m + st.direction * s
-        self._t = np.concatenate((self._t, t))
-        self._c = np.concatenate((self._c, c))
-        self._v = np.concatenate((self._v, v))
+        self._append(t, c, v)
         if self._t.size > 2:
             newest = int(self._t[-1])
             horizon = newest - int(st.history_s * 1e9)
@@ -131,8 +135,33 @@ class PositionTracker:
             cut = int(np.searchsorted(self._t, horizon, side='left')) - 1
             cut = min(cut, self._t.size - 2)
             if cut > 0:
-                self._t, self._c, self._v = self._t[cut:], self._c[cut:], self._v[cut:]
+                self._lo += cut
+                self._views()
         return t, c, v
+
+    def _append(self, t: NDArray[np.int64], c: NDArray[np.float64], v: NDArray[np.float64]
+                ) -> None:
+        m = t.size
+        if not m:
+            return
+        n = self._hi - self._lo
+        if self._hi + m > self._tb.size:        # move the kept fixes to the front, or grow
+            size = max(self._tb.size, 2 * (n + m))
+            for name in ('_tb', '_cb', '_vb'):
+                old = getattr(self, name)
+                new = np.empty(size, old.dtype) if size > old.size else old
+                new[:n] = old[self._lo:self._hi]
+                setattr(self, name, new)
+            self._lo, self._hi = 0, n
+        self._tb[self._hi:self._hi + m] = t
+        self._cb[self._hi:self._hi + m] = c
+        self._vb[self._hi:self._hi + m] = v
+        self._hi += m
+        self._views()
+
+    def _views(self) -> None:
+        lo, hi = self._lo, self._hi
+        self._t, self._c, self._v = self._tb[lo:hi], self._cb[lo:hi], self._vb[lo:hi]
 
     def chainage_at(self, t_ns: int) -> float | None:
         """Chainage at ``t_ns`` from the last fix at or before it, moved on by its speed.

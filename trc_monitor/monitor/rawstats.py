@@ -70,7 +70,9 @@ class RawStats:
         known = at < self._keys.size
         known[known] = self._keys[at[known]] == keys[known]
         if not known.all():
-            merged = np.union1d(self._keys, keys)
+            # the union of two sorted unique arrays (as np.union1d, whose np.unique would
+            # import numpy.ma, 20 ms of a replay's start)
+            merged = np.sort(np.concatenate((self._keys, keys[~known])))
             cols = np.zeros((4, merged.size))
             cols[:, np.searchsorted(merged, self._keys)] = self._cols
             self._keys, self._cols = merged, cols
