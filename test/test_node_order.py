@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from bag_data import sine_recording
 
-from trc_monitor.app.replay import MAX_SLICE_S, replay
+from trc_monitor.app.replay import MAX_SLICE_S, MIN_SLICE_S, replay
 from trc_monitor.app.slicing import NodeOrder
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.interval import Interval
@@ -81,8 +81,8 @@ def index_keys(idx):
              approx(w.vertical.wz)) for w in idx]
 
 
-def assert_replay_is_the_node(tmp_path, rec, slices_s):
-    cfg = build_config(SETTINGS)
+def assert_replay_is_the_node(tmp_path, rec, slices_s, **settings):
+    cfg = build_config({**SETTINGS, **settings})
     segs, idx, alerts, counters = node_records(rec, cfg)
     write_recording(tmp_path / 'b', rec)
     for slice_s in slices_s:
@@ -156,6 +156,78 @@ def test_a_traverse_longer_than_the_position_history(tmp_path):
             rec.odom_stamp_ns <= s.traverse.t_end_ns)
         assert s.speed[0] == pytest.approx(v[inside].mean(), rel=1e-12)
         assert (s.speed[1], s.speed[2]) == (v[inside].min(), v[inside].max())
+
+
+@pytest.mark.parametrize('jump_s', [-0.5, -20.0])
+def test_imu_clock_set_back(tmp_path, jump_s):
+    """The second review's case: the IMU's stamps set back at 5 s ends the stream there; the
+    samples still waiting then have no position (120 in the node, 300-5100 in the replay
+    before, by slice length)."""
+    rec = sine_recording(40.0, fs=200.0, odom_hz=10.0)
+    s = rec.imu_stamp_ns.copy()
+    s[1000:] += int(jump_s * 1e9)
+    rec = replace(rec, imu_stamp_ns=s, imu_log_ns=rec.imu_stamp_ns)
+    _, counters = assert_replay_is_the_node(tmp_path, rec, (2.0, 8.0, MAX_SLICE_S),
+                                            grid_rate_hz=200.0)
+    assert counters['clock_jumps_back'] == 1
+
+
+def test_odometry_logged_just_past_the_reorder_wait(tmp_path):
+    """A window is completed one grid period before its end plus ``reorder_s``: fixes logged
+    4.8 ms late, with a 5 ms wait, miss the node's windows (25 of 26 differed before)."""
+    rec = sine_recording(30.0, odom_hz=50.0)
+    t = (rec.odom_stamp_ns - rec.odom_stamp_ns[0]) * 1e-9
+    v = 10.0 * (1 + 0.3 * np.sin(2 * np.pi * t / 7.0))
+    x = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))))
+    rec = replace(rec, speed_mps=v, pose_x_m=x, odom_log_ns=rec.odom_stamp_ns + 4_800_000)
+    assert_replay_is_the_node(tmp_path, rec, (8.0,), reorder_s=0.005)
+
+
+def test_alerts_after_an_imu_dropout_come_in_the_nodes_order(tmp_path):
+    """A 0.5 s IMU dropout at 20 m/s (DATA_LOSS next to a traverse alert)."""
+    for at in (22.1, 30.5):
+        rec = sine_recording(45.0, fs=200.0, odom_hz=5.0, speed_mps=20.0)
+        t = (rec.imu_stamp_ns - rec.imu_stamp_ns[0]) * 1e-9
+        keep = (t < at) | (t >= at + 0.5)
+        rec = replace(rec, imu_stamp_ns=rec.imu_stamp_ns[keep], accel_mps2=rec.accel_mps2[keep])
+        assert_replay_is_the_node(tmp_path / str(at), rec, (8.0,),
+                                  grid_rate_hz=200.0, hop_s=2.0, window_s=10.0)
+
+
+def test_the_tracker_equals_a_list_of_fixes():
+    """The growing buffers against a plain list trimmed the same way (the tracker's rule:
+    drop fixes older than the horizon, keep the last one before it and at least two)."""
+    rng = np.random.default_rng(5)
+    pos = PositionTracker(PositionSettings(history_s=2.0), hold_limit_s=7.0)
+    ref: list[tuple[int, float]] = []
+    t = 0
+    for _ in range(300):
+        m = int(rng.integers(0, 40))
+        ts = t + np.cumsum(rng.integers(1, 10**8, m))
+        t = int(ts[-1]) if m else t
+        hold = None if rng.random() < 0.5 else int(t - rng.integers(0, 10 * 10**9))
+        pos.hold_from_ns = hold
+        v = rng.random(m)
+        pos.push_many(ts, v, v)
+        ref += list(zip(ts.tolist(), v.tolist()))
+        if len(ref) > 2:
+            horizon = ref[-1][0] - 2 * 10**9
+            if hold is not None:
+                horizon = min(horizon, max(hold, ref[-1][0] - 7 * 10**9))
+            cut = min(sum(1 for x in ref if x[0] < horizon) - 1, len(ref) - 2)
+            if cut > 0:
+                ref = ref[cut:]
+        assert pos._t.tolist() == [x[0] for x in ref]
+        assert pos._v.tolist() == [x[1] for x in ref]
+
+
+def test_slice_lengths_are_bounded(tmp_path):
+    write_recording(tmp_path / 'b', sine_recording(2.0))
+    cfg = build_config(SETTINGS)
+    for bad in (1e-10, 0.0, MAX_SLICE_S + 1):
+        with pytest.raises(InputError, match=f'slice_s={bad!r} must be >= {MIN_SLICE_S:g}'):
+            replay(open_bag(tmp_path / 'b'), cfg, make_store(cfg), imu_topic='/imu/data',
+                   odom_topic='/odom', slice_s=bad)
 
 
 def test_the_wait_for_a_fix_keeps_the_newest_samples_whatever_the_chunks():
