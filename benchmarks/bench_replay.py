@@ -54,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from trc_monitor.app.replay import ReplayResult, replay, slices
+from trc_monitor.app.replay import SLICE_S, ReplayResult, replay, slices
 from trc_monitor.monitor.config import build_config, make_store
 from trc_monitor.monitor.core import MonitorCore
 from trc_monitor.storage.reader import open_bag, read_streams
@@ -257,7 +257,7 @@ def core_alone_s(bag: Path, repeat: int) -> float:
     With reading in a child process, this plus a process's start-up is the critical path.
     """
     data = list(slices(read_streams(open_bag(bag), '/imu/data', '/odom', report=ReadReport()),
-                       8_000_000_000))
+                       int(SLICE_S * 1e9)))
     best = float('inf')
     for _ in range(repeat):
         t0 = time.perf_counter()

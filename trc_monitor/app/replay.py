@@ -58,6 +58,8 @@ from trc_monitor.storage.records import (
 )
 
 MAX_SLICE_S = 30.0
+#: the slices' length [s]: 16 s made ``trc replay`` 1.03-1.25x faster than 8 s (docs/bags.md)
+SLICE_S = 16.0
 MIN_SLICE_S = 0.001
 
 
@@ -211,7 +213,7 @@ def _fed(core: MonitorCore, imu: ImuArrays, odom: OdomArrays, ahead_ns: int
 
 
 def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_topic: str,
-           odom_topic: str, decoder: Decoder = 'fast', slice_s: float = 8.0,
+           odom_topic: str, decoder: Decoder = 'fast', slice_s: float = SLICE_S,
            keep_indices: bool = True, read_ahead: bool = False) -> ReplayResult:
     """Run the monitor core over a bag; the per-window, per-segment and alert records.
 

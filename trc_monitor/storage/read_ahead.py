@@ -6,8 +6,8 @@ monitor core. Threads cannot overlap them (both hold the GIL for most of their w
 while the parent consumes the one before it. The items are the same objects the serial loop
 makes, bit for bit: numpy arrays go through pickle protocol 5 as raw buffers.
 
-Bounds. The pipe holds at most :data:`PIPE_BYTES` (1 MiB, a few 8 s slices of 640 Hz IMU data at
-about 0.2 MB each; 64 KiB where Linux refuses more), and a child blocks on it until the parent
+Bounds. The pipe holds at most :data:`PIPE_BYTES` (1 MiB, two 16 s slices of 640 Hz IMU data at
+about 0.4 MB each; 64 KiB where Linux refuses more), and a child blocks on it until the parent
 reads, so memory stays a few slices deep, as in the serial loop. A slice written in one go
 spares the two processes a switch for every 64 KiB. A frame's header is checked before its
 body is read: at most :data:`MAX_FRAME_BYTES` of pickle and :data:`MAX_BUFFERS` buffers.
@@ -56,7 +56,7 @@ STOP_GRACE_S, STOP_WAIT_S = 0.5, 5.0
 #: prctl's option for the signal a process gets when its parent ends (linux/prctl.h)
 PR_SET_PDEATHSIG = 1
 #: fcntl's command that sets a pipe's capacity (linux/fcntl.h), and the capacity asked for: a
-#: few 8 s slices, within Linux's default /proc/sys/fs/pipe-max-size
+#: couple of 16 s slices, within Linux's default /proc/sys/fs/pipe-max-size
 F_SETPIPE_SZ, PIPE_BYTES = 1031, 1 << 20
 
 
