@@ -115,9 +115,10 @@ class _Cutter:
             keep[k] = bool(held or g.holding)
             k += 1
         if n and imu.stamp_ns.size:
-            # the newest IMU stamp logged before each fix, against the newest fix before it:
-            # far ahead, the samples waiting for a fix may be dropped before this one comes
-            before = np.searchsorted(imu.log_ns, odom.log_ns[used], side='left')
+            # the newest IMU stamp logged before each fix (at one log time the IMU first),
+            # against the newest fix before it: far ahead, the samples waiting for a fix may
+            # be dropped before this one comes
+            before = np.searchsorted(imu.log_ns, odom.log_ns[used], side='right')
             top = np.maximum.accumulate(imu.stamp_ns)
             latest = top[np.maximum(before - 1, 0)]
             known = (before > 0) & (ref != _INT_MIN)
