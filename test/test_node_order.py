@@ -108,8 +108,9 @@ def test_an_odometry_outage(tmp_path, start_s, length_s):
     """The review's case (2026-12-22): 19 segments in 8 s slices against the node's 20."""
     rec = without_odometry(sine_recording(60.0, odom_hz=20.0), start_s, length_s)
     segs, counters = assert_replay_is_the_node(tmp_path, rec, (2.0, 8.0, 16.0))
-    # the samples of the outage beyond the accumulator's 5 s wait had no position
-    assert counters['samples_without_position'] > (length_s - 5.0) * 100
+    # the samples of the outage beyond the accumulator's 5 s wait had no position (the grid
+    # runs at 640 Hz)
+    assert counters['samples_without_position'] >= (length_s - 5.0) * 640
 
 
 def test_clock_jump_and_outlier_stamps_in_the_odometry(tmp_path):
