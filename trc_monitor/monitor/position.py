@@ -54,8 +54,10 @@ class Fix:
 class PositionTracker:
     """Turns odometry samples into chainage fixes and answers look-ups by stamp.
 
-    The fixes of the last ``history_s`` are kept as arrays, so a look-up is a binary search and
-    a batch of samples (:meth:`push_many`, the replay's path) costs one array operation.
+    The fixes of the last ``history_s`` are kept as arrays, and those from ``hold_from_ns`` on
+    (set by the core: what a result still to come may read), at most ``hold_limit_s`` back. A
+    look-up is a binary search, and a batch of samples (:meth:`push_many`, the replay's path)
+    costs one array operation.
     """
 
     def __init__(self, settings: PositionSettings, *, hold_limit_s: float = 0.0) -> None:
