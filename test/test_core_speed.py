@@ -717,7 +717,7 @@ def _drain_before(self, *, final):
     if self._placed_until is not None and self._fix_t.size > 2:
         j = int(np.searchsorted(self._fix_t, self._placed_until, side='right')) - 1
         if j > 0:
-            self._fix_t, self._fix_c = self._fix_t[j:], self._fix_c[j:]
+            self._keep_fixes_from(j)      # the same trim, on the buffers kept now
     return out
 
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trc_monitor.base.columns import Columns
 from trc_monitor.base.enums import Detrend, Direction
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.interval import Interval
@@ -44,6 +45,10 @@ from trc_monitor.comfort.weighting import DIRECTIONS
 UNKNOWN = -2   # no position for this sample
 #: how long grid samples wait for a position fix [s]; the oldest beyond it are dropped
 MAX_PENDING_S = 5.0
+#: how far back from the newest position fix the fixes are kept [s]: an IMU sample stamped
+#: further behind the odometry has no position (memory stays bounded while the IMU is silent;
+#: a replay's slices put up to 30 s of fixes before their samples)
+MAX_FIX_AGE_S = 120.0
 #: traverses up to this many samples keep their spectral plan (16 at most, about 0.2 MB each)
 _PLAN_KEEP_N = 8192
 OUTSIDE = -1   # a known position outside every interval
@@ -166,23 +171,30 @@ class SegmentAccumulator:
     Grid samples wait until a fix at or after their stamp arrives (about one odometry period),
     then get their chainage. Memory is bounded by ``max_traverse_s`` of samples per open run,
     plus the samples waiting for a fix (at most ``max_pending_s``, beyond which the oldest are
-    counted in ``no_position`` and dropped).
+    counted in ``no_position`` and dropped), plus the fixes of the last ``max_fix_age_s``
+    (a sample stamped before the oldest of those has no position, counted the same way).
     """
 
     def __init__(self, intervals: list[Interval], settings: TraverseSettings, *,
-                 max_pending_s: float = MAX_PENDING_S) -> None:
+                 max_pending_s: float = MAX_PENDING_S,
+                 max_fix_age_s: float = MAX_FIX_AGE_S) -> None:
         self.settings = settings
         self._iv = _Intervals(intervals)
         self._p = settings.grid.period_ns
         self._max_n = int(round(settings.max_traverse_s * settings.fs_hz))
         self._max_pending = int(round(positive('max_pending_s', max_pending_s) * settings.fs_hz))
-        self._fix_t = np.empty(0, dtype=np.int64)
-        self._fix_c = np.empty(0)
+        self._max_fix_age_ns = int(round(positive('max_fix_age_s', max_fix_age_s) * 1e9))
+        # the fixes kept, in buffers that grow by doubling (a push copies only its own fixes)
+        self._fixes = Columns(np.int64, np.float64)
+        self._fix_t, self._fix_c = self._fixes.views()
         self._pending: list[tuple[NDArray[np.int64], NDArray[np.float64],
                                   NDArray[np.bool_], int]] = []
         self._run: _Run | None = None
         self._prev: tuple[int, int] | None = None   # (piece, idx) of the last sample placed
         self._first_fix_ns: int | None = None
+        #: samples before this stamp have no position: the fixes before it were dropped by the
+        #: age bound of :meth:`_add_fixes` (None: not yet)
+        self._known_from_ns: int | None = None
         self._placed_until: int | None = None
         self._weighting = (sperling_weighting(settings.direction),)
         self._plans: dict[int, SpectralPlan] = {}
@@ -209,8 +221,7 @@ class SegmentAccumulator:
         last = int(self._fix_t[-1]) if self._fix_t.size else np.iinfo(np.int64).min
         if t.size and self._fix_t.size and t[0] > last and bool((t[1:] > t[:-1]).all()):
             # the usual case: each fix later than all before it, every one kept
-            self._fix_t = np.concatenate((self._fix_t, t))
-            self._fix_c = np.concatenate((self._fix_c, c))
+            self._add_fixes(t, c)
             return self._drain(final=False)
         before = np.maximum.accumulate(np.concatenate((np.array([last], np.int64), t[:-1])))
         keep = t > before
@@ -219,9 +230,28 @@ class SegmentAccumulator:
         self.late_fixes += int((~keep).sum())
         if self._first_fix_ns is None and keep.any():
             self._first_fix_ns = int(t[keep][0])
-        self._fix_t = np.concatenate((self._fix_t, t[keep]))
-        self._fix_c = np.concatenate((self._fix_c, c[keep]))
+        self._add_fixes(t[keep], c[keep])
         return self._drain(final=False)
+
+    def _add_fixes(self, t: NDArray[np.int64], c: NDArray[np.float64]) -> None:
+        """Keep new fixes, and no fix older than ``max_fix_age_s`` before the newest (the last
+        one at or before that kept): while the IMU is silent, fixes would otherwise pile up.
+        A sample stamped before the oldest fix kept then has no position (see :meth:`_drain`).
+        """
+        self._fixes.append(t, c)
+        self._fix_t, self._fix_c = self._fixes.views()
+        n = self._fix_t.size
+        if n > 2 and int(self._fix_t[0]) < int(self._fix_t[-1]) - self._max_fix_age_ns:
+            cut = int(np.searchsorted(self._fix_t, int(self._fix_t[-1]) - self._max_fix_age_ns,
+                                      side='right')) - 1
+            cut = min(cut, n - 2)
+            if cut > 0:
+                self._keep_fixes_from(cut)
+                self._known_from_ns = int(self._fix_t[0])
+
+    def _keep_fixes_from(self, j: int) -> None:
+        self._fixes.drop(j)
+        self._fix_t, self._fix_c = self._fixes.views()
 
     def consume_grid(self, chunks: list[GridChunk]) -> list[TraverseResult]:
         """Add grid samples from a resampler."""
@@ -257,32 +287,38 @@ class SegmentAccumulator:
 
     def _drain(self, *, final: bool) -> list[TraverseResult]:
         out: list[TraverseResult] = []
-        if not self._fix_t.size:
+        fix_t, fix_c = self._fix_t, self._fix_c
+        if not fix_t.size:
             if final:
                 self.no_position += sum(p[0].size for p in self._pending)
                 self._pending.clear()
             return out
-        base = int(self._fix_t[0])
-        first = base if self._first_fix_ns is None else self._first_fix_ns
-        t_first = float(first - base)
-        last = float(self._fix_t[-1] - base)
-        ft = (self._fix_t - base).astype(np.float64)
+        first = int(fix_t[0]) if self._first_fix_ns is None else self._first_fix_ns
+        if self._known_from_ns is not None:
+            first = max(first, self._known_from_ns)
+        last = int(fix_t[-1])
         while self._pending:
-            tk, v, g, piece = self._pending[0]
-            rel = (tk - base).astype(np.float64)     # increasing: the ready ones lead
-            if rel[-1] > last and not final:
-                n = int(rel.searchsorted(last, side='right'))
+            tk, v, g, piece = self._pending[0]      # increasing stamps: the ready ones lead
+            if tk[-1] > last and not final:
+                n = int(tk.searchsorted(last, side='right'))
                 if n == 0:
                     break
                 self._pending[0] = (tk[n:], v[n:], g[n:], piece)
-                tk, v, g, rel = tk[:n], v[:n], g[:n], rel[:n]
+                tk, v, g = tk[:n], v[:n], g[:n]
             else:
                 self._pending.pop(0)
-            ch = np.interp(rel, ft, self._fix_c)
+            # the fixes around these samples only (the last at or before the first sample to
+            # the first at or after the last one): the same interpolation as over all the
+            # fixes, since stamps relative to any fix within 104 days are exact doubles
+            lo = max(int(fix_t.searchsorted(tk[0], side='right')) - 1, 0)
+            hi = int(fix_t.searchsorted(tk[-1], side='left')) + 1
+            base = int(fix_t[lo])
+            ch = np.interp((tk - base).astype(np.float64),
+                           (fix_t[lo:hi] - base).astype(np.float64), fix_c[lo:hi])
             unknown = 0
-            if rel[0] < t_first or rel[-1] > last:
+            if tk[0] < first or tk[-1] > last:
                 idx = self._iv.index(ch)
-                far = (rel < t_first) | (rel > last)
+                far = (tk < first) | (tk > last)
                 idx[far] = UNKNOWN
                 unknown = int(np.count_nonzero(far))
                 one = None
@@ -292,10 +328,10 @@ class SegmentAccumulator:
             out.extend(self._place(tk, v, g, piece, ch, idx, unknown, one))
             self._placed_until = int(tk[-1])
         # keep only the fixes still needed: from the last one at or before the last placed sample
-        if self._placed_until is not None and self._fix_t.size > 2:
-            j = int(np.searchsorted(self._fix_t, self._placed_until, side='right')) - 1
+        if self._placed_until is not None and fix_t.size > 2:
+            j = int(np.searchsorted(fix_t, self._placed_until, side='right')) - 1
             if j > 0:
-                self._fix_t, self._fix_c = self._fix_t[j:], self._fix_c[j:]
+                self._keep_fixes_from(j)
         return out
 
     def _place(self, tk: NDArray[np.int64], v: NDArray[np.float64], g: NDArray[np.bool_],
@@ -398,7 +434,7 @@ def segment_comfort(t_ns: ArrayLike, x: ArrayLike, pos_t_ns: ArrayLike, chainage
     settings : TraverseSettings
         Grid rate, direction and limits.
     """
-    acc = SegmentAccumulator(intervals, settings, max_pending_s=1e9)
+    acc = SegmentAccumulator(intervals, settings, max_pending_s=1e9, max_fix_age_s=1e9)
     out = acc.push_position(pos_t_ns, chainage_m)
     out += acc.consume_grid(resample_uniform(t_ns, x, settings.grid))
     return out + acc.finish()

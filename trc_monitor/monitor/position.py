@@ -14,6 +14,7 @@ from typing import get_args
 import numpy as np
 from numpy.typing import NDArray
 
+from trc_monitor.base.columns import Columns
 from trc_monitor.base.enums import ChainageSource
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice
@@ -66,15 +67,11 @@ class PositionTracker:
         #: whose speed is taken over its fixes when it closes), at most ``hold_limit_s`` back
         self.hold_from_ns: int | None = None
         self._hold_limit_ns = int(hold_limit_s * 1e9)
-        # the fixes kept are views [lo:hi] of buffers that grow by doubling, so adding a fix
-        # costs the same however many are kept (a traverse may hold minutes of them)
-        self._tb = np.empty(64, np.int64)
-        self._cb = np.empty(64)
-        self._vb = np.empty(64)
-        self._lo = self._hi = 0
-        self._t = self._tb[:0]
-        self._c = self._cb[:0]
-        self._v = self._vb[:0]
+        # the fixes kept (stamp, chainage, |speed|, the chainage's rate for look-ups between
+        # fixes) in buffers that grow by doubling, so adding a fix costs the same however many
+        # are kept (a traverse may hold minutes of them)
+        self._cols = Columns(np.int64, np.float64, np.float64, np.float64)
+        self._t, self._c, self._v, self._r = self._cols.views()
         self._s = 0.0
         self.rejected = 0      # non-finite or out-of-order odometry samples, counted
 
@@ -97,8 +94,7 @@ class PositionTracker:
         if (t.size and (last is None or t[0] > last) and bool((t[1:] > t[:-1]).all())
                 and bool(np.isfinite(speed_mps).all()) and bool(np.isfinite(pose_x_m).all())):
             # the usual case, every sample kept: finite, each stamp later than all before
-            return self._keep(t, np.abs(np.asarray(speed_mps, float)),
-                              np.asarray(pose_x_m, float))
+            return self._keep(t, np.asarray(speed_mps, float), np.asarray(pose_x_m, float))
         ok = np.isfinite(speed_mps) & np.isfinite(pose_x_m)
         if ok.any():
             # later than everything accepted before: the running max of earlier accepted stamps
@@ -107,16 +103,26 @@ class PositionTracker:
             before = np.maximum.accumulate(np.concatenate((first, prev[:-1])))
             ok &= t > before
         self.rejected += int(np.count_nonzero(~ok))
-        return self._keep(t[ok], np.abs(np.asarray(speed_mps, float)[ok]),
+        return self._keep(t[ok], np.asarray(speed_mps, float)[ok],
                           np.asarray(pose_x_m, float)[ok])
 
-    def _keep(self, t: NDArray[np.int64], v: NDArray[np.float64], pose: NDArray[np.float64]
+    def _keep(self, t: NDArray[np.int64], speed: NDArray[np.float64],
+              pose: NDArray[np.float64]
               ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
-        """Add accepted samples (stamps, |speed|, pose x) as fixes; return them."""
+        """Add accepted samples (stamps, forward speed, pose x) as fixes; return them.
+
+        A fix keeps the chainage's rate for look-ups after it (:meth:`chainage_at`): on
+        ``pose_x``, ``direction`` times the signed forward speed (the pose's x runs along the
+        track, so a train that reverses moves back along the chainage); on ``speed``, where
+        the chainage integrates |speed|, ``direction`` times |speed|.
+        """
         st = self.settings
+        v = np.abs(speed)
         if st.source == 'pose_x':
             s = pose
+            rate = st.direction * speed
         else:
+            rate = st.direction * v
             tt = np.concatenate((self._t[-1:], t))
             vv = np.concatenate((self._v[-1:], v))
             steps = 0.5 * (vv[1:] + vv[:-1]) * (np.diff(tt) * 1e-9)
@@ -127,7 +133,8 @@ class PositionTracker:
             if s.size:
                 self._s = float(s[-1])
         c = st.start_chainage_m + st.direction * s
-        self._append(t, c, v)
+        self._cols.append(t, c, v, rate)
+        self._t, self._c, self._v, self._r = self._cols.views()
         if self._t.size > 2:
             newest = int(self._t[-1])
             horizon = newest - int(st.history_s * 1e9)
@@ -137,36 +144,13 @@ class PositionTracker:
             cut = int(np.searchsorted(self._t, horizon, side='left')) - 1
             cut = min(cut, self._t.size - 2)
             if cut > 0:
-                self._lo += cut
-                self._views()
+                self._cols.drop(cut)
+                self._t, self._c, self._v, self._r = self._cols.views()
         return t, c, v
 
-    def _append(self, t: NDArray[np.int64], c: NDArray[np.float64], v: NDArray[np.float64]
-                ) -> None:
-        m = t.size
-        if not m:
-            return
-        n = self._hi - self._lo
-        if self._hi + m > self._tb.size:        # move the kept fixes to the front, or grow
-            size = max(self._tb.size, 2 * (n + m))
-            for name in ('_tb', '_cb', '_vb'):
-                old = getattr(self, name)
-                new = np.empty(size, old.dtype) if size > old.size else old
-                new[:n] = old[self._lo:self._hi]
-                setattr(self, name, new)
-            self._lo, self._hi = 0, n
-        self._tb[self._hi:self._hi + m] = t
-        self._cb[self._hi:self._hi + m] = c
-        self._vb[self._hi:self._hi + m] = v
-        self._hi += m
-        self._views()
-
-    def _views(self) -> None:
-        lo, hi = self._lo, self._hi
-        self._t, self._c, self._v = self._tb[lo:hi], self._cb[lo:hi], self._vb[lo:hi]
-
     def chainage_at(self, t_ns: int) -> float | None:
-        """Chainage at ``t_ns`` from the last fix at or before it, moved on by its speed.
+        """Chainage at ``t_ns`` from the last fix at or before it, moved on at its rate (its
+        speed, the way the train moves along the chainage: :meth:`_keep`).
 
         Only fixes stamped at or before ``t_ns`` are used, so the answer does not depend on
         whether later fixes have arrived yet (live and replay agree).
@@ -174,8 +158,7 @@ class PositionTracker:
         k = self._last_before(t_ns)
         if k is None:
             return None
-        return float(self._c[k] + self.settings.direction * self._v[k]
-                     * (t_ns - int(self._t[k])) * 1e-9)
+        return float(self._c[k] + self._r[k] * (t_ns - int(self._t[k])) * 1e-9)
 
     def speed_over(self, t0_ns: int, t1_ns: int) -> tuple[float, float, float] | None:
         """(mean, min, max) speed of the fixes in [t0, t1], else of the last one before t1."""
@@ -201,14 +184,14 @@ class PositionTracker:
         mean of each window's speeds with the sum :meth:`speed_over` takes (min and max are
         exact whatever the grouping).
         """
-        t_arr, c_arr, v_arr = self._t, self._c, self._v
+        t_arr, c_arr, v_arr, r_arr = self._t, self._c, self._v, self._r
         t1 = np.array(t1_ns, np.int64)
         a = t_arr.searchsorted(np.array(t0_ns, np.int64), side='left')
         b = t_arr.searchsorted(t1, side='right')
         k = np.maximum(b - 1, 0)
         if t_arr.size:
-            chain = (c_arr[k] + self.settings.direction * v_arr[k]
-                     * (t1 - t_arr[k]).astype(np.float64) * 1e-9).tolist()
+            chain = (c_arr[k] + r_arr[k] * (t1 - t_arr[k]).astype(np.float64)
+                     * 1e-9).tolist()
         else:
             chain = [0.0] * t1.size
         chains: list[float | None] = []

@@ -1,0 +1,111 @@
+"""The growing columns of base/columns.py against plain lists, and the fix stores that use them:
+the segment accumulator's fixes bounded while the IMU is silent, and the tracker's look-ups
+between fixes for a train that reverses."""
+import numpy as np
+import pytest
+
+from trc_monitor.base.columns import START_ROWS, Columns
+from trc_monitor.base.errors import InputError
+from trc_monitor.base.interval import Interval
+from trc_monitor.comfort.distance import MAX_FIX_AGE_S, SegmentAccumulator, TraverseSettings
+from trc_monitor.comfort.resample import GridChunk, GridSettings
+from trc_monitor.monitor.position import PositionSettings, PositionTracker
+
+
+def test_columns_equal_two_lists_under_random_appends_and_drops():
+    rng = np.random.default_rng(3)
+    cols = Columns(np.int64, np.float64)
+    ref_t: list[int] = []
+    ref_x: list[float] = []
+    for _ in range(500):
+        m = int(rng.integers(0, 3 * START_ROWS))
+        t = rng.integers(-10**18, 10**18, m)
+        x = rng.normal(size=m)
+        cols.append(t, x)
+        ref_t += t.tolist()
+        ref_x += x.tolist()
+        k = int(rng.integers(0, len(ref_t) + 1)) if rng.random() < 0.4 else 0
+        cols.drop(k)
+        del ref_t[:k], ref_x[:k]
+        vt, vx = cols.views()
+        assert vt.dtype == np.int64 and len(cols) == len(ref_t)
+        assert vt.tolist() == ref_t and vx.tolist() == ref_x
+
+
+def test_columns_reject_what_they_cannot_hold():
+    cols = Columns(np.int64, np.float64)
+    with pytest.raises(ValueError, match='1 columns given, 2 kept'):
+        cols.append(np.arange(3))
+    with pytest.raises(ValueError, match=r'one length: \[\(3,\), \(2,\)\]'):
+        cols.append(np.arange(3), np.zeros(2))
+    cols.append(np.arange(3), np.zeros(3))
+    with pytest.raises(ValueError, match='k=4 must be >= 0 and <= 3'):
+        cols.drop(4)
+    with pytest.raises(ValueError, match='at least one dtype'):
+        Columns()
+
+
+SEG = [Interval(segment_id='A', start_m=0.0, end_m=1e6)]
+GRID = GridSettings(fs_hz=100.0)
+
+
+def chunk(t0_s, seconds, piece=0):
+    n = int(seconds * 100)
+    return GridChunk(origin_ns=int(t0_s * 1e9), k0=0, values=np.ones(n),
+                     gap=np.zeros(n, bool), piece=piece)
+
+
+def test_fixes_are_bounded_while_the_imu_is_silent():
+    """600 s of 50 Hz odometry and no IMU: at most MAX_FIX_AGE_S of fixes are kept (30 000
+    were before), and a sample stamped within that age still gets the chainage of a linear
+    interpolation between the two fixes around it (np.interp over every fix sent)."""
+    acc = SegmentAccumulator(SEG, TraverseSettings(grid=GRID))
+    acc.consume_grid([chunk(0.0, 1.0)])
+    ft = np.arange(0, 601 * 50) * 20_000_000
+    fc = 3.0 * ft * 1e-9 + np.sin(ft * 1e-9)
+    for a in range(0, ft.size, 7):
+        acc.push_position(ft[a:a + 7], fc[a:a + 7])
+        assert acc._fix_t.size <= MAX_FIX_AGE_S * 50 + 2
+    assert acc._fix_t.size >= MAX_FIX_AGE_S * 50
+    # the IMU comes back stamped 100 s behind the newest fix: positioned from the fixes kept
+    back = GridChunk(origin_ns=500_003_000_000, k0=0, values=np.ones(50),
+                     gap=np.zeros(50, bool), piece=1)
+    assert len(acc.consume_grid([back])) == 1        # the run of the first second closes
+    assert acc._run is not None and acc._run.n == 50
+    # stamps in ns as doubles are exact: the interpolation over all fixes, independently
+    assert acc._run.entry_m == float(np.interp(500_003_000_000.0, ft.astype(float), fc))
+    assert acc.no_position == 0
+
+
+def test_a_sample_older_than_the_fixes_kept_has_no_position():
+    acc = SegmentAccumulator(SEG, TraverseSettings(grid=GRID), max_fix_age_s=10.0)
+    ft = np.arange(0, 30 * 50) * 20_000_000                  # 0 - 29.98 s
+    acc.push_position(ft, ft * 1e-9)
+    assert acc._fix_t[0] == 19_980_000_000                   # the last one at or before 19.98 s
+    acc.consume_grid([chunk(15.0, 1.0), chunk(25.0, 1.0, piece=1)])
+    assert acc.no_position == 100                            # 15 - 16 s: counted, not placed
+    assert acc._run is not None and acc._run.n == 100
+    with pytest.raises(InputError, match='max_fix_age_s=0'):
+        SegmentAccumulator(SEG, TraverseSettings(grid=GRID), max_fix_age_s=0)
+
+
+@pytest.mark.parametrize('source, direction, forward', [
+    ('pose_x', 1, False), ('pose_x', -1, False), ('pose_x', 1, True),
+    ('speed', 1, False), ('speed', -1, True)])
+def test_a_look_up_after_a_fix_moves_the_way_the_train_goes(source, direction, forward):
+    """5 m/s for 1 s at 10 Hz, forward or in reverse (twist x = -5 m/s, pose x falling):
+    0.05 s after the last fix the chainage has moved 0.25 m on from it, back along the
+    chainage when the train reverses on ``pose_x``. On ``speed`` the chainage integrates
+    |speed|, so it only moves in ``direction``."""
+    pos = PositionTracker(PositionSettings(source=source, start_chainage_m=100.0,
+                                           direction=direction))
+    t = np.arange(11) * 100_000_000
+    v = 5.0 if forward else -5.0
+    pos.push_many(t, np.full(t.size, v), 50.0 + v * t * 1e-9)
+    c_last = float(pos._c[-1])
+    moving = direction * (np.sign(v) if source == 'pose_x' else 1.0)
+    assert c_last == pytest.approx(100.0 + direction * (50.0 + v if source == 'pose_x' else 5.0))
+    assert pos.chainage_at(1_050_000_000) == pytest.approx(c_last + moving * 0.25, abs=1e-12)
+    chains, speeds = pos.windows([0], [1_050_000_000])
+    assert chains[0] == pos.chainage_at(1_050_000_000)
+    assert speeds[0] == (5.0, 5.0, 5.0)
