@@ -181,6 +181,60 @@ def test_guard_rule_on_its_own():
     assert g.flush() == [] and g.outliers == 2 and g.holding == 0
 
 
+def test_two_gaps_within_confirm_samples_do_not_blind_the_guard():
+    """The live fault test's burst under load: message loss left two gaps beyond the tolerance
+    within ``confirm`` samples, and the guard held the first candidate for good, counting
+    every later sample an outlier (8 690 of them in the node). The second gap's sample now
+    makes the first candidate an outlier and opens its own, followed once continued."""
+    g = StampGuard(tolerance_ns=10, confirm=2, width=1)
+    seq = [0, 1, 2, 100, 200, 201, 202, 203, 204]
+    acc = []
+    for s in seq:
+        for tr, _, _ in g.push(np.array([s]), np.zeros((1, 1))):
+            acc += tr.tolist()
+    assert acc == [0, 1, 2, 200, 201, 202, 203, 204]
+    assert g.outliers == 1 and g.jumps_forward == 1 and g.holding == 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(prefix=st.lists(st.integers(-10**6, 10**6), max_size=40),
+       start=st.integers(-10**6, 10**6),
+       steps=st.lists(st.integers(1, 10), min_size=8, max_size=30),
+       cut=st.integers(1, 9))
+def test_a_stream_that_continues_itself_is_followed_after_any_past(prefix, start, steps, cut):
+    """Whatever came after a first stream (random stamps: outliers, jumps, repeats), a tail of
+    samples each
+    within the tolerance after the one before is followed: every tail sample from the
+    ``confirm``-th on comes out (the first few may be taken as a candidate that a tail sample
+    regular to the old stream then contradicts), in any chunking."""
+    confirm = 3
+    g = StampGuard(tolerance_ns=10, confirm=confirm, width=1)
+    tail = (start + np.cumsum(steps)).tolist()
+    lead = [-10**7, -10**7 + 5, -10**7 + 10, -10**7 + 15, -10**7 + 20]   # a stream to leave
+    seq = np.array(lead + prefix + tail, np.int64)
+    got = []
+    for a in range(0, seq.size, cut):
+        for tr, _, _ in g.push(seq[a:a + cut], np.zeros((seq[a:a + cut].size, 1))):
+            got += tr.tolist()
+    assert got[-(len(tail) - confirm):] == tail[confirm:]
+
+
+def test_the_monitor_sees_again_after_loss_in_a_burst(clean):
+    """640 Hz with, 3 s in, samples lost so that gaps of 20 ms (beyond the 8.1 ms tolerance)
+    fall 3 samples apart, five times: the windows of the 4 s after the loss are all there and
+    valid (closed form), as they were not when the first candidate blocked the guard."""
+    t, acc, _, _ = clean
+    k0 = 1920
+    drop = np.concatenate([k0 + 16 * i + np.arange(3, 16) for i in range(5)])
+    keep = np.setdiff1d(np.arange(t.size), drop)
+    core, out = run(t[keep], acc[keep])
+    tail0 = int(t[k0 + 80])
+    after = [r for r in out.indices if r.t_start_ns >= tail0]
+    assert len(after) >= n_windows(t.size - (k0 + 80)) - 1
+    assert after and all(r.vertical.valid for r in after)
+    assert core.counters()['outlier_stamps'] < 80
+
+
 def test_an_outlier_sorted_to_the_end_is_dropped(clean):
     # a replay that orders messages by stamp puts the +3e8 s sample last
     t, acc, _, ref = clean

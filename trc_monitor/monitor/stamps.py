@@ -13,7 +13,9 @@ two are told apart by what follows:
   are released and the stream goes on from them (``jumps_forward`` or ``jumps_back``).
 * When a regular sample arrives first, the candidate was an **outlier**: its samples are dropped
   and counted in ``outliers``, and the stream goes on from the last accepted stamp. A sample that
-  is neither regular nor continues the candidate is an outlier on its own.
+  is neither regular nor continues the candidate also makes the candidate an outlier, and opens
+  the next candidate itself: whatever came before, ``confirm`` + 1 samples that continue each
+  other are followed, so the guard cannot stay blind.
 * At the end of the stream a candidate still undecided is dropped and counted as outliers.
 
 Every decision is made per sample in arrival order, with state carried between calls, so the
@@ -118,12 +120,13 @@ class StampGuard:
                 self._held_t, self._held_x = [], []
                 self._regular(s, row, out)
                 return
-            if self._ref is None:                           # no stream yet: start again
-                self.outliers += len(self._held_t)
-                self._held_t, self._held_x = [s], [row.copy()]
-                self._held_max = s
-                return
-            self.outliers += 1                              # neither: an outlier on its own
+            # neither: the candidate was an outlier, and this sample opens the next one (so a
+            # stream that moved on is followed after ``confirm`` samples whatever came before
+            # it; keeping the old candidate instead left the guard blind for good when two
+            # gaps fell within ``confirm`` samples, as message loss in a burst gives)
+            self.outliers += len(self._held_t)
+            self._held_t, self._held_x = [s], [row.copy()]
+            self._held_max = s
             return
         if self._ref is None:
             self._held_t, self._held_x, self._held_max = [s], [row.copy()], s
