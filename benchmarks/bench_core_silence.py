@@ -14,7 +14,8 @@ speed hits both alike. The figure is the ratio of their median costs (1.0: the c
 grow), with the fixes the segment accumulator and the tracker hold at the end and the bound.
 
 Run: ``./tools/bootstrap.sh && .venv/bin/python benchmarks/bench_core_silence.py`` (under a
-minute; ``--silence 3600`` for an hour).
+minute; ``--silence 3600`` for an hour). ``PYTHONPATH=OTHER_TREE`` runs it on another checkout
+of the project (one before the bound: no bound printed).
 """
 from __future__ import annotations
 
@@ -24,14 +25,15 @@ import time
 
 import numpy as np
 
-from trc_monitor.comfort.distance import MAX_FIX_AGE_S
+from trc_monitor.comfort import distance
 from trc_monitor.monitor.config import build_config, make_store
 from trc_monitor.monitor.core import MonitorCore
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    ap.add_argument('--silence', type=float, default=650.0, help='seconds of odometry alone')
+    ap.add_argument('--silence', type=float, default=1200.0,
+                    help='seconds of odometry alone (default 1200: twice the fixes kept)')
     ap.add_argument('--odom-hz', type=float, default=50.0)
     ap.add_argument('--span', type=float, default=20.0, help='seconds timed at each end')
     args = ap.parse_args()
@@ -77,8 +79,11 @@ def main() -> int:
           f'{k} messages each, in turn:')
     print(f'  median per message {args.silence:g} s into the silence {m_late * 1e6:.1f} us, '
           f'at its start {m_fresh * 1e6:.1f} us: late / fresh {m_late / m_fresh:.2f}')
+    # a tree before the bound (PYTHONPATH=OTHER_TREE) has no MAX_FIX_AGE_S: no bound to print
+    age = getattr(distance, 'MAX_FIX_AGE_S', None)
+    bound = 'none' if age is None else str(int(age * args.odom_hz) + 2)
     print(f'  fixes held by the late core: segment accumulator {late._segacc._fix_t.size} '
-          f'(bound {int(MAX_FIX_AGE_S * args.odom_hz) + 2}), tracker {late._pos._t.size}')
+          f'(bound {bound}), tracker {late._pos._t.size}')
     return 0
 
 

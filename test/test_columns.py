@@ -38,7 +38,14 @@ def test_columns_reject_what_they_cannot_hold():
         cols.append(np.arange(3))
     with pytest.raises(ValueError, match=r'one length: \[\(3,\), \(2,\)\]'):
         cols.append(np.arange(3), np.zeros(2))
-    cols.append(np.arange(3), np.zeros(3))
+    with pytest.raises(ValueError, match='a column of float64 cannot be kept as int64'):
+        cols.append(np.array([1.9]), np.zeros(1))
+    with pytest.raises(ValueError, match='a column of uint64 cannot be kept as int64'):
+        cols.append(np.array([2**63], np.uint64), np.zeros(1))
+    with pytest.raises(ValueError, match='a column of <U1 cannot be kept as float64'):
+        cols.append(np.arange(1), np.array(['x']))
+    cols.append(np.arange(3), np.arange(3))                 # ints into a float column: safe
+    assert cols.views()[1].tolist() == [0.0, 1.0, 2.0]
     with pytest.raises(ValueError, match='k=4 must be >= 0 and <= 3'):
         cols.drop(4)
     with pytest.raises(ValueError, match='at least one dtype'):
@@ -56,24 +63,24 @@ def chunk(t0_s, seconds, piece=0):
 
 
 def test_fixes_are_bounded_while_the_imu_is_silent():
-    """600 s of 50 Hz odometry and no IMU: at most MAX_FIX_AGE_S of fixes are kept (30 000
-    were before), and a sample stamped within that age still gets the chainage of a linear
-    interpolation between the two fixes around it (np.interp over every fix sent)."""
+    """1 500 s of 50 Hz odometry and no IMU: at most MAX_FIX_AGE_S (600 s) of fixes are kept
+    (75 000 were before), and a sample stamped within that age still gets the chainage of a
+    linear interpolation between the two fixes around it (np.interp over every fix sent)."""
     acc = SegmentAccumulator(SEG, TraverseSettings(grid=GRID))
     acc.consume_grid([chunk(0.0, 1.0)])
-    ft = np.arange(0, 601 * 50) * 20_000_000
+    ft = np.arange(0, 1501 * 50) * 20_000_000
     fc = 3.0 * ft * 1e-9 + np.sin(ft * 1e-9)
     for a in range(0, ft.size, 7):
         acc.push_position(ft[a:a + 7], fc[a:a + 7])
         assert acc._fix_t.size <= MAX_FIX_AGE_S * 50 + 2
     assert acc._fix_t.size >= MAX_FIX_AGE_S * 50
-    # the IMU comes back stamped 100 s behind the newest fix: positioned from the fixes kept
-    back = GridChunk(origin_ns=500_003_000_000, k0=0, values=np.ones(50),
+    # the IMU comes back stamped 300 s behind the newest fix: positioned from the fixes kept
+    back = GridChunk(origin_ns=1_200_003_000_000, k0=0, values=np.ones(50),
                      gap=np.zeros(50, bool), piece=1)
     assert len(acc.consume_grid([back])) == 1        # the run of the first second closes
     assert acc._run is not None and acc._run.n == 50
     # stamps in ns as doubles are exact: the interpolation over all fixes, independently
-    assert acc._run.entry_m == float(np.interp(500_003_000_000.0, ft.astype(float), fc))
+    assert acc._run.entry_m == float(np.interp(1_200_003_000_000.0, ft.astype(float), fc))
     assert acc.no_position == 0
 
 
@@ -89,23 +96,44 @@ def test_a_sample_older_than_the_fixes_kept_has_no_position():
         SegmentAccumulator(SEG, TraverseSettings(grid=GRID), max_fix_age_s=0)
 
 
-@pytest.mark.parametrize('source, direction, forward', [
-    ('pose_x', 1, False), ('pose_x', -1, False), ('pose_x', 1, True),
-    ('speed', 1, False), ('speed', -1, True)])
-def test_a_look_up_after_a_fix_moves_the_way_the_train_goes(source, direction, forward):
-    """5 m/s for 1 s at 10 Hz, forward or in reverse (twist x = -5 m/s, pose x falling):
-    0.05 s after the last fix the chainage has moved 0.25 m on from it, back along the
-    chainage when the train reverses on ``pose_x``. On ``speed`` the chainage integrates
-    |speed|, so it only moves in ``direction``."""
-    pos = PositionTracker(PositionSettings(source=source, start_chainage_m=100.0,
+@pytest.mark.parametrize('direction', [1, -1])
+@pytest.mark.parametrize('twist, pose_rate', [(5.0, 5.0), (-5.0, -5.0), (-5.0, 5.0), (5.0, -5.0)])
+def test_a_look_up_after_a_fix_moves_the_way_the_pose_goes(direction, twist, pose_rate):
+    """5 m/s for 1 s at 10 Hz on ``pose_x``: 0.05 s after the last fix the chainage has moved
+    0.25 m on from it, the way the pose moved times ``direction``, whatever the twist's sign
+    (a reversing train; a base_link facing -x of the odometry frame, REP 105)."""
+    pos = PositionTracker(PositionSettings(source='pose_x', start_chainage_m=100.0,
                                            direction=direction))
     t = np.arange(11) * 100_000_000
-    v = 5.0 if forward else -5.0
-    pos.push_many(t, np.full(t.size, v), 50.0 + v * t * 1e-9)
+    pos.push_many(t, np.full(t.size, twist), 50.0 + pose_rate * t * 1e-9)
     c_last = float(pos._c[-1])
-    moving = direction * (np.sign(v) if source == 'pose_x' else 1.0)
-    assert c_last == pytest.approx(100.0 + direction * (50.0 + v if source == 'pose_x' else 5.0))
+    assert c_last == pytest.approx(100.0 + direction * (50.0 + pose_rate))
+    moving = direction * np.sign(pose_rate)
     assert pos.chainage_at(1_050_000_000) == pytest.approx(c_last + moving * 0.25, abs=1e-12)
     chains, speeds = pos.windows([0], [1_050_000_000])
     assert chains[0] == pos.chainage_at(1_050_000_000)
     assert speeds[0] == (5.0, 5.0, 5.0)
+
+
+@pytest.mark.parametrize('twist', [5.0, -5.0])
+def test_a_pose_that_wraps_falls_back_on_the_twist(twist):
+    """A pose that wraps from 999.9 to 0.1 m between two 10 Hz fixes at 5 m/s (a step of
+    999.8 m against 0.5 m of travel) says nothing of the direction: after that fix the
+    chainage moves with the twist's sign (REP 105: forward is +x), 0.25 m in 0.05 s."""
+    pos = PositionTracker(PositionSettings(source='pose_x', start_chainage_m=0.0))
+    t = np.array([0, 100_000_000])
+    pos.push_many(t, np.full(2, twist), np.array([999.9, 0.1]))
+    assert pos.chainage_at(150_000_000) == pytest.approx(0.1 + np.sign(twist) * 0.25)
+
+
+@pytest.mark.parametrize('direction', [1, -1])
+@pytest.mark.parametrize('twist', [5.0, -5.0])
+def test_a_speed_chainage_only_moves_in_its_direction(direction, twist):
+    """On ``speed`` the chainage integrates |speed| (trapezoids: 5 m in 1 s), so a look-up
+    after the last fix moves on by |speed| x 0.05 s in ``direction``."""
+    pos = PositionTracker(PositionSettings(source='speed', start_chainage_m=100.0,
+                                           direction=direction))
+    t = np.arange(11) * 100_000_000
+    pos.push_many(t, np.full(t.size, twist), np.zeros(t.size))
+    assert float(pos._c[-1]) == pytest.approx(100.0 + direction * 5.0)
+    assert pos.chainage_at(1_050_000_000) == pytest.approx(100.0 + direction * 5.25)

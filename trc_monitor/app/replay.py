@@ -24,7 +24,7 @@ from trc_monitor.app.slicing import NodeOrder, slices
 from trc_monitor.base.enums import Decoder
 from trc_monitor.base.errors import BagError, InputError
 from trc_monitor.base.resources import load_yaml
-from trc_monitor.comfort.distance import MAX_PENDING_S
+from trc_monitor.comfort.distance import MAX_FIX_AGE_S, MAX_PENDING_S
 from trc_monitor.comfort.iso2631 import Iso2631Result
 from trc_monitor.monitor.alerts import Alert
 from trc_monitor.monitor.config import PARAMETERS, MonitorConfig, build_config, make_store
@@ -110,7 +110,8 @@ Slices = Generator[Pair | Restart, None, None]
 
 
 #: a fix whose IMU before it runs this much short of the accumulator's wait past the fix before
-#: it keeps its place (a grid period or two, with room to spare)
+#: it keeps its place (a grid period or two, with room to spare); the same margin on the age
+#: of the fixes the accumulator keeps
 PENDING_MARGIN_S = 0.1
 
 
@@ -119,7 +120,8 @@ def node_order(settings: MonitorSettings) -> NodeOrder:
     guard = odom_guard(settings.odom_timeout_s)
     return NodeOrder(tolerance_ns=guard.tolerance_ns, confirm=guard.confirm,
                      pending_ns=int((MAX_PENDING_S - PENDING_MARGIN_S) * 1e9),
-                     speed_limit_mps=settings.speed_limit_mps, pose_limit_m=POSE_LIMIT_M)
+                     speed_limit_mps=settings.speed_limit_mps, pose_limit_m=POSE_LIMIT_M,
+                     fix_age_ns=int((MAX_FIX_AGE_S - PENDING_MARGIN_S) * 1e9))
 
 
 def _sliced(info: BagInfo, imu_topic: str, odom_topic: str, decoder: Decoder, slice_ns: int,

@@ -16,7 +16,11 @@ docs/bags.md, "The node's order"):
   followed; those fixes and the ones that decide them go in their own place;
 - the segment accumulator drops the oldest samples waiting for a fix beyond
   ``max_pending_s``; a fix whose IMU before it runs nearly that far (0.1 s short of it) past
-  the fix before it goes in its own place.
+  the fix before it goes in its own place;
+- the segment accumulator keeps no fix older than ``max_fix_age_s`` before the newest, so a
+  sample stamped that far behind the odometry has no position; a fix that would take away the
+  fixes around a sample logged before it in its piece (one the node, with the fixes logged
+  before that sample, still places) goes in its own place.
 """
 from __future__ import annotations
 
@@ -33,6 +37,7 @@ from trc_monitor.storage.reader import Pair
 from trc_monitor.storage.records import ImuArrays, OdomArrays, Restart
 
 _INT_MIN = np.iinfo(np.int64).min
+_INT_MAX = np.iinfo(np.int64).max
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -49,6 +54,8 @@ class NodeOrder:
         The segment accumulator's wait for a fix (``max_pending_s``) less a margin.
     speed_limit_mps, pose_limit_m : float
         The core drops odometry beyond these (and non-finite values) before its guard.
+    fix_age_ns : int
+        The segment accumulator's ``max_fix_age_s`` less a margin (0: no such rule).
     """
 
     tolerance_ns: int
@@ -56,11 +63,14 @@ class NodeOrder:
     pending_ns: int
     speed_limit_mps: float
     pose_limit_m: float
+    fix_age_ns: int = 0
 
     def __post_init__(self) -> None:
         for name in ('tolerance_ns', 'confirm', 'pending_ns'):
             if getattr(self, name) < 1:
                 raise InputError(f'{name}={getattr(self, name)!r} must be >= 1')
+        if self.fix_age_ns < 0:
+            raise InputError(f'fix_age_ns={self.fix_age_ns!r} must be >= 0')
 
 
 class _Cutter:
@@ -124,7 +134,42 @@ class _Cutter:
             known = (before > 0) & (ref != _INT_MIN)
             gap = np.where(known, latest, 0) - np.where(known, ref, 0)
             keep |= known & (gap > r.pending_ns)
+        if r.fix_age_ns and n and imu.stamp_ns.size:
+            self._age_places(imu, odom.log_ns[used], s, ref, keep)
         return np.flatnonzero(used)[keep]
+
+    def _age_places(self, imu: ImuArrays, flog: NDArray[np.int64], s: NDArray[np.int64],
+                    ref: NDArray[np.int64], keep: NDArray[np.bool_]) -> None:
+        """Mark in ``keep`` the fixes whose age cut would take the fixes around a sample logged
+        before them in their piece: the piece's fixes go to the core at once, and the cut is
+        made from the newest of them, while the node cuts from the fixes logged before the
+        sample. Only samples the node still places count (stamped no more than the age, with
+        slack, behind the newest fix accepted before them): one that far behind has no
+        position either way. Usually nothing is near: one vectorised test, no loop."""
+        r = self.rule
+        ilog, ist = imu.log_ns, imu.stamp_ns
+        n = s.size
+        # each sample against the fixes logged after it (at one log time the IMU first)
+        k_after = np.searchsorted(flog, ilog, side='left')
+        before = k_after < n
+        node_newest = ref[np.minimum(k_after, n - 1)]
+        slack = r.fix_age_ns + 2 * r.tolerance_ns + 1_000_000_000
+        floor = np.maximum(node_newest, _INT_MIN + slack) - slack     # no overflow
+        risk = np.where(before & (ist >= floor), ist, _INT_MAX)
+        lim = s - r.fix_age_ns                 # a sample of its piece stamped before: cut
+        cnt = np.searchsorted(ilog, flog, side='right')      # samples logged up to each fix
+        lowest = np.minimum.accumulate(risk)
+        if not (lim > np.where(cnt > 0, lowest[np.maximum(cnt - 1, 0)], _INT_MAX)).any():
+            return                             # no piece can lose a sample: no cut
+        low = _INT_MAX                         # the lowest stamp at risk in the piece so far
+        seen = 0
+        for j, (c, lj) in enumerate(zip(cnt.tolist(), lim.tolist())):
+            if c > seen:
+                low = min(low, int(risk[seen:c].min()))
+                seen = c
+            if keep[j] or lj > low:            # a fix in its own place starts a new piece
+                keep[j] = True
+                low = _INT_MAX
 
 
 def _take_imu(a: ImuArrays, i0: int, i1: int) -> ImuArrays:

@@ -34,28 +34,51 @@ class Columns:
         return self._hi - self._lo
 
     def append(self, *cols: ArrayLike) -> None:
-        """Add rows: one array per column, all of one length (cast to the column's dtype)."""
-        if len(cols) != len(self._bufs):
-            raise ValueError(f'{len(cols)} columns given, {len(self._bufs)} kept')
+        """Add rows: one 1-D array per column, all of one length, each of a dtype that casts
+        safely to its column's (an int64 column refuses floats; a float64 one takes ints)."""
+        bufs = self._bufs
+        if len(cols) != len(bufs):
+            raise ValueError(f'{len(cols)} columns given, {len(bufs)} kept')
         arrs = [np.asarray(c) for c in cols]
-        m = arrs[0].size
-        if any(a.shape != (m,) for a in arrs):
-            raise ValueError(f'the columns must be 1-D of one length: '
-                             f'{[a.shape for a in arrs]}')
+        m = arrs[0].shape[0] if arrs[0].ndim == 1 else -1
+        for a, buf in zip(arrs, bufs):
+            if a.ndim != 1 or a.shape[0] != m:
+                raise ValueError(f'the columns must be 1-D of one length: '
+                                 f'{[x.shape for x in arrs]}')
+            if a.dtype != buf.dtype and not np.can_cast(a.dtype, buf.dtype, 'safe'):
+                raise ValueError(f'a column of {a.dtype} cannot be kept as {buf.dtype}')
         if not m:
             return
-        n = self._hi - self._lo
-        size = self._bufs[0].size
-        if self._hi + m > size:            # move the kept rows to the front, or grow
+        lo, hi = self._lo, self._hi
+        size = bufs[0].size
+        if hi + m > size:                  # move the kept rows to the front, or grow
+            n = hi - lo
             grown = max(size, 2 * (n + m))
-            for i, old in enumerate(self._bufs):
+            for i, old in enumerate(bufs):
                 new = np.empty(grown, old.dtype) if grown > size else old
-                new[:n] = old[self._lo:self._hi]     # an overlapping move is safe in numpy
-                self._bufs[i] = new
-            self._lo, self._hi = 0, n
-        for buf, a in zip(self._bufs, arrs):
-            buf[self._hi:self._hi + m] = a
-        self._hi += m
+                new[:n] = old[lo:hi]       # an overlapping move is safe in numpy
+                bufs[i] = new
+            self._lo, hi = 0, n
+        for buf, a in zip(bufs, arrs):
+            buf[hi:hi + m] = a
+        self._hi = hi + m
+
+    def append_one(self, *values: int | float) -> None:
+        """Add one row: a Python number per column (as :meth:`append` of one-element arrays;
+        a float for an integer column is refused)."""
+        bufs = self._bufs
+        if len(values) != len(bufs):
+            raise ValueError(f'{len(values)} columns given, {len(bufs)} kept')
+        for x, buf in zip(values, bufs):
+            if isinstance(x, float) and buf.dtype.kind in 'iu':
+                raise ValueError(f'a column of float cannot be kept as {buf.dtype}: {x!r}')
+        if self._hi + 1 > bufs[0].size:
+            self.append(*[np.array([x], buf.dtype) for x, buf in zip(values, bufs)])
+            return
+        hi = self._hi
+        for x, buf in zip(values, bufs):
+            buf[hi] = x
+        self._hi = hi + 1
 
     def drop(self, k: int) -> None:
         """Drop the ``k`` oldest rows (0 <= k <= len(self))."""

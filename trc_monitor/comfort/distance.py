@@ -46,9 +46,10 @@ UNKNOWN = -2   # no position for this sample
 #: how long grid samples wait for a position fix [s]; the oldest beyond it are dropped
 MAX_PENDING_S = 5.0
 #: how far back from the newest position fix the fixes are kept [s]: an IMU sample stamped
-#: further behind the odometry has no position (memory stays bounded while the IMU is silent;
-#: a replay's slices put up to 30 s of fixes before their samples)
-MAX_FIX_AGE_S = 120.0
+#: further behind the odometry has no position, so memory stays bounded while the IMU is
+#: silent (600 s at 50 Hz: 30 000 fixes, 0.5 MB; a replay cuts its slices so that it agrees
+#: with the node here too: :class:`~trc_monitor.app.slicing.NodeOrder`)
+MAX_FIX_AGE_S = 600.0
 #: traverses up to this many samples keep their spectral plan (16 at most, about 0.2 MB each)
 _PLAN_KEEP_N = 8192
 OUTSIDE = -1   # a known position outside every interval
@@ -219,6 +220,10 @@ class SegmentAccumulator:
             raise InputError(f'position t_ns shape {t.shape} != chainage_m shape {c.shape}')
         # kept: later than every stamp before it (a dropped one is at or before one of those)
         last = int(self._fix_t[-1]) if self._fix_t.size else np.iinfo(np.int64).min
+        if t.size == 1 and self._fix_t.size and int(t[0]) > last:
+            self._fixes.append_one(int(t[0]), float(c[0]))     # the live node's one fix
+            self._bound()
+            return self._drain(final=False)
         if t.size and self._fix_t.size and t[0] > last and bool((t[1:] > t[:-1]).all()):
             # the usual case: each fix later than all before it, every one kept
             self._add_fixes(t, c)
@@ -239,6 +244,10 @@ class SegmentAccumulator:
         A sample stamped before the oldest fix kept then has no position (see :meth:`_drain`).
         """
         self._fixes.append(t, c)
+        self._bound()
+
+    def _bound(self) -> None:
+        """Take the views again, and cut the fixes to ``max_fix_age_s`` (:meth:`_add_fixes`)."""
         self._fix_t, self._fix_c = self._fixes.views()
         n = self._fix_t.size
         if n > 2 and int(self._fix_t[0]) < int(self._fix_t[-1]) - self._max_fix_age_ns:
@@ -441,11 +450,20 @@ def segment_comfort(t_ns: ArrayLike, x: ArrayLike, pos_t_ns: ArrayLike, chainage
 
 
 class DistanceComfort:
-    """Convenience stream: raw samples and fixes in, traverses out (own resampler)."""
+    """Convenience stream: raw samples and fixes in, traverses out (own resampler).
 
-    def __init__(self, intervals: list[Interval], settings: TraverseSettings) -> None:
+    As a stream it keeps what a stream keeps (:class:`SegmentAccumulator`): samples wait at
+    most ``max_pending_s`` for a fix, and fixes are kept ``max_fix_age_s`` back from the newest.
+    A whole record pushed fixes first needs both as long as the record (or
+    :func:`segment_comfort`, which sets them so).
+    """
+
+    def __init__(self, intervals: list[Interval], settings: TraverseSettings, *,
+                 max_pending_s: float = MAX_PENDING_S,
+                 max_fix_age_s: float = MAX_FIX_AGE_S) -> None:
         self.resampler = UniformResampler(settings.grid)
-        self.accumulator = SegmentAccumulator(intervals, settings)
+        self.accumulator = SegmentAccumulator(intervals, settings, max_pending_s=max_pending_s,
+                                              max_fix_age_s=max_fix_age_s)
 
     def push(self, t_ns: ArrayLike, x: ArrayLike) -> list[TraverseResult]:
         """Accelerations ``x`` at stamps ``t_ns`` in; the traverses they complete out."""

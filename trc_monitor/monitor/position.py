@@ -20,6 +20,9 @@ from trc_monitor.base.errors import InputError
 from trc_monitor.base.validate import choice
 
 CHAINAGE_SOURCES: tuple[ChainageSource, ...] = get_args(ChainageSource)
+#: a pose step up to this much beyond twice the travel at the fixes' speeds still says which
+#: way the train moves (pose noise); a larger one (a wrap, a reset) does not [m]
+STEP_SLACK_M = 1.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -111,16 +114,34 @@ class PositionTracker:
               ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
         """Add accepted samples (stamps, forward speed, pose x) as fixes; return them.
 
-        A fix keeps the chainage's rate for look-ups after it (:meth:`chainage_at`): on
-        ``pose_x``, ``direction`` times the signed forward speed (the pose's x runs along the
-        track, so a train that reverses moves back along the chainage); on ``speed``, where
-        the chainage integrates |speed|, ``direction`` times |speed|.
+        A fix keeps the chainage's rate for look-ups after it (:meth:`chainage_at`). On
+        ``speed``, where the chainage integrates |speed|, it is ``direction`` times |speed|.
+        On ``pose_x`` it is |speed| in the direction the chainage moved from the fix before
+        (so a train that reverses moves back along the chainage, whichever way its
+        ``base_link`` faces in the odometry frame); where that step says nothing (the first
+        fix, no step, or a step no travel at that speed explains: a pose that wraps or is
+        reset, beyond twice the distance at the faster of the two speeds plus
+        :data:`STEP_SLACK_M`) it is ``direction`` times the signed twist, REP 105's forward
+        motion along +x of the odometry frame.
         """
+        if t.size == 1 and self._t.size:
+            return self._keep_one(t, float(speed[0]), float(pose[0]))
         st = self.settings
         v = np.abs(speed)
         if st.source == 'pose_x':
             s = pose
             rate = st.direction * speed
+            c = st.start_chainage_m + st.direction * s
+            if t.size:
+                prev_t = np.concatenate((self._t[-1:], t[:-1]))
+                prev_c = np.concatenate((self._c[-1:], c[:-1]))
+                prev_v = np.concatenate((self._v[-1:], v[:-1]))
+                first = 0 if self._t.size else 1          # the first fix ever: no step
+                step = c[first:] - prev_c
+                reach = (2.0 * np.maximum(v[first:], prev_v) * ((t[first:] - prev_t) * 1e-9)
+                         + STEP_SLACK_M)
+                told = (step != 0.0) & (np.abs(step) <= reach)
+                rate[first:] = np.where(told, np.copysign(v[first:], step), rate[first:])
         else:
             rate = st.direction * v
             tt = np.concatenate((self._t[-1:], t))
@@ -132,8 +153,37 @@ class PositionTracker:
             s = np.cumsum(np.concatenate(([self._s], steps)))[1:]
             if s.size:
                 self._s = float(s[-1])
-        c = st.start_chainage_m + st.direction * s
+            c = st.start_chainage_m + st.direction * s
         self._cols.append(t, c, v, rate)
+        self._trim()
+        return t, c, v
+
+    def _keep_one(self, t: NDArray[np.int64], speed: float, pose: float
+                  ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`_keep` of one fix after others (the live node's case), in Python floats: the
+        same operations on the same numbers, without a dozen numpy calls on one element."""
+        st = self.settings
+        t0 = int(t[0])
+        v = abs(speed)
+        t_prev, c_prev, v_prev = int(self._t[-1]), float(self._c[-1]), float(self._v[-1])
+        if st.source == 'pose_x':
+            c = st.start_chainage_m + st.direction * pose
+            rate = st.direction * speed
+            step = c - c_prev
+            reach = 2.0 * max(v, v_prev) * ((t0 - t_prev) * 1e-9) + STEP_SLACK_M
+            if step != 0.0 and abs(step) <= reach:
+                rate = math.copysign(v, step)
+        else:
+            self._s = self._s + 0.5 * (v_prev + v) * ((t0 - t_prev) * 1e-9)
+            c = st.start_chainage_m + st.direction * self._s
+            rate = st.direction * v
+        self._cols.append_one(t0, c, v, rate)
+        self._trim()
+        return t, np.array([c]), np.array([v])
+
+    def _trim(self) -> None:
+        """Take the views again, and drop the fixes no look-up may need (class text)."""
+        st = self.settings
         self._t, self._c, self._v, self._r = self._cols.views()
         if self._t.size > 2:
             newest = int(self._t[-1])
@@ -146,7 +196,6 @@ class PositionTracker:
             if cut > 0:
                 self._cols.drop(cut)
                 self._t, self._c, self._v, self._r = self._cols.views()
-        return t, c, v
 
     def chainage_at(self, t_ns: int) -> float | None:
         """Chainage at ``t_ns`` from the last fix at or before it, moved on at its rate (its
