@@ -184,16 +184,27 @@ def test_guard_rule_on_its_own():
 def test_two_gaps_within_confirm_samples_do_not_blind_the_guard():
     """The live fault test's burst under load: message loss left two gaps beyond the tolerance
     within ``confirm`` samples, and the guard held the first candidate for good, counting
-    every later sample an outlier (8 690 of them in the node). The second gap's sample now
-    makes the first candidate an outlier and opens its own, followed once continued."""
-    g = StampGuard(tolerance_ns=10, confirm=2, width=1)
-    seq = [0, 1, 2, 100, 200, 201, 202, 203, 204]
-    acc = []
-    for s in seq:
-        for tr, _, _ in g.push(np.array([s]), np.zeros((1, 1))):
-            acc += tr.tolist()
+    every later sample an outlier (8 690 of them in the node). A sample further on than a
+    candidate ahead of the stream now joins it (samples lost between: nothing dropped); one
+    behind it makes it an outlier and opens its own candidate. Either way the stream that
+    continues itself is followed."""
+    def run(seq):
+        g = StampGuard(tolerance_ns=10, confirm=2, width=1)
+        acc = []
+        for s in seq:
+            for tr, _, _ in g.push(np.array([s]), np.zeros((1, 1))):
+                acc += tr.tolist()
+        return g, acc
+
+    g, acc = run([0, 1, 2, 100, 200, 201, 202, 203, 204])          # forward gaps: loss
+    assert acc == [0, 1, 2, 100, 200, 201, 202, 203, 204]
+    assert g.outliers == 0 and g.jumps_forward == 1 and g.holding == 0
+    g, acc = run([0, 1, 2, 500, 200, 201, 202, 203, 204])          # an outlier ahead of it
     assert acc == [0, 1, 2, 200, 201, 202, 203, 204]
     assert g.outliers == 1 and g.jumps_forward == 1 and g.holding == 0
+    g, acc = run([100, 101, 102, 50, -200, -199, -198, -197])     # behind: a jump back
+    assert acc == [100, 101, 102, -200, -199, -198, -197]
+    assert g.outliers == 1 and g.jumps_back == 1 and g.holding == 0
 
 
 @settings(max_examples=60, deadline=None)
@@ -222,7 +233,8 @@ def test_a_stream_that_continues_itself_is_followed_after_any_past(prefix, start
 def test_the_monitor_sees_again_after_loss_in_a_burst(clean):
     """640 Hz with, 3 s in, samples lost so that gaps of 20 ms (beyond the 8.1 ms tolerance)
     fall 3 samples apart, five times: the windows of the 4 s after the loss are all there and
-    valid (closed form), as they were not when the first candidate blocked the guard."""
+    valid (closed form), as they were not when the first candidate blocked the guard, and no
+    sample kept is counted an outlier stamp (the gaps are followed as jumps forward)."""
     t, acc, _, _ = clean
     k0 = 1920
     drop = np.concatenate([k0 + 16 * i + np.arange(3, 16) for i in range(5)])
@@ -232,7 +244,8 @@ def test_the_monitor_sees_again_after_loss_in_a_burst(clean):
     after = [r for r in out.indices if r.t_start_ns >= tail0]
     assert len(after) >= n_windows(t.size - (k0 + 80)) - 1
     assert after and all(r.vertical.valid for r in after)
-    assert core.counters()['outlier_stamps'] < 80
+    c = core.counters()
+    assert c['outlier_stamps'] == 0 and c['clock_jumps_forward'] >= 1   # lost, not outliers
 
 
 def test_an_outlier_sorted_to_the_end_is_dropped(clean):

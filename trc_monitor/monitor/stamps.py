@@ -13,9 +13,11 @@ two are told apart by what follows:
   are released and the stream goes on from them (``jumps_forward`` or ``jumps_back``).
 * When a regular sample arrives first, the candidate was an **outlier**: its samples are dropped
   and counted in ``outliers``, and the stream goes on from the last accepted stamp. A sample that
-  is neither regular nor continues the candidate also makes the candidate an outlier, and opens
-  the next candidate itself: whatever came before, ``confirm`` + 1 samples that continue each
-  other are followed, so the guard cannot stay blind.
+  is neither regular nor continues the candidate joins it when both are ahead of the stream
+  and it is further on (a stream moving on with samples lost between, as best-effort delivery
+  loses them in a burst); otherwise it makes the candidate an outlier and opens the next
+  candidate itself. Whatever came before, ``confirm`` + 1 samples that continue each other are
+  followed, so the guard cannot stay blind.
 * At the end of the stream a candidate still undecided is dropped and counted as outliers.
 
 Every decision is made per sample in arrival order, with state carried between calls, so the
@@ -119,6 +121,15 @@ class StampGuard:
                 self.outliers += len(self._held_t)          # the stream went on: outliers
                 self._held_t, self._held_x = [], []
                 self._regular(s, row, out)
+                return
+            if self._ref is not None and self._held_t[0] > self._ref and s > self._held_max:
+                # further on than a candidate ahead of the stream: one stream moving on with
+                # samples lost between (best-effort delivery in a burst), held as one
+                self._held_t.append(s)
+                self._held_x.append(row.copy())
+                self._held_max = s
+                if len(self._held_t) > self.confirm:
+                    self._accept_held(out)
                 return
             # neither: the candidate was an outlier, and this sample opens the next one (so a
             # stream that moved on is followed after ``confirm`` samples whatever came before
