@@ -197,6 +197,23 @@ def test_local_workers_start_without_a_malloc_trim_threshold(monkeypatch):
     assert 'MALLOC_TRIM_THRESHOLD_' not in os.environ        # nor set in this process
 
 
+
+def test_a_worker_task_first_gives_its_process_the_replays_heap_setting(monkeypatch, tmp_path):
+    """glibc serving a bag's arrays from the heap (as ``trc replay`` has it): no page faults
+    per slice and chunk; set before the first bag of each task, unknown bags included."""
+    from trc_monitor.app.fleet import pipeline
+    order = []
+    monkeypatch.setattr(pipeline, 'keep_heap_memory', lambda: order.append('heap') or True)
+    monkeypatch.setattr(pipeline, 'process_bag', lambda j, known: order.append(j.path)
+                        or pipeline.BagOutput(path=j.path, key='k', status='skipped',
+                                              reason='', identity=None, date='', windows={},
+                                              traverses={}, problems=(), messages={},
+                                              wall_s=0.0))
+    jobs = [pipeline.BagJob(path=str(tmp_path / n)) for n in ('a', 'b')]
+    assert [o.path for o in pipeline.process_batch(jobs)] == [j.path for j in jobs]
+    assert pipeline.process_batch([]) == []
+    assert order == ['heap', jobs[0].path, jobs[1].path, 'heap']
+
 def _housekeeping():
     import dask
     return {k: dask.config.get(k) for k in ('distributed.admin.tick.interval',

@@ -278,6 +278,31 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
     return res
 
 
+#: glibc's mallopt parameters (malloc.h) and the values a replaying process sets
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+HEAP_ARRAYS_BYTES, KEEP_FREED_BYTES = 32 << 20, 128 << 20
+
+
+def keep_heap_memory() -> bool:
+    """Let glibc serve blocks up to 32 MiB from the heap and keep up to 128 MiB freed there.
+
+    For a process that replays bags: ``trc replay``, and a fleet worker before each of its
+    tasks (:func:`~trc_monitor.app.fleet.pipeline.process_batch`). A replay allocates and frees
+    many numpy arrays of 0.1-1 MiB (slices, chunks, decompressed chunks). By default glibc maps
+    such blocks one by one and unmaps them again, or trims the heap, so their pages fault in
+    anew each time (about 40 000 page faults in a replay of 1.2 M messages, against 10 000 with
+    this; 2 400-3 300 per bag of the fleet benchmark, against none). The memory kept is the
+    replay's own high-water mark, one chunk and one slice deep. The setting is the process's
+    and stays. True when set; False where there is no glibc ``mallopt``.
+    """
+    try:
+        import ctypes
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError, TypeError):     # no C library by that name, or no mallopt
+        return False
+    return bool(mallopt(M_MMAP_THRESHOLD, HEAP_ARRAYS_BYTES)
+                and mallopt(M_TRIM_THRESHOLD, KEEP_FREED_BYTES))
+
 
 #: the node's name, whose sections of a ROS parameter file a replay reads
 NODE = 'comfort_monitor'

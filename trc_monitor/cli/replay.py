@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.app.replay import params_file, replay_bag
+from trc_monitor.app.replay import keep_heap_memory, params_file, replay_bag
 from trc_monitor.app.report import blocks_csv, replay_json, segments_csv, text_report
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.outputs import writable_file
@@ -55,29 +55,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--blocks-csv', metavar='OUT', help='write the EN 12299 5 s blocks (C_c per '
                    'axis, N_MV and N_VD every 5 min) as CSV')
     p.add_argument('--plot', metavar='OUT.png', help='draw W_z along the chainage')
-
-
-#: glibc's mallopt parameters (malloc.h) and the values a replay process sets
-M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
-HEAP_ARRAYS_BYTES, KEEP_FREED_BYTES = 32 << 20, 128 << 20
-
-
-def keep_heap_memory() -> bool:
-    """Let glibc serve blocks up to 32 MiB from the heap and keep up to 128 MiB freed there.
-
-    A replay allocates and frees many numpy arrays of 0.1-1 MiB (slices, chunks, decompressed
-    chunks). By default glibc maps such blocks one by one and unmaps them again, or trims the
-    heap, so their pages fault in anew each time (about 40 000 page faults in a replay of 1.2 M
-    messages, against 10 000 with this). The memory kept is the replay's own high-water mark,
-    one chunk and one slice deep. True when set; False where there is no glibc ``mallopt``.
-    """
-    try:
-        import ctypes
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError, TypeError):     # no C library by that name, or no mallopt
-        return False
-    return bool(mallopt(M_MMAP_THRESHOLD, HEAP_ARRAYS_BYTES)
-                and mallopt(M_TRIM_THRESHOLD, KEEP_FREED_BYTES))
 
 
 def run(args: argparse.Namespace) -> int:

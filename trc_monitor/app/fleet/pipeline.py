@@ -46,7 +46,7 @@ from typing import Any
 from trc_monitor.app.cluster import dask_results
 from trc_monitor.app.fleet.lock import dataset_lock
 from trc_monitor.app.fleet.sources import BagIdentity, bag_stamp, content_hash, identify
-from trc_monitor.app.replay import ReplayResult, replay_bag
+from trc_monitor.app.replay import ReplayResult, keep_heap_memory, replay_bag
 from trc_monitor.app.report import standards_json
 from trc_monitor.app.rows import (
     BLOCK_TABLE,
@@ -210,8 +210,11 @@ def process_batch(jobs: Sequence[BagJob], known: frozenset[str] = frozenset()
     """A worker's task: each bag hashed, replayed unless ``known``, its tables encoded.
 
     The results carry Parquet bytes (:func:`encode_tables`), not row lists, so the driver's
-    work per bag is writing files.
+    work per bag is writing files. The worker's process first gets ``trc replay``'s heap
+    setting (:func:`~trc_monitor.app.replay.keep_heap_memory`: no page faults per array of a
+    bag, about 10 ms of CPU per bag of the fleet benchmark); it stays the process's.
     """
+    keep_heap_memory()
     return [encode_tables(process_bag(j, known)) for j in jobs]
 
 
