@@ -24,7 +24,7 @@ setup(
     ] + [(f'share/{PACKAGE}/{d}', sorted(glob(f'{d}/*')))      # the sample bags (trc fleet-synth)
          for d in sorted(x.rstrip('/') for x in glob('bags/*/'))],
     install_requires=['numpy', 'scipy', 'numba', 'pyyaml', 'rosbags', 'lz4',
-                      'backports.zstd; python_version < "3.14"', 'matplotlib',
+                      'backports.zstd; python_version < "3.14"', 'zstandard', 'matplotlib',
                       'dask[distributed]', 'pyarrow'],
     extras_require={'test': ['pytest', 'hypothesis', 'mcap', 'mcap-ros2-support', 'duckdb']},
     zip_safe=True,

@@ -25,7 +25,7 @@ IMPORT_TO_KEY = {
 }
 #: import name -> pip project, for packages that have no rosdep key
 IMPORT_TO_PIP = {'lz4': 'lz4', 'backports': 'backports.zstd', 'dask': 'dask',
-                 'pyarrow': 'pyarrow', 'mcap': 'mcap'}
+                 'pyarrow': 'pyarrow', 'mcap': 'mcap', 'zstandard': 'zstandard'}
 #: ROS packages imported under their own name (a rosdep key of the distribution)
 ROS_PACKAGES = {'rclpy', 'std_msgs', 'sensor_msgs', 'nav_msgs', 'diagnostic_msgs',
                 'rcl_interfaces', 'builtin_interfaces', 'rosgraph_msgs', 'lifecycle_msgs'}

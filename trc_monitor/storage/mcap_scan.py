@@ -3,9 +3,10 @@
 The file is walked record by record from the start (MCAP specification, records: opcode uint8,
 length uint64, content), so a file cut short is read up to its last whole record and the place
 where it stopped is reported. Chunks (opcode 0x06) are decompressed one at a time (``''``,
-``'zstd'`` or ``'lz4'``) and their CRC is checked when it is set. Schema (0x03) and Channel
-(0x04) records are read wherever they are, at the top level or inside chunks, so no summary
-section is needed.
+``'zstd'`` or ``'lz4'``) and their CRC is checked when it is set; a zstd chunk that is one
+frame of its declared size goes in one pass (``zstandard``), any other through
+``compression.zstd`` (:func:`_zstd_one_pass`). Schema (0x03) and Channel (0x04) records are
+read wherever they are, at the top level or inside chunks, so no summary section is needed.
 
 The Message records (0x05) of the wanted channels (log time, and where the serialized bytes
 lie) are found in one of two ways:
@@ -55,6 +56,9 @@ def _decompress(kind: str, data: memoryview, size: int) -> Content:
     if kind == '':
         return data
     if kind == 'zstd':                 # imported only for a zstd chunk
+        got = _zstd_one_pass(data, size)
+        if got is not None:
+            return got
         if sys.version_info >= (3, 14):
             from compression import zstd
         else:  # the same module, from PyPI
@@ -67,6 +71,43 @@ def _decompress(kind: str, data: memoryview, size: int) -> Content:
         import lz4.frame
         return bytes(lz4.frame.decompress(data))
     raise BagError(f'chunk compression {kind!r} is not supported (none, zstd, lz4)')
+
+
+#: the largest zstd window the reference decoder (``compression.zstd``) accepts: zstd's default
+ZSTD_WINDOW_MAX = 1 << 27
+#: a zstd chunk of at most this many bytes may be decompressed in one pass (its buffer is
+#: allocated at once, from the size its frame declares); a larger one is streamed
+ONE_PASS_MAX_BYTES = 64 << 20
+
+
+def _zstd_one_pass(data: memoryview, size: int) -> bytes | None:
+    """A zstd chunk decompressed in one pass into one buffer of its ``size``, or None.
+
+    ``zstandard`` decompresses a frame that declares its size straight into one buffer of that
+    size; ``compression.zstd`` (the reference, used otherwise) streams it through growing blocks
+    and copies them into the result: 2-4 ms more CPU per bag of the fleet benchmark (31 chunks
+    of 1 MiB). Only a chunk that is one whole frame declaring exactly ``size`` bytes (at least
+    one, at most :data:`ONE_PASS_MAX_BYTES`: the buffer is allocated before a byte is decoded)
+    with a window the reference accepts comes back from here, and the two give the same bytes
+    for such a frame (the same format, checksum and all). Anything else (several frames, bytes
+    after the frame, another size, damage, no ``zstandard`` installed) is None: the reference
+    then decides, so the bytes, the problems and their texts stay its own.
+    """
+    if not 0 < size <= ONE_PASS_MAX_BYTES:      # (zstandard answers b'' for a size of 0 unread)
+        return None
+    try:
+        import zstandard
+    except ImportError:
+        return None
+    try:
+        frame = zstandard.get_frame_parameters(data)
+        if frame.content_size != size or frame.window_size > ZSTD_WINDOW_MAX:
+            return None
+        out = zstandard.ZstdDecompressor().decompress(data, max_output_size=size,
+                                                      allow_extra_data=False)
+    except zstandard.ZstdError:
+        return None
+    return out if len(out) == size else None
 
 
 def _string(b: Content, p: int) -> tuple[str, int]:

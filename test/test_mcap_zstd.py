@@ -1,0 +1,101 @@
+"""A zstd chunk in one pass gives what the streaming reference gives, or is left to the reference.
+
+The reference is ``compression.zstd`` (``backports.zstd`` before Python 3.14): the module the
+reader used alone before, which decodes every frame of the data, one after the other. The one
+pass (``zstandard``, one frame straight into a buffer of the chunk's size) may answer only
+where it gives the same bytes; on anything else the reader must come to the same bytes, or
+the same error text, as the reference alone: several frames, bytes after the frame, a frame
+without its size, a size other than the chunk's, a cut or damaged frame, an empty one.
+"""
+import random
+import struct
+import sys
+
+import pytest
+
+from trc_monitor.storage import mcap_scan
+
+if sys.version_info >= (3, 14):
+    from compression import zstd
+else:
+    from backports import zstd
+
+pytest.importorskip('zstandard')
+
+CHECKSUM = {zstd.CompressionParameter.checksum_flag: 1}
+NO_SIZE = {zstd.CompressionParameter.content_size_flag: 0}
+
+
+def reference(data, size):
+    """What the reader made of a zstd chunk before: bytes of the chunk's size, or why not."""
+    try:
+        out = bytes(zstd.decompress(data))
+    except zstd.ZstdError as err:
+        return 'error', str(err)
+    return ('ok', out) if len(out) == size else ('size', len(out))
+
+
+def reader(data, size):
+    try:
+        out = bytes(mcap_scan._decompress('zstd', memoryview(data), size))
+    except ValueError as err:
+        return 'error', str(err)
+    return ('ok', out) if len(out) == size else ('size', len(out))
+
+
+def payloads():
+    rng = random.Random(18)
+    return [bytes(rng.getrandbits(8) for _ in range(100)), b'abc' * 50_000,
+            bytes(range(256)) * 4_000, b'\x01']
+
+
+def frames(payload):
+    return [zstd.compress(payload), zstd.compress(payload, options=CHECKSUM),
+            zstd.compress(payload, level=19)]
+
+
+def test_a_whole_frame_of_the_chunks_size_goes_in_one_pass_with_the_reference_bytes():
+    for payload in payloads():
+        for frame in frames(payload):
+            got = mcap_scan._zstd_one_pass(memoryview(frame), len(payload))
+            assert got == payload
+            assert reader(frame, len(payload)) == reference(frame, len(payload)) == ('ok',
+                                                                                    payload)
+
+
+def test_anything_else_is_left_to_the_reference_and_comes_out_as_it_did():
+    rng = random.Random(7)
+    left, spoilt = [], []
+    skippable = b'\x50\x2a\x4d\x18' + struct.pack('<I', 3) + b'abc'
+    for payload in payloads():
+        n = len(payload)
+        for frame in frames(payload) + [zstd.compress(payload, options=NO_SIZE)]:
+            left += [(frame, n + 1), (frame, n - 1), (frame + frame, 2 * n), (frame + frame, n),
+                     (frame + b'\0', n), (frame[:-1], n), (frame[:len(frame) // 2], n),
+                     (skippable + frame, n), (frame + skippable, n)]
+            for _ in range(25):
+                bad = bytearray(frame)
+                bad[rng.randrange(len(bad))] ^= 1 << rng.randrange(8)
+                spoilt.append((bytes(bad), n))
+        left.append((zstd.compress(payload, options=NO_SIZE), n))
+    left += [(zstd.compress(b''), 0), (zstd.compress(b'', options=CHECKSUM), 0), (b'', 0),
+             (b'\0' * 12, 12)]
+    for data, size in left:
+        assert mcap_scan._zstd_one_pass(memoryview(data), size) is None, (data[:16].hex(), size)
+        assert reader(data, size) == reference(data, size), (data[:16].hex(), size)
+    for data, size in spoilt:        # a flipped bit may leave a whole frame: either path, then
+        assert reader(data, size) == reference(data, size), (data[:16].hex(), size)
+
+
+def test_a_chunk_declaring_more_than_the_one_pass_bound_is_streamed():
+    frame = zstd.compress(b'x' * 1000)
+    assert mcap_scan._zstd_one_pass(memoryview(frame), mcap_scan.ONE_PASS_MAX_BYTES + 1) is None
+    assert mcap_scan._zstd_one_pass(memoryview(frame), 1000) == b'x' * 1000
+
+
+def test_without_zstandard_the_reference_decompresses(monkeypatch):
+    monkeypatch.setitem(sys.modules, 'zstandard', None)      # import zstandard: ImportError
+    payload = b'abc' * 50_000
+    frame = zstd.compress(payload)
+    assert mcap_scan._zstd_one_pass(memoryview(frame), len(payload)) is None
+    assert reader(frame, len(payload)) == ('ok', payload)
