@@ -15,12 +15,18 @@ Detection: ``--null`` fleets without degradation and ``--worn`` fleets with segm
 degrading by ``--rate`` per day, each with its own noise seed. The output is the share of null
 fleets with any flagged segment (the fleet-wide false-alarm rate; the rule holds it at
 alpha = 0.05) and the share of worn fleets where S07 is flagged (the power).
+
+The benchmark's process runs as a worker does: OpenBLAS on one thread (Dask's nanny sets
+``OPENBLAS_NUM_THREADS=1`` for its workers; the process starts itself again with it when it is
+not set) and, for the replay alone, the heap setting a worker's task gives its process
+(``keep_heap_memory``).
 """
 from __future__ import annotations
 
 import argparse
 import hashlib
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -100,7 +106,8 @@ def replay_alone(bags: list[Path]) -> float:
     The baseline of the pipeline's own overhead: the same replays without hashing, rows,
     Parquet, Dask or the driver.
     """
-    from trc_monitor.app.replay import replay_bag
+    from trc_monitor.app.replay import keep_heap_memory, replay_bag
+    keep_heap_memory()                     # as a fleet worker's task does
     replay_bag(bags[0])
     t0 = time.process_time()
     for b in bags:
@@ -130,6 +137,10 @@ def limits(bags: list[Path]) -> tuple[int, int]:
 
 
 def main() -> int:
+    if os.environ.get('OPENBLAS_NUM_THREADS') != '1':
+        # as in a Dask worker; the imports above loaded numpy, so this process starts again
+        env = dict(os.environ, OPENBLAS_NUM_THREADS='1')
+        os.execve(sys.executable, [sys.executable, *sys.argv], env)
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--base', default=str(ROOT / 'bags' / 'tehran_line1_30kmh'))
