@@ -50,6 +50,31 @@ def test_columns_reject_what_they_cannot_hold():
         cols.drop(4)
     with pytest.raises(ValueError, match='at least one dtype'):
         Columns()
+    with pytest.raises(ValueError, match='k=1.5 must be'):
+        cols.drop(1.5)
+    cols.append(np.array([], np.float64), np.array([], np.int64))  # no rows: nothing to cast
+    assert len(cols) == 3
+
+
+@pytest.mark.parametrize('row, what', [
+    ((1.0, 0.0), 'float cannot be kept as int64'),
+    ((np.float32(1.9), 0.0), 'float32 cannot be kept as int64'),
+    (('7', 0.0), 'str cannot be kept as int64'),
+    ((True, 0.0), 'bool cannot be kept as int64'),
+    ((1, None), 'NoneType cannot be kept as float64'),
+    ((1, '2.5'), 'str cannot be kept as float64'),
+    ((2**63, 0.0), '9223372036854775808 cannot be kept as int64')])
+def test_one_row_is_refused_as_append_refuses_it(row, what):
+    """append_one takes a row as append takes one-element arrays of it: a float (of any width)
+    in an integer column, a string or None anywhere, a number beyond the column's range are
+    refused, the columns unchanged."""
+    cols = Columns(np.int64, np.float64)
+    cols.append_one(5, 2.5)
+    with pytest.raises(ValueError, match=what):
+        cols.append_one(*row)
+    assert [v.tolist() for v in cols.views()] == [[5], [2.5]]
+    cols.append_one(np.int64(6), 3)                 # an integer in a float column: safe
+    assert [v.tolist() for v in cols.views()] == [[5, 6], [2.5, 3.0]]
 
 
 SEG = [Interval(segment_id='A', start_m=0.0, end_m=1e6)]
@@ -62,16 +87,18 @@ def chunk(t0_s, seconds, piece=0):
                      gap=np.zeros(n, bool), piece=piece)
 
 
-def test_fixes_are_bounded_while_the_imu_is_silent():
-    """1 500 s of 50 Hz odometry and no IMU: at most MAX_FIX_AGE_S (600 s) of fixes are kept
-    (75 000 were before), and a sample stamped within that age still gets the chainage of a
-    linear interpolation between the two fixes around it (np.interp over every fix sent)."""
+@pytest.mark.parametrize('per_push', [1, 7])
+def test_fixes_are_bounded_while_the_imu_is_silent(per_push):
+    """1 500 s of 50 Hz odometry and no IMU, one fix per push (the live node) or 7: at most
+    MAX_FIX_AGE_S (600 s) of fixes are kept (75 000 were before), and a sample stamped within
+    that age still gets the chainage of a linear interpolation between the two fixes around it
+    (np.interp over every fix sent)."""
     acc = SegmentAccumulator(SEG, TraverseSettings(grid=GRID))
     acc.consume_grid([chunk(0.0, 1.0)])
     ft = np.arange(0, 1501 * 50) * 20_000_000
     fc = 3.0 * ft * 1e-9 + np.sin(ft * 1e-9)
-    for a in range(0, ft.size, 7):
-        acc.push_position(ft[a:a + 7], fc[a:a + 7])
+    for a in range(0, ft.size, per_push):
+        acc.push_position(ft[a:a + per_push], fc[a:a + per_push])
         assert acc._fix_t.size <= MAX_FIX_AGE_S * 50 + 2
     assert acc._fix_t.size >= MAX_FIX_AGE_S * 50
     # the IMU comes back stamped 300 s behind the newest fix: positioned from the fixes kept
@@ -96,16 +123,21 @@ def test_a_sample_older_than_the_fixes_kept_has_no_position():
         SegmentAccumulator(SEG, TraverseSettings(grid=GRID), max_fix_age_s=0)
 
 
+@pytest.mark.parametrize('per_push', [11, 1])
 @pytest.mark.parametrize('direction', [1, -1])
 @pytest.mark.parametrize('twist, pose_rate', [(5.0, 5.0), (-5.0, -5.0), (-5.0, 5.0), (5.0, -5.0)])
-def test_a_look_up_after_a_fix_moves_the_way_the_pose_goes(direction, twist, pose_rate):
-    """5 m/s for 1 s at 10 Hz on ``pose_x``: 0.05 s after the last fix the chainage has moved
-    0.25 m on from it, the way the pose moved times ``direction``, whatever the twist's sign
-    (a reversing train; a base_link facing -x of the odometry frame, REP 105)."""
+def test_a_look_up_after_a_fix_moves_the_way_the_pose_goes(direction, twist, pose_rate,
+                                                            per_push):
+    """5 m/s for 1 s at 10 Hz on ``pose_x``, pushed at once or one fix at a time (the live
+    node): 0.05 s after the last fix the chainage has moved 0.25 m on from it, the way the
+    pose moved times ``direction``, whatever the twist's sign (a reversing train; a base_link
+    facing -x of the odometry frame, REP 105)."""
     pos = PositionTracker(PositionSettings(source='pose_x', start_chainage_m=100.0,
                                            direction=direction))
     t = np.arange(11) * 100_000_000
-    pos.push_many(t, np.full(t.size, twist), 50.0 + pose_rate * t * 1e-9)
+    v, x = np.full(t.size, twist), 50.0 + pose_rate * t * 1e-9
+    for a in range(0, t.size, per_push):
+        pos.push_many(t[a:a + per_push], v[a:a + per_push], x[a:a + per_push])
     c_last = float(pos._c[-1])
     assert c_last == pytest.approx(100.0 + direction * (50.0 + pose_rate))
     moving = direction * np.sign(pose_rate)

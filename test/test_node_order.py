@@ -157,6 +157,27 @@ def test_imu_logged_near_the_age_of_the_fixes_kept(tmp_path, lag_s, slice_s):
     assert (9_900 <= lost <= 10_100) if lag_s > 600 else (lost < 100)
 
 
+def test_imu_far_behind_across_a_hole_in_the_fixes(tmp_path):
+    """The third review's case: a 700 s odometry outage (100-800 s), the IMU stamped 650 s
+    behind the odometry and logged on time. The accumulator keeps the last fix at or before
+    the newest less 600 s, so across the hole it keeps the fix at 100 s and the node places the
+    samples stamped in the hole; the replay's age rule took a sample more than 600 s behind
+    for unplaceable and lost 800-2 000 more (by slice). Without a position, in the node: the
+    65 000 samples stamped before the first fix, the 10 000 of the first 100 s (their fixes
+    are more than 600 s older than the one logged with them), and the samples of 100-145 s,
+    logged 45-50 s before the fix at 800 s arrives and waiting longer than the 5 s allowed:
+    4 500, so 79 500 and a few hundred at the edges."""
+    rec = sine_recording(1500.0, fs=100.0, odom_hz=5.0)
+    t = (rec.odom_stamp_ns - rec.odom_stamp_ns[0]) * 1e-9
+    keep = (t < 100.0) | (t >= 800.0)
+    rec = replace(rec, odom_stamp_ns=rec.odom_stamp_ns[keep], pose_x_m=rec.pose_x_m[keep],
+                  speed_mps=rec.speed_mps[keep])
+    lag = 650 * 10**9
+    rec = replace(rec, imu_stamp_ns=rec.imu_stamp_ns - lag, imu_log_ns=rec.imu_stamp_ns)
+    _, counters = assert_replay_is_the_node(tmp_path, rec, (30.0,), grid_rate_hz=100.0)
+    assert 79_200 <= counters['samples_without_position'] <= 79_800
+
+
 def test_a_traverse_longer_than_the_position_history(tmp_path):
     """At 0.5-1.5 m/s a 40 m segment takes about 39 s, more than the 30 s of fixes kept for the
     windows: its speed is over all of its fixes (an independent mean of the recorded speeds)."""

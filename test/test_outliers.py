@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from ros_data import FS, ODOM_HZ, imu_samples
 
+from trc_monitor.base.errors import InputError
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.comfort.resample import GridSettings
 from trc_monitor.comfort.rolling import WindowSettings
@@ -181,30 +182,78 @@ def test_guard_rule_on_its_own():
     assert g.flush() == [] and g.outliers == 2 and g.holding == 0
 
 
+def _guard_run(seq, confirm=2, max_step_ns=None):
+    g = StampGuard(tolerance_ns=10, confirm=confirm, width=1, max_step_ns=max_step_ns)
+    acc = []
+    for v in seq:
+        for tr, _, _ in g.push(np.array([v]), np.zeros((1, 1))):
+            acc += tr.tolist()
+    return g, acc
+
+
 def test_two_gaps_within_confirm_samples_do_not_blind_the_guard():
     """The live fault test's burst under load: message loss left two gaps beyond the tolerance
     within ``confirm`` samples, and the guard held the first candidate for good, counting
-    every later sample an outlier (8 690 of them in the node). A sample further on than a
-    candidate ahead of the stream now joins it (samples lost between: nothing dropped); one
-    behind it makes it an outlier and opens its own candidate. Either way the stream that
-    continues itself is followed."""
-    def run(seq):
-        g = StampGuard(tolerance_ns=10, confirm=2, width=1)
-        acc = []
-        for s in seq:
-            for tr, _, _ in g.push(np.array([s]), np.zeros((1, 1))):
-                acc += tr.tolist()
-        return g, acc
-
-    g, acc = run([0, 1, 2, 100, 200, 201, 202, 203, 204])          # forward gaps: loss
+    every later sample an outlier (8 690 of them in the node). A step forward of at most
+    ``max_step_ns`` continues a candidate (samples lost between: nothing dropped); a larger
+    one opens a second candidate beside it. Either way the stream that continues itself is
+    followed."""
+    g, acc = _guard_run([0, 1, 2, 100, 200, 201, 202, 203, 204], max_step_ns=1000)  # loss
     assert acc == [0, 1, 2, 100, 200, 201, 202, 203, 204]
     assert g.outliers == 0 and g.jumps_forward == 1 and g.holding == 0
-    g, acc = run([0, 1, 2, 500, 200, 201, 202, 203, 204])          # an outlier ahead of it
+    g, acc = _guard_run([0, 1, 2, 100, 200, 201, 202, 203, 204])   # steps beyond max_step
     assert acc == [0, 1, 2, 200, 201, 202, 203, 204]
     assert g.outliers == 1 and g.jumps_forward == 1 and g.holding == 0
-    g, acc = run([100, 101, 102, 50, -200, -199, -198, -197])     # behind: a jump back
+    g, acc = _guard_run([0, 1, 2, 500, 200, 201, 202, 203, 204])   # an outlier ahead of it
+    assert acc == [0, 1, 2, 200, 201, 202, 203, 204]
+    assert g.outliers == 1 and g.jumps_forward == 1 and g.holding == 0
+    g, acc = _guard_run([100, 101, 102, 50, -200, -199, -198, -197])   # behind: a jump back
     assert acc == [100, 101, 102, -200, -199, -198, -197]
     assert g.outliers == 1 and g.jumps_back == 1 and g.holding == 0
+
+
+def test_a_glitch_after_a_loss_gap_is_not_taken_for_the_stream():
+    """The review's first case: samples lost, so the stream after the gap is a candidate, and a
+    far-future glitch stamp arrives while it is held. The glitch is a candidate of its own;
+    the stream's candidate goes on and is followed, the glitch is one outlier. Taken into the
+    stream's candidate instead (the rule before), it became the newest stamp and the real
+    stream behind it a clock jump back."""
+    seq = list(range(10)) + [100, 101, 102, 103] + [BIG] + list(range(104, 112))
+    g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
+    assert acc == [v for v in seq if v != BIG]
+    assert g.outliers == 1 and g.jumps_forward == 1 and g.jumps_back == 0 and g.holding == 0
+
+
+def test_an_unset_stamp_every_few_samples_after_a_gap_does_not_blind_the_guard():
+    """The review's second case: after a loss gap every 3rd sample is stamped 0 (an unset
+    header). The zeros form their own candidate (they continue each other); the stream's
+    candidate gets 2 of every 3 samples, reaches ``confirm`` first and is followed; every zero
+    is counted an outlier."""
+    real = list(range(1000, 1010)) + list(range(1100, 1140))
+    seq = []
+    for k, v in enumerate(real):
+        seq.append(v)
+        if k >= 10 and k % 2 == 1:
+            seq.append(0)
+    g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
+    assert g.flush() == []                       # the last zero: held, then dropped
+    assert acc == real and g.outliers == seq.count(0) == 20 and g.jumps_forward == 1
+
+
+def test_an_increasing_burst_of_garbage_is_dropped():
+    """The review's third case: confirm + 1 stamps that only increase, by far more than a step
+    a stream takes (1000 s here against a tolerance of 10 ns and a step of 1 us), then the
+    stream goes on: every garbage stamp is an outlier, none followed."""
+    junk = [10**12 * k for k in range(1, 6)]
+    seq = list(range(10)) + junk + list(range(10, 20))
+    g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
+    assert acc == list(range(20)) and g.outliers == len(junk)
+    assert g.jumps_forward == g.jumps_back == 0 and g.holding == 0
+
+
+def test_max_step_below_the_tolerance_is_refused():
+    with pytest.raises(InputError, match='max_step_ns=5'):
+        StampGuard(tolerance_ns=10, confirm=2, width=1, max_step_ns=5)
 
 
 @settings(max_examples=60, deadline=None)

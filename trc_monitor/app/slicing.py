@@ -80,6 +80,9 @@ class _Cutter:
     def __init__(self, rule: NodeOrder) -> None:
         self.rule = rule
         self._guard = StampGuard(tolerance_ns=rule.tolerance_ns, confirm=rule.confirm, width=1)
+        # the stamps of the fixes the core's segment accumulator keeps: each later than all
+        # before it, from the last one at or before the newest less the age (its rule)
+        self._kept = np.empty(0, np.int64)
 
     def split(self, imu: ImuArrays, odom: OdomArrays) -> Iterator[Pair]:
         """The slice as consecutive pieces, each starting at a fix that keeps its place."""
@@ -106,6 +109,7 @@ class _Cutter:
         keep = np.zeros(n, bool)
         ref = np.empty(n, np.int64)           # the guard's newest accepted stamp before each
         k, tol, row = 0, r.tolerance_ns, np.zeros((1, 1))
+        taken: list[NDArray[np.int64]] = []      # the fixes the guard lets through
         while k < n:
             newest = g.newest_ns
             if not g.holding and newest is not None:
@@ -116,12 +120,12 @@ class _Cutter:
                 m = s.size - k if not odd.size else int(odd[0])
                 if m:
                     ref[k:k + m] = before[:m]
-                    g.push(s[k:k + m], np.zeros((m, 1)))
+                    taken += [tr for tr, _, _ in g.push(s[k:k + m], np.zeros((m, 1)))]
                     k += m
                     continue
             held = g.holding                   # one at a time: held, or deciding a hold
             ref[k] = _INT_MIN if newest is None else newest
-            g.push(s[k:k + 1], row)
+            taken += [tr for tr, _, _ in g.push(s[k:k + 1], row)]
             keep[k] = bool(held or g.holding)
             k += 1
         if n and imu.stamp_ns.size:
@@ -134,18 +138,37 @@ class _Cutter:
             known = (before > 0) & (ref != _INT_MIN)
             gap = np.where(known, latest, 0) - np.where(known, ref, 0)
             keep |= known & (gap > r.pending_ns)
-        if r.fix_age_ns and n and imu.stamp_ns.size:
-            self._age_places(imu, odom.log_ns[used], s, ref, keep)
+        if r.fix_age_ns:
+            kept = self._kept_fixes(taken)
+            if n and imu.stamp_ns.size:
+                self._age_places(imu, odom.log_ns[used], s, ref, keep, kept)
         return np.flatnonzero(used)[keep]
 
+    def _kept_fixes(self, taken: list[NDArray[np.int64]]) -> NDArray[np.int64]:
+        """The accumulator's fix stamps with this slice's: all of them for this slice's
+        look-ups, and from the last at or before the newest less the age for the next."""
+        new = np.concatenate(taken) if taken else np.empty(0, np.int64)
+        if new.size:
+            last = int(self._kept[-1]) if self._kept.size else _INT_MIN
+            new = new[new > np.maximum.accumulate(np.concatenate(([last], new[:-1])))]
+        kept = np.concatenate((self._kept, new)) if new.size else self._kept
+        if kept.size:
+            horizon = max(int(kept[-1]) - self.rule.fix_age_ns, _INT_MIN)
+            cut = max(int(np.searchsorted(kept, horizon, side='right')) - 1, 0)
+            self._kept = kept[cut:]
+        return kept
+
     def _age_places(self, imu: ImuArrays, flog: NDArray[np.int64], s: NDArray[np.int64],
-                    ref: NDArray[np.int64], keep: NDArray[np.bool_]) -> None:
+                    ref: NDArray[np.int64], keep: NDArray[np.bool_],
+                    kept: NDArray[np.int64]) -> None:
         """Mark in ``keep`` the fixes whose age cut would take the fixes around a sample logged
         before them in their piece: the piece's fixes go to the core at once, and the cut is
         made from the newest of them, while the node cuts from the fixes logged before the
-        sample. Only samples the node still places count (stamped no more than the age, with
-        slack, behind the newest fix accepted before them): one that far behind has no
-        position either way. Usually nothing is near: one vectorised test, no loop."""
+        sample. Only samples the node still places count: stamped after the oldest fix it
+        keeps then (the last in ``kept`` at or before the newest fix accepted before the
+        sample less the age; long before it where the fixes have a hole), with slack. One
+        further behind has no position either way. Usually nothing is near: one vectorised
+        test, no loop."""
         r = self.rule
         ilog, ist = imu.log_ns, imu.stamp_ns
         n = s.size
@@ -153,8 +176,12 @@ class _Cutter:
         k_after = np.searchsorted(flog, ilog, side='left')
         before = k_after < n
         node_newest = ref[np.minimum(k_after, n - 1)]
-        slack = r.fix_age_ns + 2 * r.tolerance_ns + 1_000_000_000
-        floor = np.maximum(node_newest, _INT_MIN + slack) - slack     # no overflow
+        slack = 2 * r.tolerance_ns + 1_000_000_000
+        horizon = np.maximum(node_newest, _INT_MIN + r.fix_age_ns) - r.fix_age_ns
+        at = np.searchsorted(kept, horizon, side='right') - 1
+        oldest = np.where(at >= 0, kept[np.maximum(at, 0)], kept[0]) if kept.size else horizon
+        oldest = np.minimum(oldest, horizon)
+        floor = np.maximum(oldest, _INT_MIN + slack) - slack          # no overflow
         risk = np.where(before & (ist >= floor), ist, _INT_MAX)
         lim = s - r.fix_age_ns                 # a sample of its piece stamped before: cut
         cnt = np.searchsorted(ilog, flog, side='right')      # samples logged up to each fix

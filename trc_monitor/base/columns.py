@@ -29,26 +29,32 @@ class Columns:
             raise ValueError('Columns needs at least one dtype')
         self._bufs: list[NDArray] = [np.empty(START_ROWS, d) for d in dtypes]
         self._lo = self._hi = 0
+        # the integers a column holds (None: a float column, any integer or float)
+        self._ints: list[tuple[int, int] | None] = [
+            (int(np.iinfo(b.dtype).min), int(np.iinfo(b.dtype).max))
+            if b.dtype.kind in 'iu' else None for b in self._bufs]
 
     def __len__(self) -> int:
         return self._hi - self._lo
 
     def append(self, *cols: ArrayLike) -> None:
         """Add rows: one 1-D array per column, all of one length, each of a dtype that casts
-        safely to its column's (an int64 column refuses floats; a float64 one takes ints)."""
+        safely to its column's (an int64 column refuses floats; a float64 one takes ints).
+        No rows (empty arrays of any dtype) is nothing to add."""
         bufs = self._bufs
         if len(cols) != len(bufs):
             raise ValueError(f'{len(cols)} columns given, {len(bufs)} kept')
         arrs = [np.asarray(c) for c in cols]
         m = arrs[0].shape[0] if arrs[0].ndim == 1 else -1
-        for a, buf in zip(arrs, bufs):
+        for a in arrs:
             if a.ndim != 1 or a.shape[0] != m:
                 raise ValueError(f'the columns must be 1-D of one length: '
                                  f'{[x.shape for x in arrs]}')
-            if a.dtype != buf.dtype and not np.can_cast(a.dtype, buf.dtype, 'safe'):
-                raise ValueError(f'a column of {a.dtype} cannot be kept as {buf.dtype}')
         if not m:
             return
+        for a, buf in zip(arrs, bufs):
+            if a.dtype != buf.dtype and not np.can_cast(a.dtype, buf.dtype, 'safe'):
+                raise ValueError(f'a column of {a.dtype} cannot be kept as {buf.dtype}')
         lo, hi = self._lo, self._hi
         size = bufs[0].size
         if hi + m > size:                  # move the kept rows to the front, or grow
@@ -64,14 +70,18 @@ class Columns:
         self._hi = hi + m
 
     def append_one(self, *values: int | float) -> None:
-        """Add one row: a Python number per column (as :meth:`append` of one-element arrays;
-        a float for an integer column is refused)."""
+        """Add one row: a number per column, taken as :meth:`append` takes one-element arrays
+        (an integer column takes integers only; a float column integers and floats)."""
         bufs = self._bufs
         if len(values) != len(bufs):
             raise ValueError(f'{len(values)} columns given, {len(bufs)} kept')
-        for x, buf in zip(values, bufs):
-            if isinstance(x, float) and buf.dtype.kind in 'iu':
-                raise ValueError(f'a column of float cannot be kept as {buf.dtype}: {x!r}')
+        for x, buf, ints in zip(values, bufs, self._ints):
+            whole = isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
+            if not (whole if ints else whole or isinstance(x, (float, np.floating))):
+                raise ValueError(f'a column of {type(x).__name__} cannot be kept as '
+                                 f'{buf.dtype}: {x!r}')
+            if ints and not ints[0] <= x <= ints[1]:
+                raise ValueError(f'{x!r} cannot be kept as {buf.dtype}')
         if self._hi + 1 > bufs[0].size:
             self.append(*[np.array([x], buf.dtype) for x, buf in zip(values, bufs)])
             return
@@ -81,8 +91,8 @@ class Columns:
         self._hi = hi + 1
 
     def drop(self, k: int) -> None:
-        """Drop the ``k`` oldest rows (0 <= k <= len(self))."""
-        if not 0 <= k <= len(self):
+        """Drop the ``k`` oldest rows (an integer, 0 <= k <= len(self))."""
+        if not isinstance(k, (int, np.integer)) or isinstance(k, bool) or not 0 <= k <= len(self):
             raise ValueError(f'{k=} must be >= 0 and <= {len(self)} (the rows kept)')
         self._lo += k
 

@@ -7,18 +7,22 @@ two are told apart by what follows:
 
 * A sample is **regular** when it is within ``tolerance_ns`` of the newest accepted stamp, either
   way (jitter and small disorder, which the resampler's ``reorder_s`` rule then handles).
-* Any other sample opens a **candidate**: it is held, with the samples that continue it (each
-  within ``tolerance_ns`` of the candidate's newest stamp).
-* When ``confirm`` samples have continued the candidate, it is a **clock jump**: the held samples
-  are released and the stream goes on from them (``jumps_forward`` or ``jumps_back``).
-* When a regular sample arrives first, the candidate was an **outlier**: its samples are dropped
-  and counted in ``outliers``, and the stream goes on from the last accepted stamp. A sample that
-  is neither regular nor continues the candidate joins it when both are ahead of the stream
-  and it is further on (a stream moving on with samples lost between, as best-effort delivery
-  loses them in a burst); otherwise it makes the candidate an outlier and opens the next
-  candidate itself. Whatever came before, ``confirm`` + 1 samples that continue each other are
-  followed, so the guard cannot stay blind.
-* At the end of the stream a candidate still undecided is dropped and counted as outliers.
+* Any other sample is held in a **candidate**: a run of samples each continuing the one before
+  it, within ``tolerance_ns`` of the candidate's newest stamp or further on by at most
+  ``max_step_ns`` (a stream moving on with samples lost between, as best-effort delivery loses
+  them in a burst). Up to two candidates are held at once, so one glitch stamp does not take
+  the place of the stream that goes on beside it. A sample that continues no candidate opens
+  its own; when two are held already, the shorter of them (of two alike, the one continued
+  least recently) is dropped first and its samples counted in ``outliers``.
+* When ``confirm`` samples have continued a candidate, it is a **clock jump**: its samples are
+  released and the stream goes on from them (``jumps_forward`` or ``jumps_back``); the other
+  candidate's samples are outliers.
+* When a regular sample arrives first, the candidates were **outliers**: their samples are
+  dropped and counted in ``outliers``, and the stream goes on from the last accepted stamp.
+  Whatever came before, ``confirm`` + 1 samples that continue each other are followed, and
+  samples of another kind between them (an unset stamp every few messages) do not stop that,
+  so the guard cannot stay blind.
+* At the end of the stream the candidates still undecided are dropped and counted as outliers.
 
 Every decision is made per sample in arrival order, with state carried between calls, so the
 accepted sequence (and each count) is the same however the samples are cut into pushes.
@@ -29,6 +33,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from trc_monitor.base.errors import InputError
+
+
+class _Run:
+    """One candidate: its stamps and rows in arrival order, its newest stamp, and when (in
+    samples seen) it was last continued."""
+
+    __slots__ = ('t', 'x', 'newest', 'seen')
+
+    def __init__(self, s: int, row: NDArray[np.float64], seen: int) -> None:
+        self.t, self.x, self.newest, self.seen = [s], [row.copy()], s, seen
+
+    def add(self, s: int, row: NDArray[np.float64], seen: int) -> None:
+        self.t.append(s)
+        self.x.append(row.copy())
+        self.newest, self.seen = max(self.newest, s), seen
 
 
 class StampGuard:
@@ -42,18 +61,27 @@ class StampGuard:
         Samples that must continue a candidate before it is followed as a clock jump.
     width : int
         Payload columns (3 for accelerations, 2 for speed and pose).
+    max_step_ns : int, optional
+        Largest step forward from a candidate's newest stamp that still continues it
+        (samples lost between); default ``tolerance_ns``, and never less.
     """
 
-    def __init__(self, *, tolerance_ns: int, confirm: int, width: int) -> None:
+    #: Candidates held at once: the stream, and one glitch beside it.
+    CANDIDATES = 2
+
+    def __init__(self, *, tolerance_ns: int, confirm: int, width: int,
+                 max_step_ns: int | None = None) -> None:
         if tolerance_ns <= 0:
             raise InputError(f'{tolerance_ns=} must be > 0')
         if confirm < 1:
             raise InputError(f'{confirm=} must be >= 1')
+        if max_step_ns is not None and max_step_ns < tolerance_ns:
+            raise InputError(f'{max_step_ns=} must be >= {tolerance_ns=}')
         self.tolerance_ns, self.confirm, self.width = int(tolerance_ns), int(confirm), width
+        self.max_step_ns = int(tolerance_ns if max_step_ns is None else max_step_ns)
         self._ref: int | None = None        # newest accepted stamp
-        self._held_t: list[int] = []
-        self._held_x: list[NDArray[np.float64]] = []
-        self._held_max = 0
+        self._runs: list[_Run] = []         # the candidates, oldest opened first
+        self._seen = 0                      # samples decided one at a time (for the order)
         self.outliers = 0
         self.jumps_forward = 0
         self.jumps_back = 0
@@ -61,8 +89,8 @@ class StampGuard:
 
     @property
     def holding(self) -> int:
-        """Samples held in an undecided candidate."""
-        return len(self._held_t)
+        """Samples held in undecided candidates."""
+        return sum(len(r.t) for r in self._runs)
 
     @property
     def newest_ns(self) -> int | None:
@@ -81,7 +109,7 @@ class StampGuard:
         x = np.asarray(x, np.float64).reshape(t.size, self.width)
         i, n, tol = 0, t.size, self.tolerance_ns
         while i < n:
-            if not self._held_t and self._ref is not None:
+            if not self._runs and self._ref is not None:
                 if i == 0 and n > 1 and self._ref <= t[0] <= self._ref + tol:
                     step = t[1:] - t[:-1]
                     if step.min() >= 0 and step.max() <= tol:
@@ -107,88 +135,79 @@ class StampGuard:
 
     def _one(self, s: int, row: NDArray[np.float64],
              out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]) -> None:
-        # a held row is copied: ``row`` may be a view of the caller's array
+        # in this order: a candidate continued within the tolerance, the stream continued
+        # (a regular sample), a candidate moved on from, a new candidate; a held row is copied
+        # (``row`` may be a view of the caller's array)
+        self._seen += 1
         tol = self.tolerance_ns
-        if self._held_t:
-            if abs(s - self._held_max) <= tol:
-                self._held_t.append(s)
-                self._held_x.append(row.copy())
-                self._held_max = max(self._held_max, s)
-                if len(self._held_t) > self.confirm:
-                    self._accept_held(out)
-                return
+        on = [r for r in self._runs if abs(s - r.newest) <= tol]
+        if not on:
             if self._ref is not None and abs(s - self._ref) <= tol:
-                self.outliers += len(self._held_t)          # the stream went on: outliers
-                self._held_t, self._held_x = [], []
+                for run in self._runs:                    # the stream went on: outliers
+                    self.outliers += len(run.t)
+                self._runs = []
                 self._regular(s, row, out)
                 return
-            if self._ref is not None and self._held_t[0] > self._ref and s > self._held_max:
-                # further on than a candidate ahead of the stream: one stream moving on with
-                # samples lost between (best-effort delivery in a burst), held as one
-                self._held_t.append(s)
-                self._held_x.append(row.copy())
-                self._held_max = s
-                if len(self._held_t) > self.confirm:
-                    self._accept_held(out)
-                return
-            # neither: the candidate was an outlier, and this sample opens the next one (so a
-            # stream that moved on is followed after ``confirm`` samples whatever came before
-            # it; keeping the old candidate instead left the guard blind for good when two
-            # gaps fell within ``confirm`` samples, as message loss in a burst gives)
-            self.outliers += len(self._held_t)
-            self._held_t, self._held_x = [s], [row.copy()]
-            self._held_max = s
+            on = [r for r in self._runs if r.newest < s <= r.newest + self.max_step_ns]
+        if on:
+            run = max(on, key=lambda r: (len(r.t), r.seen))   # the longest, then the latest
+            run.add(s, row, self._seen)
+            if len(run.t) > self.confirm:
+                self._accept(run, out)
             return
-        if self._ref is None:
-            self._held_t, self._held_x, self._held_max = [s], [row.copy()], s
-            return
-        if abs(s - self._ref) <= tol:
-            self._regular(s, row, out)
-            return
-        self._held_t, self._held_x, self._held_max = [s], [row.copy()], s
+        if len(self._runs) >= self.CANDIDATES:
+            gone = min(self._runs, key=lambda r: (len(r.t), r.seen))
+            self.outliers += len(gone.t)
+            self._runs.remove(gone)
+        self._runs.append(_Run(s, row, self._seen))
 
     def _regular(self, s: int, row: NDArray[np.float64],
                  out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]) -> None:
         out.append((np.array([s], np.int64), row.reshape(1, self.width), False))
         self._ref = s if self._ref is None else max(self._ref, s)
 
-    def _accept_held(self, out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]
-                     ) -> None:
-        t = np.array(self._held_t, np.int64)
-        x = np.array(self._held_x, np.float64).reshape(t.size, self.width)
+    def _accept(self, run: _Run, out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]
+                ) -> None:
+        t = np.array(run.t, np.int64)
+        x = np.array(run.x, np.float64).reshape(t.size, self.width)
         back = False
         if self._ref is not None:
-            if self._held_t[0] > self._ref:
+            if run.t[0] > self._ref:
                 self.jumps_forward += 1
             else:
                 self.jumps_back += 1
                 back = True
+        for other in self._runs:
+            if other is not run:
+                self.outliers += len(other.t)
+        self._runs = []
         out.append((t, x, back))
-        self._ref = self._held_max
-        self._held_t, self._held_x = [], []
+        self._ref = run.newest
 
     def flush(self) -> list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]:
-        """End of stream. A candidate not yet confirmed is dropped and counted as outliers
-        (fewer than ``confirm`` samples after it; a stream that sorts its messages by stamp
+        """End of stream. Candidates not yet confirmed are dropped and counted as outliers
+        (fewer than ``confirm`` samples after them; a stream that sorts its messages by stamp
         puts a far-future stamp last); only a stream that never had an accepted sample keeps
-        its held samples."""
+        the longest of its candidates."""
         out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]] = []
-        if self._held_t and self._ref is None:
-            self._accept_held(out)
-        elif self._held_t:
-            self.outliers += len(self._held_t)
-            self._held_t, self._held_x = [], []
+        if self._runs and self._ref is None:
+            self._accept(max(self._runs, key=lambda r: (len(r.t), r.seen)), out)
+        for run in self._runs:
+            self.outliers += len(run.t)
+        self._runs = []
         return out
 
 
-def imu_guard(fs_hz: float, reorder_s: float) -> StampGuard:
-    """The IMU rule: tolerance ``reorder_s`` + 2 periods, ``confirm`` = max(4, 10 ms of samples).
+def imu_guard(fs_hz: float, reorder_s: float, restart_gap_s: float = 10.0) -> StampGuard:
+    """The IMU rule: tolerance ``reorder_s`` + 2 periods, ``confirm`` = max(4, 10 ms of samples),
+    a candidate's step forward up to ``restart_gap_s`` (the longest hole the grid bridges).
 
     docs/comfort-core.md gives the reasons.
     """
     period_ns = 1e9 / fs_hz
-    return StampGuard(tolerance_ns=int(round(reorder_s * 1e9 + 2 * period_ns)),
-                      confirm=max(4, int(np.ceil(0.01 * fs_hz))), width=3)
+    tol = int(round(reorder_s * 1e9 + 2 * period_ns))
+    return StampGuard(tolerance_ns=tol, confirm=max(4, int(np.ceil(0.01 * fs_hz))), width=3,
+                      max_step_ns=max(tol, int(round(restart_gap_s * 1e9))))
 
 
 def odom_guard(odom_timeout_s: float) -> StampGuard:
