@@ -1,7 +1,8 @@
-"""The monitor core alone (issue 18): ``MonitorCore`` fed pre-decoded 8 s slices, as by replay.
+"""The monitor core alone (issue 18): ``MonitorCore`` fed pre-decoded slices, as by replay.
 
 The recording is :func:`bench_replay.recording` (640 Hz Imu, 50 Hz odometry, the train lapping
-the 1 km Tehran line), cut into slices of 8 s of log time the way ``trc replay`` pushes them:
+the 1 km Tehran line), cut into slices of log time the way ``trc replay`` pushes them (16 s,
+``replay.SLICE_S``, unless ``--slice-s`` says otherwise):
 per slice ``push_odometry_many`` then ``push_imu``, and ``finish`` at the end. Nothing is read
 from a bag: this times the core only.
 
@@ -14,6 +15,10 @@ of the per-pair ratios and the load average. Each child then gives a digest of e
 the core returned (windows, blocks, traverses, alerts, ISO 2631-1 results and counters,
 ``repr`` of floats, so to the last bit), and the same of a spoilt copy of the data pushed in
 random sizes (:func:`_messy`); the run fails unless both trees agree on both.
+
+The children inherit the environment, so OpenBLAS runs as many threads as the machine has
+cores, as in a script or notebook that imports the core; ``--blas-threads N`` sets
+``OPENBLAS_NUM_THREADS`` for both, as ``trc replay`` does (N = 1).
 """
 from __future__ import annotations
 
@@ -30,10 +35,10 @@ from typing import Any
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
-SLICE_NS = 8_000_000_000
+SLICE_S = 16.0
 
 
-def _child(n: int) -> None:
+def _child(n: int, slice_ns: int) -> None:
     """In a child: build the slices, then one timed run per ``run`` line read; ``info`` prints
     the digest of the last run's records; JSON lines out."""
     import numpy as np
@@ -45,7 +50,7 @@ def _child(n: int) -> None:
 
     rec = recording(n)
     ti, to = rec.imu_stamp_ns, rec.odom_stamp_ns
-    edges = np.arange(min(ti[0], to[0]), max(ti[-1], to[-1]) + SLICE_NS, SLICE_NS)
+    edges = np.arange(min(ti[0], to[0]), max(ti[-1], to[-1]) + slice_ns, slice_ns)
     ci, co = np.searchsorted(ti, edges), np.searchsorted(to, edges)
     data = [(ti[a:b], rec.accel_mps2[a:b], to[c:d], rec.speed_mps[c:d], rec.pose_x_m[c:d])
             for a, b, c, d in zip(ci[:-1], ci[1:], co[:-1], co[1:])]
@@ -73,10 +78,13 @@ def _child(n: int) -> None:
             continue
         h = hashlib.sha256()
         for part in (out.indices, out.blocks, out.segments, out.alerts,
-                     sorted(core.iso2631().items()), sorted(core.counters().items())):
+                     sorted(core.counters().items())):
             for rec_ in part:
                 h.update(repr(rec_).encode())
-        print(json.dumps({'digest': h.hexdigest(), 'windows': len(out.indices),
+        iso = {k: None if v is None else {f: x for f, x in vars(v).items()
+                                          if isinstance(x, float)}
+               for k, v in core.iso2631().items()}
+        print(json.dumps({'digest': h.hexdigest(), 'iso': iso, 'windows': len(out.indices),
                           'blocks': len(out.blocks), 'segments': len(out.segments),
                           'messages': int(ti.size + to.size),
                           'package': str(Path(trc_monitor.__file__).parent)}), flush=True)
@@ -144,11 +152,13 @@ def _messy(rec: Any) -> str:
 class _Tree:
     """A child process running the core of one tree (its ``trc_monitor`` first on the path)."""
 
-    def __init__(self, tree: Path, n: int) -> None:
+    def __init__(self, tree: Path, n: int, slice_ns: int, blas_threads: int | None) -> None:
         self.tree = tree
         env = dict(os.environ, PYTHONPATH=str(tree))
+        if blas_threads is not None:
+            env['OPENBLAS_NUM_THREADS'] = str(blas_threads)
         self.proc = subprocess.Popen([sys.executable, str(HERE / 'bench_core.py'), '--child',
-                                      str(n)], env=env, cwd=str(tree), text=True,
+                                      str(n), str(slice_ns)], env=env, cwd=str(tree), text=True,
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE)
         self.ask(None)
 
@@ -174,8 +184,8 @@ def _load() -> str:
 
 
 def main() -> None:
-    if len(sys.argv) == 3 and sys.argv[1] == '--child':
-        _child(int(sys.argv[2]))
+    if len(sys.argv) == 4 and sys.argv[1] == '--child':
+        _child(int(sys.argv[2]), int(sys.argv[3]))
         return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--messages', type=int, default=1_200_000, help='Imu messages (640 Hz)')
@@ -185,7 +195,15 @@ def main() -> None:
     ap.add_argument('--pairs', type=int, default=10,
                     help='timed runs of each tree, alternating baseline / this tree')
     ap.add_argument('--quick', action='store_true', help='200 k messages, 6 pairs')
+    ap.add_argument('--slice-s', type=float, default=SLICE_S,
+                    help='seconds of log time per push (replay: 16)')
+    ap.add_argument('--blas-threads', type=int, default=None, metavar='N',
+                    help='OPENBLAS_NUM_THREADS of both children (default: inherited)')
     a = ap.parse_args()
+    if not 0.001 <= a.slice_s <= 600.0:
+        ap.error(f'--slice-s {a.slice_s:g} must be in [0.001, 600]')
+    if a.blas_threads is not None and not 1 <= a.blas_threads <= 64:
+        ap.error(f'--blas-threads {a.blas_threads} must be in [1, 64]')
     if a.quick:
         a.messages, a.pairs = 200_000, 6
     with tempfile.TemporaryDirectory(prefix='bench-core-') as tmp:
@@ -197,17 +215,23 @@ def main() -> None:
                             str(base), a.baseline], check=True)
             made = True
         try:
-            _compare(base, a.messages, a.pairs, a.baseline)
+            _compare(base, a.messages, a.pairs, a.baseline, int(round(a.slice_s * 1e9)),
+                     a.blas_threads)
         finally:
             if made:
                 subprocess.run(['git', '-C', str(REPO), 'worktree', 'remove', '--force',
                                 str(base)], check=False)
 
 
-def _compare(base: Path, n: int, pairs: int, label: str) -> None:
-    print(f'core alone: {n} Imu messages at 640 Hz + odometry at 50 Hz, slices of 8 s; '
-          f'{pairs} runs of each tree, alternating; load {_load()}')
-    trees = {'baseline': _Tree(base, n), 'this tree': _Tree(REPO, n)}
+def _compare(base: Path, n: int, pairs: int, label: str, slice_ns: int,
+             blas_threads: int | None) -> None:
+    threads = (f'OPENBLAS_NUM_THREADS={blas_threads}' if blas_threads is not None else
+               f'OPENBLAS_NUM_THREADS={os.environ.get("OPENBLAS_NUM_THREADS", "(unset)")}')
+    print(f'core alone: {n} Imu messages at 640 Hz + odometry at 50 Hz, slices of '
+          f'{slice_ns / 1e9:g} s, {threads}; {pairs} runs of each tree, alternating; '
+          f'load {_load()}')
+    trees = {'baseline': _Tree(base, n, slice_ns, blas_threads),
+             'this tree': _Tree(REPO, n, slice_ns, blas_threads)}
     try:
         runs: dict[str, list[dict[str, float]]] = {k: [] for k in trees}
         for _ in range(pairs):
@@ -242,6 +266,30 @@ def _compare(base: Path, n: int, pairs: int, label: str) -> None:
         raise SystemExit('the two trees gave different records on the spoilt data')
     print('  records identical (digest of every repr), and on the spoilt data (random pushes, '
           'bad samples and stamps, gap, hole, restart, clock jump; with and without lateral)')
+    print(f'  ISO 2631-1 of the run: {_iso_difference(info["baseline"]["iso"], new["iso"])}')
+
+
+#: The largest relative difference of the ISO 2631-1 values two trees may give: their sums
+#: are the same sums of the same squares, grouped differently at most (a few ulps).
+ISO_REL = 1e-12
+
+
+def _iso_difference(a: dict[str, Any], b: dict[str, Any]) -> str:
+    """'identical', or the largest relative difference and its field; exits beyond ISO_REL."""
+    if a == b:
+        return 'identical'
+    if a.keys() != b.keys() or any((a[k] is None) != (b[k] is None) for k in a):
+        raise SystemExit(f'the two trees gave different ISO 2631-1 results: {a} / {b}')
+    worst, where = 0.0, ''
+    for k in a:
+        for f in (a[k] or {}):
+            x, y = a[k][f], b[k][f]
+            rel = abs(x - y) / max(abs(x), abs(y), 1e-300)
+            if not rel <= ISO_REL:
+                raise SystemExit(f'ISO 2631-1 {k} {f}: {x!r} against {y!r} (beyond {ISO_REL})')
+            if rel > worst:
+                worst, where = rel, f'{k} {f}'
+    return f'within {worst:.1e} relative (largest: {where})'
 
 
 if __name__ == '__main__':

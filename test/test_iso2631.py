@@ -98,3 +98,44 @@ def test_stream_equals_evaluate_under_random_chunking():
     for name in ('aw_mps2', 'peak_mps2', 'mtvv_mps2', 'vdv_mps175', 'crest_factor'):
         assert getattr(got, name) == pytest.approx(getattr(want, name), rel=1e-9), name
     assert got.reasons == want.reasons and got.duration_s == pytest.approx(40.0)
+
+
+
+_VDV_SCRIPT = """
+import numpy as np
+from trc_monitor.comfort.iso2631 import Iso2631Stream, evaluate, vdv
+for seed in range(8):
+    x = np.random.default_rng(seed).normal(0.0, 0.3, 40_000)
+    s = Iso2631Stream(640.0, curve='Wk')
+    s.push(x)
+    print(repr(vdv(x, 640.0)), repr(evaluate(x, 640.0).vdv_mps175), repr(s.result().vdv_mps175))
+"""
+
+
+def test_vdv_does_not_depend_on_the_blas_threads():
+    # OpenBLAS splits a dot product of more than 10 000 elements across its threads, which
+    # regroups the sum: the VDV of one record depended on OPENBLAS_NUM_THREADS (trc replay
+    # sets 1, a script importing the core gets one per core; before the change 6 of these 8
+    # records differed in evaluate's last bits). The same records in two processes with 1 and
+    # 2 threads give the same numbers to the last bit, and the dose is that of an exactly
+    # rounded sum of a^4 (math.fsum) to a few ulps.
+    import math
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = str(Path(__file__).resolve().parents[1])
+    got = []
+    for threads in ('1', '2'):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=threads,
+                   PYTHONPATH=root + os.pathsep + os.environ.get('PYTHONPATH', ''))
+        out = subprocess.run([sys.executable, '-c', _VDV_SCRIPT], env=env, cwd=root,
+                             capture_output=True, text=True, timeout=120,
+                             check=True).stdout.split()
+        got.append([float(v) for v in out])
+    assert len(got[0]) == 24 and got[0] == got[1]
+    for seed in range(8):
+        x = np.random.default_rng(seed).normal(0.0, 0.3, 40_000)
+        exact = (math.fsum((v * v) ** 2 for v in x.tolist()) / 640.0) ** 0.25
+        assert got[0][3 * seed] == pytest.approx(exact, rel=1e-14)

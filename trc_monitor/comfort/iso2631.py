@@ -86,12 +86,22 @@ def running_rms(a_w: ArrayLike, fs: float, *, tau_s: float = 1.0,
     return np.sqrt(y)
 
 
+def fourth_power_sum(sq: NDArray[np.float64]) -> float:
+    """``sum(sq ** 2)`` of squares ``sq`` (1-D), numpy's pairwise sum, not BLAS.
+
+    ``np.dot(sq, sq)`` goes to OpenBLAS, which splits a long vector across its threads: on a
+    busy machine each call then waits for them (1.5 ms for 10 240 samples against 10 us), and
+    the rounding depends on the thread count. The sum here is the same on any setting.
+    """
+    return float(np.add.reduce(np.multiply(sq, sq)))
+
+
 def vdv(a_w: ArrayLike, fs: float) -> float:
     """ISO 2631-1 §6.3.2 eq. 5 fourth-power vibration dose value, ``(sum a^4 / fs)^(1/4)``."""
     fs = positive('fs', fs)
     a = _record('a_w', a_w)
     sq = a * a
-    return float((np.dot(sq, sq) / fs) ** 0.25)
+    return float((fourth_power_sum(sq) / fs) ** 0.25)
 
 
 def evaluate(x: ArrayLike, fs: float, *, curve: str = 'Wk', tau_s: float = 1.0,
@@ -148,7 +158,7 @@ def evaluate_weighted(aw_t: NDArray[np.float64], fs: float, *, curve: str, tau_s
         mtvv = float(np.sqrt(max(best, 0.0) / n))
     else:
         mtvv = float(np.max(running_rms(aw_t, fs, tau_s=tau_s, method=running)))
-    dose = float((np.dot(sq, sq) / fs) ** 0.25)
+    dose = float((fourth_power_sum(sq) / fs) ** 0.25)
     return result_from(curve=curve, duration_s=duration, aw_mps2=aw, peak_mps2=peak,
                        mtvv_mps2=mtvv, vdv_mps175=dose)
 
@@ -256,7 +266,7 @@ class Iso2631Stream:
             ext[:lt] = self._tail
             sq = np.multiply(part, part, out=ext[lt:])    # y ** 2 is y * y
             self._sum_sq += float(np.add.reduce(sq))       # ndarray.sum without its wrapper
-            self._sum_q += float(np.dot(sq, sq))
+            self._sum_q += fourth_power_sum(sq)
             self._peak_sq = max(self._peak_sq, float(np.maximum.reduce(sq)))
             if ext.size >= n:         # sums of every n consecutive squares of this piece
                 cs = np.empty(ext.size + 1)
