@@ -175,13 +175,13 @@ class _Cutter:
         # each sample against the fixes logged after it (at one log time the IMU first)
         k_after = np.searchsorted(flog, ilog, side='left')
         before = k_after < n
-        node_newest = ref[np.minimum(k_after, n - 1)]
+        # per fix: the oldest fix the node keeps while it is the next one (then per sample)
         slack = 2 * r.tolerance_ns + 1_000_000_000
-        horizon = np.maximum(node_newest, _INT_MIN + r.fix_age_ns) - r.fix_age_ns
+        horizon = np.maximum(ref, _INT_MIN + r.fix_age_ns) - r.fix_age_ns
         at = np.searchsorted(kept, horizon, side='right') - 1
         oldest = np.where(at >= 0, kept[np.maximum(at, 0)], kept[0]) if kept.size else horizon
         oldest = np.minimum(oldest, horizon)
-        floor = np.maximum(oldest, _INT_MIN + slack) - slack          # no overflow
+        floor = (np.maximum(oldest, _INT_MIN + slack) - slack)[np.minimum(k_after, n - 1)]
         risk = np.where(before & (ist >= floor), ist, _INT_MAX)
         lim = s - r.fix_age_ns                 # a sample of its piece stamped before: cut
         cnt = np.searchsorted(ilog, flog, side='right')      # samples logged up to each fix
