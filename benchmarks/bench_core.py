@@ -18,7 +18,9 @@ random sizes (:func:`_messy`); the run fails unless both trees agree on both.
 
 The children inherit the environment, so OpenBLAS runs as many threads as the machine has
 cores, as in a script or notebook that imports the core; ``--blas-threads N`` sets
-``OPENBLAS_NUM_THREADS`` for both, as ``trc replay`` does (N = 1).
+``OPENBLAS_NUM_THREADS`` for both, as ``trc replay`` does (N = 1). ``--busy K`` keeps K other
+processes spinning for the whole run (a machine with other work on it, as a fleet box or a
+train's computer is), so the effect of load on both trees is measured alike.
 """
 from __future__ import annotations
 
@@ -197,6 +199,8 @@ def main() -> None:
     ap.add_argument('--quick', action='store_true', help='200 k messages, 6 pairs')
     ap.add_argument('--slice-s', type=float, default=SLICE_S,
                     help='seconds of log time per push (replay: 16)')
+    ap.add_argument('--busy', type=int, default=0, metavar='K',
+                    help='other processes kept spinning during the run (default 0)')
     ap.add_argument('--blas-threads', type=int, default=None, metavar='N',
                     help='OPENBLAS_NUM_THREADS of both children (default: inherited)')
     a = ap.parse_args()
@@ -204,6 +208,8 @@ def main() -> None:
         ap.error(f'--slice-s {a.slice_s:g} must be in [0.001, 600]')
     if a.blas_threads is not None and not 1 <= a.blas_threads <= 64:
         ap.error(f'--blas-threads {a.blas_threads} must be in [1, 64]')
+    if not 0 <= a.busy <= 16:
+        ap.error(f'--busy {a.busy} must be in [0, 16]')
     if a.quick:
         a.messages, a.pairs = 200_000, 6
     with tempfile.TemporaryDirectory(prefix='bench-core-') as tmp:
@@ -214,10 +220,17 @@ def main() -> None:
             subprocess.run(['git', '-C', str(REPO), 'worktree', 'add', '--detach', '-q',
                             str(base), a.baseline], check=True)
             made = True
+        spin = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+                for _ in range(a.busy)]
         try:
+            if spin:
+                print(f'{len(spin)} other process(es) spinning')
             _compare(base, a.messages, a.pairs, a.baseline, int(round(a.slice_s * 1e9)),
                      a.blas_threads)
         finally:
+            for proc in spin:
+                proc.kill()
+                proc.wait()
             if made:
                 subprocess.run(['git', '-C', str(REPO), 'worktree', 'remove', '--force',
                                 str(base)], check=False)
