@@ -57,21 +57,24 @@ def test_columns_reject_what_they_cannot_hold():
 
 
 @pytest.mark.parametrize('row, what', [
-    ((1.0, 0.0), 'float cannot be kept as int64'),
+    ((1.0, 0.0), 'float64 cannot be kept as int64'),
     ((np.float32(1.9), 0.0), 'float32 cannot be kept as int64'),
-    (('7', 0.0), 'str cannot be kept as int64'),
-    ((True, 0.0), 'bool cannot be kept as int64'),
-    ((1, None), 'NoneType cannot be kept as float64'),
-    ((1, '2.5'), 'str cannot be kept as float64'),
-    ((2**63, 0.0), '9223372036854775808 cannot be kept as int64')])
+    ((np.uint64(5), 0.0), 'uint64 cannot be kept as int64'),
+    (('7', 0.0), '<U1 cannot be kept as int64'),
+    ((1, None), 'object cannot be kept as float64'),
+    ((1, '2.5'), '<U3 cannot be kept as float64'),
+    ((1, 2**70), 'object cannot be kept as float64'),
+    ((2**63, 0.0), 'uint64 cannot be kept as int64')])
 def test_one_row_is_refused_as_append_refuses_it(row, what):
     """append_one takes a row as append takes one-element arrays of it: a float (of any width)
     in an integer column, a string or None anywhere, a number beyond the column's range are
-    refused, the columns unchanged."""
+    refused, the columns unchanged, and append refuses each the same way."""
     cols = Columns(np.int64, np.float64)
     cols.append_one(5, 2.5)
     with pytest.raises(ValueError, match=what):
         cols.append_one(*row)
+    with pytest.raises(ValueError, match=what.split(' cannot')[0]):
+        cols.append(*[np.asarray([x]) for x in row])
     assert [v.tolist() for v in cols.views()] == [[5], [2.5]]
     cols.append_one(np.int64(6), 3)                 # an integer in a float column: safe
     assert [v.tolist() for v in cols.views()] == [[5, 6], [2.5, 3.0]]

@@ -251,6 +251,71 @@ def test_an_increasing_burst_of_garbage_is_dropped():
     assert g.jumps_forward == g.jumps_back == 0 and g.holding == 0
 
 
+def test_a_stamp_in_the_past_before_a_loss_gap_is_one_outlier():
+    """The second review's first case: a stamp 500 ns in the past, then samples lost. The
+    stream after the gap is further on than that candidate by less than ``max_step``, but the
+    candidate lies behind the stream, so it is not a loss gap of that candidate: the stream is
+    followed as a jump forward and the past stamp is one outlier (before: taken in, and the
+    stream closed as a jump back)."""
+    seq = list(range(10)) + [-500] + list(range(100, 121))
+    g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
+    assert acc == [v for v in seq if v != -500]
+    assert (g.outliers, g.jumps_forward, g.jumps_back) == (1, 1, 0)
+
+
+def test_a_glitch_a_step_ahead_never_confirms_a_candidate():
+    """The second review's second case: a loss gap, ``confirm`` samples of the stream, then a
+    glitch 500 ns ahead (within ``max_step``) as the sample that would confirm it. A step only
+    branches the candidate, and a branch is confirmed by samples after it: the stream behind
+    the glitch confirms the candidate itself, and the glitch is one outlier (before: it became
+    the newest stamp and the stream behind it a jump back)."""
+    seq = list(range(10)) + [100, 101, 102, 103] + [603] + list(range(104, 121))
+    g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
+    assert acc == [v for v in seq if v != 603]
+    assert (g.outliers, g.jumps_forward, g.jumps_back) == (1, 1, 0)
+
+
+def test_jitter_within_the_tolerance_is_no_clock_jump():
+    """The second review's third case (older than both reviews): at a period of 2, one sample 7
+    early and the next 6 late, 11 behind it, beyond the tolerance of 10: that one is a
+    candidate; the next, on time, continues the stream (regular, checked first) and makes it
+    an outlier. Before, the on-time samples continued the late one's candidate and confirmed a
+    clock jump back: the stream closed and restarted."""
+    seq = [2 * k for k in range(40)]
+    seq[20] += 7
+    seq[21] -= 6
+    g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
+    assert acc == seq[:21] + seq[22:]
+    assert (g.outliers, g.jumps_forward, g.jumps_back) == (1, 0, 0)
+
+
+def test_unset_stamps_on_every_other_message_after_a_gap_confirm_nothing():
+    """The second review's fourth case (older than both reviews): after a loss gap, a stamp 0
+    before every sample of the stream. Equal stamps continue each other but move nothing on,
+    so the zeros never confirm a candidate; the stream does, and every zero is an outlier.
+    Before, the zeros came first, were followed as a jump back, and the stream was lost for
+    good."""
+    real = list(range(1000, 1010)) + list(range(1100, 1140))
+    seq = real[:10]
+    for v in real[10:]:
+        seq += [0, v]
+    g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
+    assert g.flush() == []
+    assert acc == real and g.outliers == seq.count(0) == 40
+    assert (g.jumps_forward, g.jumps_back) == (1, 0)
+
+
+def test_what_the_guard_holds_is_bounded():
+    """Two candidates at most, each of at most 4 (confirm + 1) samples: a long run of one
+    repeated stamp (which confirms nothing) and of stamps far apart hold no more."""
+    g = StampGuard(tolerance_ns=10, confirm=4, width=1, max_step_ns=1000)
+    g.push(np.arange(10), np.zeros((10, 1)))
+    for k in range(500):
+        g.push(np.array([-10**9 if k % 3 else 10**9 * (k + 1)]), np.zeros((1, 1)))
+        assert g.holding <= 2 * 4 * (4 + 1)
+    assert g.holding + g.outliers == 500
+
+
 def test_max_step_below_the_tolerance_is_refused():
     with pytest.raises(InputError, match='max_step_ns=5'):
         StampGuard(tolerance_ns=10, confirm=2, width=1, max_step_ns=5)

@@ -29,10 +29,6 @@ class Columns:
             raise ValueError('Columns needs at least one dtype')
         self._bufs: list[NDArray] = [np.empty(START_ROWS, d) for d in dtypes]
         self._lo = self._hi = 0
-        # the integers a column holds (None: a float column, any integer or float)
-        self._ints: list[tuple[int, int] | None] = [
-            (int(np.iinfo(b.dtype).min), int(np.iinfo(b.dtype).max))
-            if b.dtype.kind in 'iu' else None for b in self._bufs]
 
     def __len__(self) -> int:
         return self._hi - self._lo
@@ -70,18 +66,15 @@ class Columns:
         self._hi = hi + m
 
     def append_one(self, *values: int | float) -> None:
-        """Add one row: a number per column, taken as :meth:`append` takes one-element arrays
-        (an integer column takes integers only; a float column integers and floats)."""
+        """Add one row: a number per column, refused where :meth:`append` refuses the same
+        value as a one-element array (numpy's safe casting from the value's own dtype)."""
         bufs = self._bufs
         if len(values) != len(bufs):
             raise ValueError(f'{len(values)} columns given, {len(bufs)} kept')
-        for x, buf, ints in zip(values, bufs, self._ints):
-            whole = isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
-            if not (whole if ints else whole or isinstance(x, (float, np.floating))):
-                raise ValueError(f'a column of {type(x).__name__} cannot be kept as '
-                                 f'{buf.dtype}: {x!r}')
-            if ints and not ints[0] <= x <= ints[1]:
-                raise ValueError(f'{x!r} cannot be kept as {buf.dtype}')
+        for x, buf in zip(values, bufs):
+            kind = np.asarray(x).dtype
+            if kind != buf.dtype and not np.can_cast(kind, buf.dtype, 'safe'):
+                raise ValueError(f'a column of {kind} cannot be kept as {buf.dtype}: {x!r}')
         if self._hi + 1 > bufs[0].size:
             self.append(*[np.array([x], buf.dtype) for x, buf in zip(values, bufs)])
             return

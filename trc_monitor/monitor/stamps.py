@@ -6,22 +6,27 @@ Taken as it is, every later, normal sample looks late and the monitor goes blind
 two are told apart by what follows:
 
 * A sample is **regular** when it is within ``tolerance_ns`` of the newest accepted stamp, either
-  way (jitter and small disorder, which the resampler's ``reorder_s`` rule then handles).
-* Any other sample is held in a **candidate**: a run of samples each continuing the one before
-  it, within ``tolerance_ns`` of the candidate's newest stamp or further on by at most
-  ``max_step_ns`` (a stream moving on with samples lost between, as best-effort delivery loses
-  them in a burst). Up to two candidates are held at once, so one glitch stamp does not take
-  the place of the stream that goes on beside it. A sample that continues no candidate opens
-  its own; when two are held already, the shorter of them (of two alike, the one continued
-  least recently) is dropped first and its samples counted in ``outliers``.
-* When ``confirm`` samples have continued a candidate, it is a **clock jump**: its samples are
-  released and the stream goes on from them (``jumps_forward`` or ``jumps_back``); the other
-  candidate's samples are outliers.
-* When a regular sample arrives first, the candidates were **outliers**: their samples are
-  dropped and counted in ``outliers``, and the stream goes on from the last accepted stamp.
-  Whatever came before, ``confirm`` + 1 samples that continue each other are followed, and
-  samples of another kind between them (an unset stamp every few messages) do not stop that,
-  so the guard cannot stay blind.
+  way (jitter and small disorder, which the resampler's ``reorder_s`` rule then handles). A
+  regular sample ends every candidate: their samples were **outliers**, dropped and counted in
+  ``outliers``, and the stream goes on from the last accepted stamp.
+* Any other sample is held in a **candidate**, a run of samples that continue each other: it
+  joins a candidate whose newest stamp it is within ``tolerance_ns`` of. A candidate is
+  confirmed by samples that move it on: when ``confirm`` samples after its first have each been
+  later than the one that joined it before them, it is a **clock jump**: its samples are
+  released and the stream goes on from them (``jumps_forward`` or ``jumps_back``). A repeated
+  stamp (an unset ``header.stamp`` is 0 on every message) joins but confirms nothing.
+* A sample further on than a candidate ahead of the stream, by at most ``max_step_ns``, may be
+  the stream after samples lost between (best-effort delivery loses them in bursts): it starts
+  a **branch**, the candidate's samples and it, with the count of samples moving it on from
+  1 again, while the candidate stays as it was. So a glitch (one stamp ahead by less than
+  ``max_step_ns``) never confirms a candidate, and the stream that goes on behind it still
+  continues the candidate; the held samples go out once, with the candidate confirmed.
+* A sample that continues no candidate opens its own. At most two candidates (branches
+  included) are held: the one continued least recently goes first, its own samples counted as
+  outliers; one holds at most ``4 (confirm + 1)`` samples, its oldest counted out beyond that.
+  So one glitch does not take the place of the stream beside it, and ``confirm`` + 1 samples
+  that continue each other, each later than the one before, are followed whatever came before
+  and between them: the guard cannot stay blind.
 * At the end of the stream the candidates still undecided are dropped and counted as outliers.
 
 Every decision is made per sample in arrival order, with state carried between calls, so the
@@ -36,18 +41,15 @@ from trc_monitor.base.errors import InputError
 
 
 class _Run:
-    """One candidate: its stamps and rows in arrival order, its newest stamp, and when (in
-    samples seen) it was last continued."""
+    """One candidate: the arrival numbers of its samples (oldest first), its first and newest
+    stamps, the samples that moved it on since it was opened or branched, and when (in samples
+    seen) it was last continued."""
 
-    __slots__ = ('t', 'x', 'newest', 'seen')
+    __slots__ = ('idx', 'first', 'newest', 'last', 'moved', 'seen')
 
-    def __init__(self, s: int, row: NDArray[np.float64], seen: int) -> None:
-        self.t, self.x, self.newest, self.seen = [s], [row.copy()], s, seen
-
-    def add(self, s: int, row: NDArray[np.float64], seen: int) -> None:
-        self.t.append(s)
-        self.x.append(row.copy())
-        self.newest, self.seen = max(self.newest, s), seen
+    def __init__(self, idx: list[int], first: int, newest: int, seen: int) -> None:
+        self.idx, self.first, self.newest, self.last = idx, first, newest, newest
+        self.moved, self.seen = 1, seen
 
 
 class StampGuard:
@@ -58,15 +60,15 @@ class StampGuard:
     tolerance_ns : int
         Largest step from the newest accepted stamp that is taken as regular.
     confirm : int
-        Samples that must continue a candidate before it is followed as a clock jump.
+        Samples, each later than the one before it in a candidate, that confirm it as a jump.
     width : int
         Payload columns (3 for accelerations, 2 for speed and pose).
     max_step_ns : int, optional
-        Largest step forward from a candidate's newest stamp that still continues it
-        (samples lost between); default ``tolerance_ns``, and never less.
+        Largest step forward from a candidate ahead of the stream that branches it (samples
+        lost between); default ``tolerance_ns`` (no branches), and never less.
     """
 
-    #: Candidates held at once: the stream, and one glitch beside it.
+    #: Candidates held at once: the stream, and one glitch or branch beside it.
     CANDIDATES = 2
 
     def __init__(self, *, tolerance_ns: int, confirm: int, width: int,
@@ -79,9 +81,11 @@ class StampGuard:
             raise InputError(f'{max_step_ns=} must be >= {tolerance_ns=}')
         self.tolerance_ns, self.confirm, self.width = int(tolerance_ns), int(confirm), width
         self.max_step_ns = int(tolerance_ns if max_step_ns is None else max_step_ns)
+        self.hold_max = 4 * (self.confirm + 1)       # samples one candidate holds at most
         self._ref: int | None = None        # newest accepted stamp
-        self._runs: list[_Run] = []         # the candidates, oldest opened first
-        self._seen = 0                      # samples decided one at a time (for the order)
+        self._runs: list[_Run] = []         # the candidates
+        self._held: dict[int, tuple[int, NDArray[np.float64]]] = {}   # number: stamp, row
+        self._seen = 0                      # samples decided one at a time
         self.outliers = 0
         self.jumps_forward = 0
         self.jumps_back = 0
@@ -90,7 +94,7 @@ class StampGuard:
     @property
     def holding(self) -> int:
         """Samples held in undecided candidates."""
-        return sum(len(r.t) for r in self._runs)
+        return len(self._held)
 
     @property
     def newest_ns(self) -> int | None:
@@ -135,31 +139,52 @@ class StampGuard:
 
     def _one(self, s: int, row: NDArray[np.float64],
              out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]) -> None:
-        # in this order: a candidate continued within the tolerance, the stream continued
-        # (a regular sample), a candidate moved on from, a new candidate; a held row is copied
-        # (``row`` may be a view of the caller's array)
+        # in this order: the stream continued (a regular sample), a candidate continued within
+        # the tolerance, a candidate ahead of the stream branched, a new candidate
         self._seen += 1
-        tol = self.tolerance_ns
-        on = [r for r in self._runs if abs(s - r.newest) <= tol]
-        if not on:
-            if self._ref is not None and abs(s - self._ref) <= tol:
-                for run in self._runs:                    # the stream went on: outliers
-                    self.outliers += len(run.t)
-                self._runs = []
-                self._regular(s, row, out)
-                return
-            on = [r for r in self._runs if r.newest < s <= r.newest + self.max_step_ns]
-        if on:
-            run = max(on, key=lambda r: (len(r.t), r.seen))   # the longest, then the latest
-            run.add(s, row, self._seen)
-            if len(run.t) > self.confirm:
-                self._accept(run, out)
+        tol, ref = self.tolerance_ns, self._ref
+        if ref is not None and abs(s - ref) <= tol:
+            self.outliers += len(self._held)            # the stream went on: outliers
+            self._runs, self._held = [], {}
+            self._regular(s, row, out)
             return
-        if len(self._runs) >= self.CANDIDATES:
-            gone = min(self._runs, key=lambda r: (len(r.t), r.seen))
-            self.outliers += len(gone.t)
-            self._runs.remove(gone)
-        self._runs.append(_Run(s, row, self._seen))
+        i = self._seen
+        self._held[i] = (s, row.copy())                  # ``row`` may be a view of the caller's
+        near = [r for r in self._runs if abs(s - r.newest) <= tol]
+        if near:
+            run = max(near, key=lambda r: (r.moved, r.seen))
+            run.idx.append(i)
+            run.seen, run.newest = i, max(run.newest, s)
+            moved, run.last = s > run.last, s
+            if moved:
+                run.moved += 1
+                if run.moved > self.confirm:
+                    self._accept(run, out)
+                    return
+            self._bound(run)
+            return
+        ahead = [r for r in self._runs if (ref is None or r.first > ref)
+                 and r.newest < s <= r.newest + self.max_step_ns]
+        if ahead:
+            base = max(ahead, key=lambda r: (len(r.idx), r.seen))
+            run = _Run(base.idx + [i], base.first, s, i)
+        else:
+            run = _Run([i], s, s, i)
+        self._runs.append(run)
+        if len(self._runs) > self.CANDIDATES:           # the one continued least recently
+            self._runs.remove(min(self._runs, key=lambda r: (r.seen, len(r.idx))))
+        self._bound(run)
+
+    def _bound(self, run: _Run) -> None:
+        """At most ``hold_max`` samples in ``run``; samples no candidate holds are outliers."""
+        if len(run.idx) > self.hold_max:
+            del run.idx[:len(run.idx) - self.hold_max]
+        kept = set().union(*(r.idx for r in self._runs))
+        if len(kept) < len(self._held):
+            gone = [k for k in self._held if k not in kept]
+            self.outliers += len(gone)
+            for k in gone:
+                del self._held[k]
 
     def _regular(self, s: int, row: NDArray[np.float64],
                  out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]) -> None:
@@ -168,19 +193,17 @@ class StampGuard:
 
     def _accept(self, run: _Run, out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]]
                 ) -> None:
-        t = np.array(run.t, np.int64)
-        x = np.array(run.x, np.float64).reshape(t.size, self.width)
+        t = np.array([self._held[k][0] for k in run.idx], np.int64)
+        x = np.array([self._held[k][1] for k in run.idx], np.float64).reshape(t.size, self.width)
         back = False
         if self._ref is not None:
-            if run.t[0] > self._ref:
+            if run.first > self._ref:
                 self.jumps_forward += 1
             else:
                 self.jumps_back += 1
                 back = True
-        for other in self._runs:
-            if other is not run:
-                self.outliers += len(other.t)
-        self._runs = []
+        self.outliers += len(self._held) - len(run.idx)
+        self._runs, self._held = [], {}
         out.append((t, x, back))
         self._ref = run.newest
 
@@ -188,13 +211,12 @@ class StampGuard:
         """End of stream. Candidates not yet confirmed are dropped and counted as outliers
         (fewer than ``confirm`` samples after them; a stream that sorts its messages by stamp
         puts a far-future stamp last); only a stream that never had an accepted sample keeps
-        the longest of its candidates."""
+        the candidate moved on furthest."""
         out: list[tuple[NDArray[np.int64], NDArray[np.float64], bool]] = []
         if self._runs and self._ref is None:
-            self._accept(max(self._runs, key=lambda r: (len(r.t), r.seen)), out)
-        for run in self._runs:
-            self.outliers += len(run.t)
-        self._runs = []
+            self._accept(max(self._runs, key=lambda r: (r.moved, len(r.idx), r.seen)), out)
+        self.outliers += len(self._held)
+        self._runs, self._held = [], {}
         return out
 
 
