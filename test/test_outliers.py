@@ -316,6 +316,41 @@ def test_what_the_guard_holds_is_bounded():
     assert g.holding + g.outliers == 500
 
 
+@pytest.mark.parametrize('received, lost', [(7, 6), (2, 6), (4, 8)])
+def test_a_stream_that_loses_samples_every_few_is_followed(received, lost):
+    """The third review's first case: a 640 Hz link that, after 1 s, keeps receiving
+    ``received`` messages and losing ``lost`` (holes of 9.4-12.5 ms, beyond the 8.1 ms
+    tolerance and within the 50 ms step). A branch keeps its candidate's moves, so the stream
+    is followed across every hole: nothing is an outlier, and the samples still held when the
+    test ends are fewer than a confirmation. Before (a branch's moves counted from 1 again),
+    no branch got ``confirm`` moves inside one burst and nothing after the first hole came
+    out."""
+    g = imu_guard(640.0, 0.005, 0.05)
+    p = 1_562_500
+    k = np.arange(640 * 3)
+    first, rest = k[:640], k[640:]
+    rest = rest[(rest - 640) % (received + lost) < received]
+    t = 1_700_000_000_000_000_000 + p * np.concatenate((first, rest))
+    got = 0
+    for a in range(0, t.size, 32):
+        for tr, _, back in g.push(t[a:a + 32], np.zeros((t[a:a + 32].size, 3))):
+            got += tr.size
+            assert not back
+    assert g.outliers == 0 and g.jumps_back == 0
+    assert got + g.holding == t.size and g.holding <= g.confirm     # those not yet confirmed
+
+
+def test_a_stale_first_sample_is_one_outlier():
+    """The third review's second case: the first message stamped 3 s in the past (a latched
+    sample), then the stream. Before anything is accepted nothing branches, so the stream's own
+    candidate is confirmed and the stale stamp is one outlier (before: the stream branched off
+    it and the 3 s between were filled with windows)."""
+    seq = [-3000] + list(range(0, 40))
+    g, acc = _guard_run(seq, confirm=4, max_step_ns=5000)
+    assert acc == list(range(0, 40))
+    assert (g.outliers, g.jumps_forward, g.jumps_back) == (1, 0, 0)
+
+
 def test_max_step_below_the_tolerance_is_refused():
     with pytest.raises(InputError, match='max_step_ns=5'):
         StampGuard(tolerance_ns=10, confirm=2, width=1, max_step_ns=5)

@@ -248,7 +248,7 @@ class MonitorCore:
         self._seg_by_id = {g.segment_id: g for g in reversed(line.segments)}
         self._rejected_base = 0
         w = settings.window
-        self._imu_guard = imu_guard(w.fs_hz, w.grid.reorder_s, w.grid.restart_gap_s)
+        self._imu_guard = imu_guard(w.fs_hz, w.grid.reorder_s, w.grid.max_gap_s)
         self._odom_guard = odom_guard(settings.odom_timeout_s)
         self.alerts = AlertEngine(settings.alerts, line=line.name)
         self.nonfinite = 0

@@ -17,10 +17,12 @@ two are told apart by what follows:
   stamp (an unset ``header.stamp`` is 0 on every message) joins but confirms nothing.
 * A sample further on than a candidate ahead of the stream, by at most ``max_step_ns``, may be
   the stream after samples lost between (best-effort delivery loses them in bursts): it starts
-  a **branch**, the candidate's samples and it, with the count of samples moving it on from
-  1 again, while the candidate stays as it was. So a glitch (one stamp ahead by less than
-  ``max_step_ns``) never confirms a candidate, and the stream that goes on behind it still
-  continues the candidate; the held samples go out once, with the candidate confirmed.
+  a **branch**, the candidate's samples and it, with the candidate's count of moves and one
+  more, while the candidate stays as it was. Only a sample within the tolerance confirms, so a
+  glitch (one stamp ahead by at most ``max_step_ns``) never confirms a candidate, and the
+  stream that goes on behind it still continues the candidate; a stream that loses a few
+  samples every few is followed across its holes, and its held samples go out once, with the
+  candidate or branch confirmed. No branch starts before the first sample is accepted.
 * A sample that continues no candidate opens its own. At most two candidates (branches
   included) are held: the one continued least recently goes first, its own samples counted as
   outliers; one holds at most ``4 (confirm + 1)`` samples, its oldest counted out beyond that.
@@ -47,9 +49,10 @@ class _Run:
 
     __slots__ = ('idx', 'first', 'newest', 'last', 'moved', 'seen')
 
-    def __init__(self, idx: list[int], first: int, newest: int, seen: int) -> None:
+    def __init__(self, idx: list[int], first: int, newest: int, seen: int,
+                 moved: int = 1) -> None:
         self.idx, self.first, self.newest, self.last = idx, first, newest, newest
-        self.moved, self.seen = 1, seen
+        self.moved, self.seen = moved, seen
 
 
 class StampGuard:
@@ -122,14 +125,22 @@ class StampGuard:
                         out.append((t, x, False))
                         self._ref = int(t[-1])
                         break
-                # fast path: the regular prefix, against the running newest accepted stamp
-                first = np.array([self._ref], np.int64)
-                newest = np.maximum.accumulate(np.concatenate((first, t[i:])))[:-1]
-                odd = np.flatnonzero(np.abs(t[i:] - newest) > tol)
-                j = n if odd.size == 0 else i + int(odd[0])
+                # fast path: the regular prefix, against the running newest accepted stamp,
+                # scanned in blocks that double from 64 (a stream where every other sample
+                # is odd costs 64 a sample, not the rest of the batch)
+                j, ref, block = i, self._ref, 64
+                while j < n:
+                    part = t[j:j + block]
+                    newest = np.maximum.accumulate(np.concatenate(([ref], part)))
+                    odd = np.flatnonzero(np.abs(part - newest[:-1]) > tol)
+                    if odd.size:
+                        ref = int(newest[int(odd[0])])
+                        j += int(odd[0])
+                        break
+                    ref, j, block = int(newest[-1]), j + part.size, 2 * block
                 if j > i:
                     out.append((t[i:j], x[i:j], False))
-                    self._ref = max(self._ref, int(t[i:j].max()))
+                    self._ref = ref
                 i = j
                 if i >= n:
                     break
@@ -163,11 +174,11 @@ class StampGuard:
                     return
             self._bound(run)
             return
-        ahead = [r for r in self._runs if (ref is None or r.first > ref)
-                 and r.newest < s <= r.newest + self.max_step_ns]
+        ahead = [] if ref is None else [
+            r for r in self._runs if r.first > ref and r.newest < s <= r.newest + self.max_step_ns]
         if ahead:
             base = max(ahead, key=lambda r: (len(r.idx), r.seen))
-            run = _Run(base.idx + [i], base.first, s, i)
+            run = _Run(base.idx + [i], base.first, s, i, moved=base.moved + 1)
         else:
             run = _Run([i], s, s, i)
         self._runs.append(run)
@@ -220,16 +231,16 @@ class StampGuard:
         return out
 
 
-def imu_guard(fs_hz: float, reorder_s: float, restart_gap_s: float = 10.0) -> StampGuard:
+def imu_guard(fs_hz: float, reorder_s: float, max_gap_s: float = 0.05) -> StampGuard:
     """The IMU rule: tolerance ``reorder_s`` + 2 periods, ``confirm`` = max(4, 10 ms of samples),
-    a candidate's step forward up to ``restart_gap_s`` (the longest hole the grid bridges).
+    a branch's step up to ``max_gap_s`` (the longest hole the grid fills with valid windows).
 
     docs/comfort-core.md gives the reasons.
     """
     period_ns = 1e9 / fs_hz
     tol = int(round(reorder_s * 1e9 + 2 * period_ns))
     return StampGuard(tolerance_ns=tol, confirm=max(4, int(np.ceil(0.01 * fs_hz))), width=3,
-                      max_step_ns=max(tol, int(round(restart_gap_s * 1e9))))
+                      max_step_ns=max(tol, int(round(max_gap_s * 1e9))))
 
 
 def odom_guard(odom_timeout_s: float) -> StampGuard:
