@@ -200,7 +200,7 @@ def test_two_gaps_within_confirm_samples_do_not_blind_the_guard():
     followed."""
     g, acc = _guard_run([0, 1, 2, 100, 200, 201, 202, 203, 204], max_step_ns=1000)  # loss
     assert acc == [0, 1, 2, 100, 200, 201, 202, 203, 204]
-    assert g.outliers == 0 and g.jumps_forward == 1 and g.holding == 0
+    assert g.outliers == 0 and (g.holes, g.jumps_forward) == (1, 0) and g.holding == 0
     g, acc = _guard_run([0, 1, 2, 100, 200, 201, 202, 203, 204])   # steps beyond max_step
     assert acc == [0, 1, 2, 200, 201, 202, 203, 204]
     assert g.outliers == 1 and g.jumps_forward == 1 and g.holding == 0
@@ -221,7 +221,7 @@ def test_a_glitch_after_a_loss_gap_is_not_taken_for_the_stream():
     seq = list(range(10)) + [100, 101, 102, 103] + [BIG] + list(range(104, 112))
     g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
     assert acc == [v for v in seq if v != BIG]
-    assert g.outliers == 1 and g.jumps_forward == 1 and g.jumps_back == 0 and g.holding == 0
+    assert (g.outliers, g.holes, g.jumps_forward, g.jumps_back, g.holding) == (1, 1, 0, 0, 0)
 
 
 def test_an_unset_stamp_every_few_samples_after_a_gap_does_not_blind_the_guard():
@@ -237,7 +237,8 @@ def test_an_unset_stamp_every_few_samples_after_a_gap_does_not_blind_the_guard()
             seq.append(0)
     g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
     assert g.flush() == []                       # the last zero: held, then dropped
-    assert acc == real and g.outliers == seq.count(0) == 20 and g.jumps_forward == 1
+    assert acc == real and g.outliers == seq.count(0) == 20
+    assert (g.holes, g.jumps_forward) == (1, 0)
 
 
 def test_an_increasing_burst_of_garbage_is_dropped():
@@ -260,7 +261,7 @@ def test_a_stamp_in_the_past_before_a_loss_gap_is_one_outlier():
     seq = list(range(10)) + [-500] + list(range(100, 121))
     g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
     assert acc == [v for v in seq if v != -500]
-    assert (g.outliers, g.jumps_forward, g.jumps_back) == (1, 1, 0)
+    assert (g.outliers, g.holes, g.jumps_forward, g.jumps_back) == (1, 1, 0, 0)
 
 
 def test_a_glitch_a_step_ahead_never_confirms_a_candidate():
@@ -272,7 +273,7 @@ def test_a_glitch_a_step_ahead_never_confirms_a_candidate():
     seq = list(range(10)) + [100, 101, 102, 103] + [603] + list(range(104, 121))
     g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
     assert acc == [v for v in seq if v != 603]
-    assert (g.outliers, g.jumps_forward, g.jumps_back) == (1, 1, 0)
+    assert (g.outliers, g.holes, g.jumps_forward, g.jumps_back) == (1, 1, 0, 0)
 
 
 def test_jitter_within_the_tolerance_is_no_clock_jump():
@@ -302,7 +303,7 @@ def test_unset_stamps_on_every_other_message_after_a_gap_confirm_nothing():
     g, acc = _guard_run(seq, confirm=4, max_step_ns=1000)
     assert g.flush() == []
     assert acc == real and g.outliers == seq.count(0) == 40
-    assert (g.jumps_forward, g.jumps_back) == (1, 0)
+    assert (g.holes, g.jumps_forward, g.jumps_back) == (1, 0, 0)
 
 
 def test_what_the_guard_holds_is_bounded():
@@ -338,6 +339,33 @@ def test_a_stream_that_loses_samples_every_few_is_followed(received, lost):
             assert not back
     assert g.outliers == 0 and g.jumps_back == 0
     assert got + g.holding == t.size and g.holding <= g.confirm     # those not yet confirmed
+    # lost samples, not a clock that moved: every step forward followed is a hole
+    assert g.jumps_forward == 0 and g.holes >= 1
+
+
+@pytest.mark.parametrize('step_s, hole', [(0.0125, True), (0.05, True), (0.0515, False),
+                                          (0.2, False), (100.0, False)])
+def test_a_step_forward_is_a_hole_up_to_max_gap_and_a_jump_beyond(step_s, hole):
+    """640 Hz, then one step forward and the stream again: beyond the 8.1 ms tolerance and up
+    to ``max_gap_s`` (50 ms, the longest hole the grid fills) it is samples lost in transport,
+    counted in ``holes``; beyond it a clock jump, in ``jumps_forward``. Either way every sample
+    is followed and none is an outlier."""
+    g = imu_guard(640.0, 0.005, 0.05)
+    p = 1_562_500
+    a = 1_700_000_000_000_000_000 + p * np.arange(640)
+    b = a[-1] + int(round(step_s * 1e9)) + p * np.arange(640)
+    t = np.concatenate((a, b))
+    got = sum(tr.size for tr, _, _ in g.push(t, np.zeros((t.size, 3))))
+    assert got == t.size and g.outliers == 0 and g.jumps_back == 0
+    assert (g.holes, g.jumps_forward) == ((1, 0) if hole else (0, 1))
+
+
+def test_without_branches_every_step_forward_is_a_jump():
+    """``max_step_ns`` = ``tolerance_ns`` (the odometry rule): a step just beyond the
+    tolerance is a clock jump, never a hole."""
+    g, acc = _guard_run(list(range(0, 40)) + list(range(51, 90)), confirm=4)
+    assert acc == list(range(0, 40)) + list(range(51, 90))
+    assert (g.holes, g.jumps_forward, g.outliers) == (0, 1, 0)
 
 
 def test_a_stale_first_sample_is_one_outlier():
@@ -383,7 +411,8 @@ def test_the_monitor_sees_again_after_loss_in_a_burst(clean):
     """640 Hz with, 3 s in, samples lost so that gaps of 20 ms (beyond the 8.1 ms tolerance)
     fall 3 samples apart, five times: the windows of the 4 s after the loss are all there and
     valid (closed form), as they were not when the first candidate blocked the guard, and no
-    sample kept is counted an outlier stamp (the gaps are followed as jumps forward)."""
+    sample kept is counted an outlier stamp (the gaps are followed as holes, not clock
+    jumps)."""
     t, acc, _, _ = clean
     k0 = 1920
     drop = np.concatenate([k0 + 16 * i + np.arange(3, 16) for i in range(5)])
@@ -394,7 +423,22 @@ def test_the_monitor_sees_again_after_loss_in_a_burst(clean):
     assert len(after) >= n_windows(t.size - (k0 + 80)) - 1
     assert after and all(r.vertical.valid for r in after)
     c = core.counters()
-    assert c['outlier_stamps'] == 0 and c['clock_jumps_forward'] >= 1   # lost, not outliers
+    assert c['outlier_stamps'] == 0 and c['clock_jumps_forward'] == 0   # lost, not outliers
+    assert 1 <= c['stream_holes'] <= 5                # five holes, followed one or more at once
+
+
+def test_the_diagnostics_name_holes_not_clock_jumps(clean):
+    """The loss of the test above, as the node's diagnostics report it: the IMU concern is
+    WARN for holes of lost samples, and names no clock jump."""
+    t, acc, _, _ = clean
+    k0 = 1920
+    drop = np.concatenate([k0 + 16 * i + np.arange(3, 16) for i in range(5)])
+    keep = np.setdiff1d(np.arange(t.size), drop)
+    core, _ = run(t[keep], acc[keep])
+    core.note_receipt('imu', int(t[-1]), keep.size)      # the receiver saw them just now
+    imu = next(r for r in core.diagnostics(int(t[-1])) if r.task == 'imu input')
+    assert imu.level.name == 'WARN' and 'holes of lost samples followed' in imu.message
+    assert 'clock jump' not in imu.message
 
 
 def test_an_outlier_sorted_to_the_end_is_dropped(clean):

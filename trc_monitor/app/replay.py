@@ -266,6 +266,8 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
                       ('out_of_range_samples', 'IMU samples beyond accel_limit_mps2: dropped'),
                       ('outlier_stamps', 'IMU samples with an outlier stamp (not followed by '
                        'the stream): dropped'),
+                      ('stream_holes', 'IMU holes wider than the stamp tolerance (samples '
+                       'lost, at most max_gap_s): followed'),
                       ('clock_jumps_forward', 'IMU clock jumps forward: followed'),
                       ('clock_jumps_back', 'IMU clock jumps back: followed as a new stream'),
                       ('nonfinite_odometry', 'odometry samples with a non-finite value: '

@@ -13,8 +13,10 @@ two are told apart by what follows:
   joins a candidate whose newest stamp it is within ``tolerance_ns`` of. A candidate is
   confirmed by samples that move it on: when ``confirm`` samples after its first have each been
   later than the one that joined it before them, it is a **clock jump**: its samples are
-  released and the stream goes on from them (``jumps_forward`` or ``jumps_back``). A repeated
-  stamp (an unset ``header.stamp`` is 0 on every message) joins but confirms nothing.
+  released and the stream goes on from them (``jumps_back``, or ``jumps_forward``; a step
+  forward of at most ``max_step_ns`` is samples lost in transport, not a clock that moved, and
+  counts in ``holes`` instead). A repeated stamp (an unset ``header.stamp`` is 0 on every
+  message) joins but confirms nothing.
 * A sample further on than a candidate ahead of the stream, by at most ``max_step_ns``, may be
   the stream after samples lost between (best-effort delivery loses them in bursts): it starts
   a **branch**, the candidate's samples and it, with the candidate's count of moves and one
@@ -92,6 +94,7 @@ class StampGuard:
         self.outliers = 0
         self.jumps_forward = 0
         self.jumps_back = 0
+        self.holes = 0                      # steps forward of at most max_step_ns, followed
         self.back_pending = False           # a backward jump was just followed (core resets)
 
     @property
@@ -209,7 +212,12 @@ class StampGuard:
         back = False
         if self._ref is not None:
             if run.first > self._ref:
-                self.jumps_forward += 1
+                # a candidate is more than tolerance_ns from the stream, so with no branches
+                # (max_step_ns == tolerance_ns) every step forward is a jump
+                if run.first - self._ref <= self.max_step_ns:
+                    self.holes += 1
+                else:
+                    self.jumps_forward += 1
             else:
                 self.jumps_back += 1
                 back = True
