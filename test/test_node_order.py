@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from bag_data import sine_recording
 
-from trc_monitor.app.replay import MAX_SLICE_S, MIN_SLICE_S, replay
-from trc_monitor.app.slicing import NodeOrder
+from trc_monitor.app.replay import MAX_SLICE_S, MIN_SLICE_S, node_order, replay
+from trc_monitor.app.slicing import NodeOrder, slices
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.interval import Interval
 from trc_monitor.comfort.distance import SegmentAccumulator, TraverseSettings
@@ -24,6 +24,7 @@ from trc_monitor.monitor.config import build_config, make_store
 from trc_monitor.monitor.core import MonitorCore
 from trc_monitor.monitor.position import PositionSettings, PositionTracker
 from trc_monitor.storage.reader import open_bag
+from trc_monitor.storage.records import ImuArrays, OdomArrays
 from trc_monitor.storage.writer import write_recording
 
 SETTINGS = {'line': 'tehran_line1', 'vehicle': 'tehran_metro', 'start_chainage_m': 0.0,
@@ -157,7 +158,8 @@ def test_imu_logged_near_the_age_of_the_fixes_kept(tmp_path, lag_s, slice_s):
     assert (9_900 <= lost <= 10_100) if lag_s > 600 else (lost < 100)
 
 
-def test_imu_far_behind_across_a_hole_in_the_fixes(tmp_path):
+@pytest.mark.parametrize('odom_hz, shift_s', [(5.0, 0.0), (10.0, 0.0), (5.0, 0.05)])
+def test_imu_far_behind_across_a_hole_in_the_fixes(tmp_path, odom_hz, shift_s):
     """The third review's case: a 700 s odometry outage (100-800 s), the IMU stamped 650 s
     behind the odometry and logged on time. The accumulator keeps the last fix at or before
     the newest less 600 s, so across the hole it keeps the fix at 100 s and the node places the
@@ -166,16 +168,47 @@ def test_imu_far_behind_across_a_hole_in_the_fixes(tmp_path):
     65 000 samples stamped before the first fix, the 10 000 of the first 100 s (their fixes
     are more than 600 s older than the one logged with them), and the samples of 100-145 s,
     logged 45-50 s before the fix at 800 s arrives and waiting longer than the 5 s allowed:
-    4 500, so 79 500 and a few hundred at the edges."""
-    rec = sine_recording(1500.0, fs=100.0, odom_hz=5.0)
+    4 500, so 79 500 and a few hundred at the edges. The fourth review's variants: at 10 Hz,
+    or with the first fix after the hole 50-100 ms later, that fix lands within the slicer's
+    0.1 s margin of the newest less 600 s; the slicer took the age less the margin for the
+    oldest fix kept, so it thought the samples of the hole unplaceable and lost 10-20 more."""
+    rec = sine_recording(1500.0, fs=100.0, odom_hz=odom_hz)
     t = (rec.odom_stamp_ns - rec.odom_stamp_ns[0]) * 1e-9
     keep = (t < 100.0) | (t >= 800.0)
-    rec = replace(rec, odom_stamp_ns=rec.odom_stamp_ns[keep], pose_x_m=rec.pose_x_m[keep],
-                  speed_mps=rec.speed_mps[keep])
+    o = rec.odom_stamp_ns[keep].copy()
+    o[np.searchsorted(t[keep], 800.0)] += int(round(shift_s * 1e9))
+    rec = replace(rec, odom_stamp_ns=o, pose_x_m=rec.pose_x_m[keep],
+                  speed_mps=rec.speed_mps[keep], odom_log_ns=o)
     lag = 650 * 10**9
     rec = replace(rec, imu_stamp_ns=rec.imu_stamp_ns - lag, imu_log_ns=rec.imu_stamp_ns)
     _, counters = assert_replay_is_the_node(tmp_path, rec, (30.0,), grid_rate_hz=100.0)
     assert 79_200 <= counters['samples_without_position'] <= 79_800
+
+
+def _pieces(lag_s):
+    """16 s slices of 60 s of log time: 10 Hz fixes, 100 Hz IMU stamped ``lag_s`` behind."""
+    t0 = 2_000 * 10**9
+    ilog = t0 + np.arange(6_000) * 10_000_000
+    olog = t0 + np.arange(600) * 100_000_000
+    imu = ImuArrays(log_ns=ilog, stamp_ns=ilog - int(lag_s * 1e9),
+                    accel_mps2=np.zeros((6_000, 3)))
+    odom = OdomArrays(log_ns=olog, stamp_ns=olog, pose_x_m=np.arange(600.0),
+                      speed_mps=np.full(600, 10.0))
+    order = node_order(build_config(SETTINGS).settings)
+    pieces = list(slices(iter([(imu, odom)]), 16 * 10**9, order))
+    assert sum(p[0].log_ns.size for p in pieces) == 6_000
+    return len(pieces)
+
+
+@pytest.mark.parametrize('lag_s', [650.0, 700.0, 3600.0])
+def test_imu_far_behind_is_not_cut_fix_by_fix(lag_s):
+    """docs/bags.md: a bag whose IMU runs more than the 600 s of fixes kept behind, with no
+    hole in the odometry, is not cut into one piece per fix (the samples the age rule could
+    lose are beyond what the node places anyway): as many pieces as with the IMU in step, the
+    four slices and the first fixes' own places (the odometry guard holds the first fix until
+    three more have come), and far fewer than near the age (599 s), where the rule cuts."""
+    assert _pieces(lag_s) == _pieces(0.0) == 4 + 1 + 3
+    assert _pieces(599.0) > 30
 
 
 def test_a_traverse_longer_than_the_position_history(tmp_path):

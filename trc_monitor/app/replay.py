@@ -121,7 +121,8 @@ def node_order(settings: MonitorSettings) -> NodeOrder:
     return NodeOrder(tolerance_ns=guard.tolerance_ns, confirm=guard.confirm,
                      pending_ns=int((MAX_PENDING_S - PENDING_MARGIN_S) * 1e9),
                      speed_limit_mps=settings.speed_limit_mps, pose_limit_m=POSE_LIMIT_M,
-                     fix_age_ns=int((MAX_FIX_AGE_S - PENDING_MARGIN_S) * 1e9))
+                     fix_age_ns=int(round(MAX_FIX_AGE_S * 1e9)),
+                     age_margin_ns=int(round(PENDING_MARGIN_S * 1e9)))
 
 
 def _sliced(info: BagInfo, imu_topic: str, odom_topic: str, decoder: Decoder, slice_ns: int,

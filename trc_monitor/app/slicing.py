@@ -55,7 +55,12 @@ class NodeOrder:
     speed_limit_mps, pose_limit_m : float
         The core drops odometry beyond these (and non-finite values) before its guard.
     fix_age_ns : int
-        The segment accumulator's ``max_fix_age_s`` less a margin (0: no such rule).
+        The segment accumulator's ``max_fix_age_s`` (0: no such rule).
+    age_margin_ns : int
+        The slack on that age either way: a piece is cut where a fix's push could take the
+        fixes around a sample stamped ``fix_age_ns - age_margin_ns`` before it, and the oldest
+        fix the accumulator keeps is looked up ``fix_age_ns + age_margin_ns`` back (a fix
+        within the margin of either bound counts as at risk).
     """
 
     tolerance_ns: int
@@ -64,13 +69,18 @@ class NodeOrder:
     speed_limit_mps: float
     pose_limit_m: float
     fix_age_ns: int = 0
+    age_margin_ns: int = 0
 
     def __post_init__(self) -> None:
         for name in ('tolerance_ns', 'confirm', 'pending_ns'):
             if getattr(self, name) < 1:
                 raise InputError(f'{name}={getattr(self, name)!r} must be >= 1')
-        if self.fix_age_ns < 0:
-            raise InputError(f'fix_age_ns={self.fix_age_ns!r} must be >= 0')
+        for name in ('fix_age_ns', 'age_margin_ns'):
+            if getattr(self, name) < 0:
+                raise InputError(f'{name}={getattr(self, name)!r} must be >= 0')
+        if self.fix_age_ns and self.age_margin_ns >= self.fix_age_ns:
+            raise InputError(f'age_margin_ns={self.age_margin_ns!r} must be < '
+                             f'fix_age_ns={self.fix_age_ns!r}')
 
 
 class _Cutter:
@@ -153,7 +163,9 @@ class _Cutter:
             new = new[new > np.maximum.accumulate(np.concatenate(([last], new[:-1])))]
         kept = np.concatenate((self._kept, new)) if new.size else self._kept
         if kept.size:
-            horizon = max(int(kept[-1]) - self.rule.fix_age_ns, _INT_MIN)
+            # from the age plus the margin: the accumulator keeps these, and maybe one more
+            wide = self.rule.fix_age_ns + self.rule.age_margin_ns
+            horizon = max(int(kept[-1]) - wide, _INT_MIN)
             cut = max(int(np.searchsorted(kept, horizon, side='right')) - 1, 0)
             self._kept = kept[cut:]
         return kept
@@ -177,13 +189,14 @@ class _Cutter:
         before = k_after < n
         # per fix: the oldest fix the node keeps while it is the next one (then per sample)
         slack = 2 * r.tolerance_ns + 1_000_000_000
-        horizon = np.maximum(ref, _INT_MIN + r.fix_age_ns) - r.fix_age_ns
+        wide = r.fix_age_ns + r.age_margin_ns  # the oldest fix kept: looked up further back
+        horizon = np.maximum(ref, _INT_MIN + wide) - wide
         at = np.searchsorted(kept, horizon, side='right') - 1
         oldest = np.where(at >= 0, kept[np.maximum(at, 0)], kept[0]) if kept.size else horizon
         oldest = np.minimum(oldest, horizon)
         floor = (np.maximum(oldest, _INT_MIN + slack) - slack)[np.minimum(k_after, n - 1)]
         risk = np.where(before & (ist >= floor), ist, _INT_MAX)
-        lim = s - r.fix_age_ns                 # a sample of its piece stamped before: cut
+        lim = s - (r.fix_age_ns - r.age_margin_ns)   # a sample of its piece before: cut
         cnt = np.searchsorted(ilog, flog, side='right')      # samples logged up to each fix
         lowest = np.minimum.accumulate(risk)
         if not (lim > np.where(cnt > 0, lowest[np.maximum(cnt - 1, 0)], _INT_MAX)).any():
