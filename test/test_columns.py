@@ -126,13 +126,13 @@ def test_a_sample_older_than_the_fixes_kept_has_no_position():
         SegmentAccumulator(SEG, TraverseSettings(grid=GRID), max_fix_age_s=0)
 
 
-@pytest.mark.parametrize('name, value', [('max_fix_age_s', 1e300), ('max_fix_age_s', 86_401.0),
-                                         ('max_pending_s', 1e300), ('max_pending_s', 3601.0),
+@pytest.mark.parametrize('name, value', [('max_fix_age_s', 1e300), ('max_fix_age_s', 1.01e9),
+                                         ('max_pending_s', 1e300), ('max_pending_s', 1.01e9),
                                          ('max_fix_age_s', float('nan'))])
 def test_the_accumulator_bounds_its_waits(name, value):
-    """The review's case: an age of 1e300 s overflowed converting to ns (a traceback); every
-    wait beyond its documented bound (an hour of samples, a day of fixes) is an error that
-    names it."""
+    """The review's case: an age of 1e300 s overflowed converting to ns (a traceback); a wait
+    beyond its documented bound (1e9 s, longer than any recording) is an error that names it.
+    """
     with pytest.raises(InputError, match=name):
         SegmentAccumulator(SEG, TraverseSettings(grid=GRID), **{name: value})
 

@@ -50,9 +50,10 @@ MAX_PENDING_S = 5.0
 #: silent (600 s at 50 Hz: 30 000 fixes, 0.5 MB; a replay cuts its slices so that it agrees
 #: with the node here too: :class:`~trc_monitor.app.slicing.NodeOrder`)
 MAX_FIX_AGE_S = 600.0
-#: the largest ``max_pending_s`` and ``max_fix_age_s`` an accumulator takes [s]: an hour of
-#: waiting samples, a day of fixes (the memory bounds they set stay finite)
-PENDING_BOUND_S, FIX_AGE_BOUND_S = 3600.0, 86_400.0
+#: the largest ``max_pending_s`` and ``max_fix_age_s`` an accumulator takes [s]: 1e9 s (32
+#: years) is longer than any recording (the batch :func:`segment_comfort` waits that long,
+#: its memory bounded by its record) and its ns fit an int64 (292 years)
+WAIT_BOUND_S = 1e9
 #: traverses up to this many samples keep their spectral plan (16 at most, about 0.2 MB each)
 _PLAN_KEEP_N = 8192
 OUTSIDE = -1   # a known position outside every interval
@@ -188,10 +189,9 @@ class SegmentAccumulator:
         self._max_n = int(round(settings.max_traverse_s * settings.fs_hz))
         pending_s = positive('max_pending_s', max_pending_s)
         age_s = positive('max_fix_age_s', max_fix_age_s)
-        for name, v, bound in (('max_pending_s', pending_s, PENDING_BOUND_S),
-                               ('max_fix_age_s', age_s, FIX_AGE_BOUND_S)):
-            if v > bound:
-                raise InputError(f'{name}={v!r} must be <= {bound:g} s')
+        for name, v in (('max_pending_s', pending_s), ('max_fix_age_s', age_s)):
+            if v > WAIT_BOUND_S:
+                raise InputError(f'{name}={v!r} must be <= {WAIT_BOUND_S:g} s')
         self._max_pending = int(round(pending_s * settings.fs_hz))
         self._max_fix_age_ns = int(round(age_s * 1e9))
         # the fixes kept, in buffers that grow by doubling (a push copies only its own fixes)
@@ -452,7 +452,8 @@ def segment_comfort(t_ns: ArrayLike, x: ArrayLike, pos_t_ns: ArrayLike, chainage
     settings : TraverseSettings
         Grid rate, direction and limits.
     """
-    acc = SegmentAccumulator(intervals, settings, max_pending_s=1e9, max_fix_age_s=1e9)
+    acc = SegmentAccumulator(intervals, settings, max_pending_s=WAIT_BOUND_S,
+                             max_fix_age_s=WAIT_BOUND_S)
     out = acc.push_position(pos_t_ns, chainage_m)
     out += acc.consume_grid(resample_uniform(t_ns, x, settings.grid))
     return out + acc.finish()
