@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from ros_data import FS
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
@@ -115,7 +116,14 @@ def values_between(got, t0, t1):
 def test_diagnostics_name_what_happened(faults):
     got, plan = faults
     last = dict((kv.key, kv.value) for kv in got['diag'][-1][1].values)
-    assert last['outlier_stamps'] == '1'
+    # the future stamp is the one outlier until the burst; a burst on a loaded machine loses
+    # messages by the hundred, and a few samples left between two holes count as outliers too
+    # (test_outliers.py, a few samples between a hole and a long one), so after it at least
+    # that one and fewer than the burst's samples
+    calm = values_between(got, plan['future stamp']['wall'] + LATENCY_S,
+                          plan['burst']['wall'] - 0.3)
+    assert calm and all(v['outlier_stamps'] == '1' for _, _, v in calm), calm
+    assert 1 <= int(last['outlier_stamps']) <= 1 + int(0.3 * FS * 10), last  # the burst's samples
     assert last['out_of_range_samples'] == '5'
     assert last['nonfinite_samples'] == '5'
     assert int(last['bursts']) >= 1

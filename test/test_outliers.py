@@ -360,6 +360,23 @@ def test_a_step_forward_is_a_hole_up_to_max_gap_and_a_jump_beyond(step_s, hole):
     assert (g.holes, g.jumps_forward) == ((1, 0) if hole else (0, 1))
 
 
+@pytest.mark.parametrize('between, lost', [(3, 3), (7, 7), (8, 0)])
+def test_a_few_samples_between_a_hole_and_a_long_one_are_outliers(between, lost):
+    """Heavy loss (the live fault test's burst on a loaded machine): a 20 ms hole, ``between``
+    samples, then a 100 ms hole (beyond ``max_gap_s``, so no branch) and the stream. The stream
+    is followed as a jump; the samples between, unless they are ``confirm`` + 1 = 8 that
+    continue each other, were never confirmed and are counted outliers (a glitch looks the
+    same). Nothing else is lost."""
+    g = imu_guard(640.0, 0.005, 0.05)
+    p = 1_562_500
+    a = 10**18 + p * np.arange(640)
+    b = a[-1] + 20_000_000 + p * np.arange(between)
+    c = b[-1] + 100_000_000 + p * np.arange(640)
+    t = np.concatenate((a, b, c))
+    got = sum(tr.size for tr, _, _ in g.push(t, np.zeros((t.size, 3))))
+    assert (t.size - got, g.outliers, g.jumps_forward, g.jumps_back) == (lost, lost, 1, 0)
+
+
 def test_without_branches_every_step_forward_is_a_jump():
     """``max_step_ns`` = ``tolerance_ns`` (the odometry rule): a step just beyond the
     tolerance is a clock jump, never a hole."""
