@@ -142,18 +142,24 @@ def test_imu_logged_late(tmp_path):
     assert_replay_is_the_node(tmp_path, rec, (8.0, MAX_SLICE_S))
 
 
-@pytest.mark.parametrize('lag_s, slice_s', [(575.0, MAX_SLICE_S), (590.0, 16.0), (620.0, 16.0)])
-def test_imu_logged_near_the_age_of_the_fixes_kept(tmp_path, lag_s, slice_s):
+@pytest.mark.parametrize('lag_s, slice_s, reorder_s', [
+    (575.0, MAX_SLICE_S, 0.005), (590.0, 16.0, 0.005), (620.0, 16.0, 0.005),
+    (590.0, 16.0, 0.5)])
+def test_imu_logged_near_the_age_of_the_fixes_kept(tmp_path, lag_s, slice_s, reorder_s):
     """IMU stamped 575-620 s behind the odometry (an unsynchronised IMU clock), around the
     600 s of fixes the segment accumulator keeps. A slice's odometry goes to the core first,
     so its newest fix is up to a slice further on than the node's: without its own rule the
     age cut took the fixes the samples needed (the review: IMU 110 s behind with 120 s kept,
     43 215 samples without a position against the node's 31). At 620 s behind, neither has a
     position for the samples stamped in the first 100 s (their fixes are more than 600 s older
-    than the last one, 699.9 s): 10 000 samples of the 100 Hz grid."""
+    than the last one, 699.9 s): 10 000 samples of the 100 Hz grid. The fifth review's case:
+    with ``reorder_s`` 0.5 s the grid samples the accumulator gets lag the raw stamps the
+    slicer judges by up to that much, beyond its 0.1 s margin (20-80 more samples without a
+    position in the replay); the margin now takes the IMU guard's tolerance too."""
     rec = sine_recording(700.0, fs=100.0, odom_hz=10.0)
     rec = replace(rec, imu_log_ns=rec.imu_stamp_ns + int(lag_s * 1e9))
-    _, counters = assert_replay_is_the_node(tmp_path, rec, (slice_s,), grid_rate_hz=100.0)
+    _, counters = assert_replay_is_the_node(tmp_path, rec, (slice_s,), grid_rate_hz=100.0,
+                                            reorder_s=reorder_s)
     lost = counters['samples_without_position']
     assert (9_900 <= lost <= 10_100) if lag_s > 600 else (lost < 100)
 

@@ -38,7 +38,7 @@ from trc_monitor.monitor.core import (
     SegmentRecord,
 )
 from trc_monitor.monitor.predictions import PredictionStore
-from trc_monitor.monitor.stamps import odom_guard
+from trc_monitor.monitor.stamps import imu_guard, odom_guard
 from trc_monitor.storage import read_ahead as ahead
 from trc_monitor.storage.reader import (
     BagInfo,
@@ -110,19 +110,26 @@ Slices = Generator[Pair | Restart, None, None]
 
 
 #: a fix whose IMU before it runs this much short of the accumulator's wait past the fix before
-#: it keeps its place (a grid period or two, with room to spare); the same margin on the age
-#: of the fixes the accumulator keeps
+#: it keeps its place (a grid period or two, with room to spare); the same margin, with the
+#: IMU guard's tolerance, on the age of the fixes the accumulator keeps
 PENDING_MARGIN_S = 0.1
 
 
 def node_order(settings: MonitorSettings) -> NodeOrder:
-    """The core's odometry rules a replay's slices follow (:class:`~.slicing.NodeOrder`)."""
+    """The core's odometry rules a replay's slices follow (:class:`~.slicing.NodeOrder`).
+
+    The age rule judges raw IMU stamps; the accumulator gets grid samples, which the resampler
+    releases up to ``reorder_s`` behind the newest raw stamp (and the IMU guard's tolerance is
+    ``reorder_s`` and two periods): its margin is that tolerance and ``PENDING_MARGIN_S``.
+    """
     guard = odom_guard(settings.odom_timeout_s)
+    grid = settings.window.grid
+    imu_tol_ns = imu_guard(settings.window.fs_hz, grid.reorder_s, grid.max_gap_s).tolerance_ns
     return NodeOrder(tolerance_ns=guard.tolerance_ns, confirm=guard.confirm,
                      pending_ns=int((MAX_PENDING_S - PENDING_MARGIN_S) * 1e9),
                      speed_limit_mps=settings.speed_limit_mps, pose_limit_m=POSE_LIMIT_M,
                      fix_age_ns=int(round(MAX_FIX_AGE_S * 1e9)),
-                     age_margin_ns=int(round(PENDING_MARGIN_S * 1e9)))
+                     age_margin_ns=int(round(PENDING_MARGIN_S * 1e9)) + imu_tol_ns)
 
 
 def _sliced(info: BagInfo, imu_topic: str, odom_topic: str, decoder: Decoder, slice_ns: int,
