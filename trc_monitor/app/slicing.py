@@ -178,7 +178,8 @@ class _Cutter:
         made from the newest of them, while the node cuts from the fixes logged before the
         sample. Only samples the node still places count: stamped after the oldest fix it
         keeps then (the last in ``kept`` at or before the newest fix accepted before the
-        sample less the age; long before it where the fixes have a hole), with slack. One
+        sample less the age and its margin; long before it where the fixes have a hole), with
+        slack. One
         further behind has no position either way. Usually nothing is near: one vectorised
         test, no loop."""
         r = self.rule

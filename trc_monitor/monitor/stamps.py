@@ -95,7 +95,6 @@ class StampGuard:
         self.jumps_forward = 0
         self.jumps_back = 0
         self.holes = 0                      # steps forward of at most max_step_ns, followed
-        self.back_pending = False           # a backward jump was just followed (core resets)
 
     @property
     def holding(self) -> int:
