@@ -4,7 +4,10 @@ Throughput: a synthetic fleet (``--trains`` x ``--days`` recordings resampled fr
 ``--base``, or the bags of ``--fleet``) goes through ``run_fleet`` into a fresh dataset. It
 runs on a local Dask cluster of 1 worker, then of 2, both started (and warmed by one bag)
 before the clock starts: a fleet job keeps its cluster. The figures are bags/s, Imu
-messages/s (odometry not counted) and the ratio of 2 workers to 1.
+messages/s (odometry not counted) and the ratio of 2 workers to 1. The pair runs ``--repeat``
+times (default 3), 1 worker and 2 in turn, each run on a cluster of its own, so that a change
+in the machine's speed during the benchmark (a shared virtual machine's neighbours) falls on
+both; the summary gives the median and the best of each and the median of the rounds' ratios.
 
 In the same run, for the physical limits: the bags' bytes per Imu message, the page-cache read
 bandwidth of their storage files and the sha256 bandwidth of one core over them (best of 3
@@ -26,6 +29,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -151,9 +155,13 @@ def main() -> int:
     ap.add_argument('--rate', type=float, default=0.02)
     ap.add_argument('--fleet', default=None, metavar='DIR',
                     help='time the bags of this folder (e.g. from trc fleet-synth) instead')
+    ap.add_argument('--repeat', type=int, default=3,
+                    help='rounds of the 1- and 2-worker runs, in turn (default 3)')
     ap.add_argument('--batch', type=int, default=None,
                     help="bags per Dask task (default: run_fleet's, by the bags' sizes)")
     a = ap.parse_args()
+    if a.repeat < 1:
+        ap.error(f'--repeat {a.repeat} must be >= 1')
     print(f'load average {os.getloadavg()[0]:.2f} at the start')
     with tempfile.TemporaryDirectory(prefix='trc-fleet-') as tmp:
         d = Path(tmp)
@@ -168,16 +176,25 @@ def main() -> int:
         alone = replay_alone(bags)
         print(f'replay alone, in this process: {alone / len(bags) * 1e3:.0f} ms CPU per bag, '
               f'{imu / alone:,.0f} Imu msg per CPU s')
-        rates = {}
+        walls: dict[int, list[float]] = {1: [], 2: []}
+        for k in range(a.repeat):
+            for w in (1, 2):
+                wall, wcpu, dcpu = throughput(bags, d / f'r{k}w{w}', w, a.batch)
+                walls[w].append(wall)
+                print(f'round {k + 1}, {w} worker(s): {len(bags)} bags in {wall:.2f} s = '
+                      f'{len(bags) / wall:.2f} bags/s, {imu / wall:,.0f} Imu msg/s (load '
+                      f'average {os.getloadavg()[0]:.2f}); CPU: workers {wcpu:.2f} s '
+                      f'({wcpu / len(bags) * 1e3:.0f} ms/bag, {imu / wcpu:,.0f} Imu msg per '
+                      f'CPU s, {alone / wcpu:.2f}x the replay alone), driver and scheduler '
+                      f'{dcpu:.2f} s ({dcpu / len(bags) * 1e3:.1f} ms/bag)')
+            print(f'round {k + 1}, 2 workers / 1 worker: {walls[1][-1] / walls[2][-1]:.2f}x')
         for w in (1, 2):
-            wall, wcpu, dcpu = throughput(bags, d / f'w{w}', w, a.batch)
-            rates[w] = len(bags) / wall
-            print(f'{w} worker(s): {len(bags)} bags in {wall:.2f} s = {rates[w]:.2f} bags/s, '
-                  f'{imu / wall:,.0f} Imu msg/s (load average {os.getloadavg()[0]:.2f}); CPU: '
-                  f'workers {wcpu:.2f} s ({wcpu / len(bags) * 1e3:.0f} ms/bag, '
-                  f'{imu / wcpu:,.0f} Imu msg per CPU s, {alone / wcpu:.2f}x the replay alone), '
-                  f'driver and scheduler {dcpu:.2f} s ({dcpu / len(bags) * 1e3:.1f} ms/bag)')
-        print(f'2 workers / 1 worker: {rates[2] / rates[1]:.2f}x')
+            rates = sorted(imu / t for t in walls[w])
+            print(f'{w} worker(s) over {a.repeat} rounds: median {statistics.median(rates):,.0f}, '
+                  f'best {rates[-1]:,.0f}, least {rates[0]:,.0f} Imu msg/s')
+        ratios = [t1 / t2 for t1, t2 in zip(walls[1], walls[2])]
+        print(f'2 workers / 1 worker: median of the rounds {statistics.median(ratios):.2f}x '
+              f'(rounds {min(ratios):.2f}-{max(ratios):.2f}x)')
         base = str(ROOT / 'bags' / 'isfahan_line1_50kmh')
         alarms = hits = 0
         for k in range(a.null + a.worn):

@@ -253,22 +253,44 @@ def test_batches_of_a_given_size_are_the_plain_slices():
         assert batches(jobs, n) == [tuple(jobs[i:i + n]) for i in range(0, len(jobs), n)]
 
 
-def test_default_batches_group_small_bags_within_the_byte_and_task_bounds():
-    from trc_monitor.app.fleet.pipeline import BATCH_BYTES, MIN_TASKS, batches
+def test_default_batches_shrink_round_by_round_within_the_byte_bound():
+    """Factoring: each round of ``workers`` tasks takes at most half the bags left."""
+    from trc_monitor.app.fleet.pipeline import BATCH_BYTES, batches
     mb = 1 << 20
-    small = _jobs([4 * mb] * 64)                       # 64 bags: 4 per task (16 tasks, 16 MiB)
-    assert [len(t) for t in batches(small)] == [4] * 16
-    assert [len(t) for t in batches(small[:32])] == [2] * 16                 # 16 tasks kept
-    assert [len(t) for t in batches(small[:MIN_TASKS + 1])] == [1] * (MIN_TASKS + 1)
-    assert [len(t) for t in batches(small[:2])] == [1, 1]
+    # 32 small bags on 2 workers: rounds of 32/2/2 = 8, then 4, 2, 1 and 1 bags a task
+    tiny = _jobs([mb] * 32)
+    assert [len(t) for t in batches(tiny, workers=2)] == [8, 8, 4, 4, 2, 2, 1, 1, 1, 1]
+    # the same bags at 4 MiB: 16 MiB a task at most, so 4, until the rounds take fewer
+    small = _jobs([4 * mb] * 32)
+    assert [len(t) for t in batches(small, workers=2)] == [4] * 6 + [2, 2, 1, 1, 1, 1]
+    assert [len(t) for t in batches(small[:5], workers=1)] == [3, 1, 1]      # 2.5 -> 3, 1, 1
+    assert [len(t) for t in batches(small[:3], workers=8)] == [1, 1, 1]
+    assert batches([], workers=4) == []
+    # a large cluster gets a task per worker at once: 256 bags on 64 workers, 2 bags a task
+    # (the earlier rule, at least 16 tasks, gave 16 tasks of 16 bags: 48 workers idle)
+    assert [len(t) for t in batches(_jobs([mb] * 256), workers=64)[:65]] == [2] * 64 + [1]
     big = _jobs([BATCH_BYTES, 3 * mb, 3 * mb, 20 * BATCH_BYTES, 0, 0] * 20)
-    tasks = batches(big)
-    assert [j for t in tasks for j in t] == big                              # all, in order
-    for t in tasks:
-        total = sum(int(json.loads(j.stamp)[1][0][1]) if j.stamp else 0 for j in t)
-        assert len(t) == 1 or total <= BATCH_BYTES
-        assert len(t) <= len(big) // MIN_TASKS
-    assert max(len(t) for t in tasks) > 1
+    for workers in (1, 3, 16):
+        tasks = batches(big, workers=workers)
+        assert [j for t in tasks for j in t] == big                          # all, in order
+        left = len(big)
+        for k in range(0, len(tasks), workers):                              # round by round
+            for t in tasks[k:k + workers]:
+                total = sum(int(json.loads(j.stamp)[1][0][1]) if j.stamp else 0 for j in t)
+                assert len(t) == 1 or total <= BATCH_BYTES
+                assert len(t) <= max(1, -(-left // (2 * workers)))
+            left -= sum(len(t) for t in tasks[k:k + workers])
+        assert max(len(t) for t in tasks) > 1
+        assert len(tasks[-1]) == 1                                           # a short tail
+
+
+def test_batches_refuse_sizes_below_one():
+    from trc_monitor.app.fleet.pipeline import batches
+    from trc_monitor.base.errors import InputError
+    with pytest.raises(InputError, match='batch=0 must be >= 1'):
+        batches(_jobs([1]), 0)
+    with pytest.raises(InputError, match='workers=0 must be >= 1'):
+        batches(_jobs([1]), workers=0)
 
 
 def test_default_batching_writes_the_same_dataset_as_one_bag_per_task(tmp_path, scheduler,
@@ -276,9 +298,10 @@ def test_default_batching_writes_the_same_dataset_as_one_bag_per_task(tmp_path, 
     """Every file of the dataset byte for byte, and the state files but for the timing."""
     from trc_monitor.app.fleet import pipeline
     bags = [bag(tmp_path / f'bag{i}', seed=i) for i in range(3)]
-    monkeypatch.setattr(pipeline, 'MIN_TASKS', 1)           # the three small bags in one task
+    # the module's cluster has two workers: a round of two tasks takes all three small bags
+    monkeypatch.setattr(pipeline, 'ROUND_SHARE', 1.0)
     assert [len(t) for t in pipeline.batches([pipeline.BagJob(path=str(b), stamp=bag_stamp(b))
-                                              for b in bags])] == [3]
+                                              for b in bags], workers=2)] == [2, 1]
     out = {}
     for name, batch in (('one', 1), ('default', None)):
         run_fleet(bags, tmp_path / name, mapping=[], default_line=None, scheduler=scheduler,
@@ -295,6 +318,21 @@ def test_default_batching_writes_the_same_dataset_as_one_bag_per_task(tmp_path, 
         out[name] = files
     assert len([f for f in out['one'] if f.endswith('.parquet')]) == 4 * 3
     assert out['default'] == out['one']
+
+
+def test_jobs_made_from_the_cluster_size_see_its_worker_threads(scheduler):
+    """dask_results calls a plan with the worker threads of the cluster it connected to: the
+    module's cluster has two single-threaded workers."""
+    from trc_monitor.app import cluster
+    seen = []
+
+    def plan(*, workers):
+        seen.append(workers)
+        return list(range(workers * 3))
+
+    out = sorted(cluster.dask_results(abs, plan, scheduler=scheduler, workers=None))
+    assert seen == [2]
+    assert out == list(range(6))
 
 
 def test_a_shared_value_small_or_large_reaches_every_task_the_same(scheduler, monkeypatch):

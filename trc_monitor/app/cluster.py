@@ -74,11 +74,14 @@ def _inline(value: Any) -> bool:
         return False
 
 
-def dask_results(func: Callable[..., Any], jobs: Sequence[Any], *, scheduler: str | None,
+def dask_results(func: Callable[..., Any],
+                 jobs: Sequence[Any] | Callable[..., Sequence[Any]], *, scheduler: str | None,
                  workers: int | None, shared: Mapping[str, Any] | None = None
                  ) -> Iterator[Any]:
     """``func(job, **shared)`` for every job, in completion order; a job's error is raised here.
 
+    ``jobs`` may be a function that makes them from the cluster's size: it is called as
+    ``jobs(workers=N)``, N the worker threads of the cluster once connected (at least 1).
     Each value of ``shared`` is sent to every worker once (scattered, broadcast), not once per
     job: for a large read-only argument such as the keys already in a dataset. A small one (a
     container of at most :data:`SHARED_INLINE_ITEMS` items, such as the keys of a new dataset)
@@ -94,6 +97,8 @@ def dask_results(func: Callable[..., Any], jobs: Sequence[Any], *, scheduler: st
     try:
         kwargs = {k: v if _inline(v) else client.scatter([v], broadcast=True)[0]
                   for k, v in (shared or {}).items()}
+        if callable(jobs):
+            jobs = jobs(workers=max(1, sum(client.nthreads().values())))
         for fut in as_completed(client.map(func, list(jobs), pure=False, **kwargs)):
             yield fut.result()
     finally:

@@ -34,12 +34,13 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from datetime import UTC, datetime
-from functools import cache
+from functools import cache, partial
 from pathlib import Path
 from typing import Any
 
@@ -381,7 +382,7 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
     The driver stats the bags (:func:`bag_stamp`); the workers hash the ones whose stamp no
     state file records (all of them with ``rehash``) and replay those not in the dataset.
     ``max_bags`` bounds the bags sent to the workers, ``batch`` the bags per Dask task (by
-    default small bags share a task: :func:`batches`). One
+    default tasks of small bags that shrink towards the end: :func:`batches`). One
     driver at a time (:func:`~trc_monitor.app.fleet.lock.dataset_lock`); a bag rewritten with
     new content replaces its earlier rows (:func:`replace_older`).
     """
@@ -399,8 +400,8 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
 
 #: a Dask task holds bags of at most this many bytes of files together (its first bag: any size)
 BATCH_BYTES = 16 << 20
-#: ... and no more bags than keep at least this many tasks (the workers share the last ones)
-MIN_TASKS = 16
+#: the share of the bags left that one round of tasks (one per worker) takes at most
+ROUND_SHARE = 0.5
 
 
 def _stamp_bytes(stamp: str) -> int:
@@ -410,29 +411,46 @@ def _stamp_bytes(stamp: str) -> int:
     return sum(max(size, 0) for _, size, _ in json.loads(stamp)[1])
 
 
-def batches(jobs: Sequence[BagJob], batch: int | None = None) -> list[tuple[BagJob, ...]]:
-    """The jobs in order, ``batch`` per Dask task, or by default as small bags allow.
+def batches(jobs: Sequence[BagJob], batch: int | None = None, *, workers: int = 1
+            ) -> list[tuple[BagJob, ...]]:
+    """The jobs in order, ``batch`` per Dask task, or by default in tasks that shrink.
 
-    By default consecutive bags share a task while their files (by their stamps) stay within
-    :data:`BATCH_BYTES` and the tasks stay at least :data:`MIN_TASKS` (or one bag each): the
-    scheduler's and the driver's work per task is then shared by small bags, while a large bag
-    (a train-day is gigabytes) keeps a task of its own and the last tasks stay short.
+    By default the tasks come in rounds of ``workers`` (the cluster's worker threads), and a
+    round's tasks take at most :data:`ROUND_SHARE` of the bags left between them: with 32 bags
+    on 2 workers 8, 8, 4, 4, 2, 2, 1, 1, 1, 1 (factoring, as in the loop schedulers of
+    parallel runtimes). Large tasks first spread the scheduler's and the driver's work per
+    task over many small bags; the tasks shrink to single bags at the end, so the workers
+    finish close together. Consecutive bags share a task only while their files (by
+    their stamps) stay within :data:`BATCH_BYTES`: a large bag (a train-day is gigabytes)
+    has a task of its own.
+
+    Raises
+    ------
+    InputError
+        ``batch`` or ``workers`` below 1.
     """
     if batch is not None:
+        if batch < 1:
+            raise InputError(f'{batch=} must be >= 1')
         return [tuple(jobs[i:i + batch]) for i in range(0, len(jobs), batch)]
-    most = max(1, len(jobs) // MIN_TASKS)
+    if workers < 1:
+        raise InputError(f'{workers=} must be >= 1')
     tasks: list[tuple[BagJob, ...]] = []
-    group: list[BagJob] = []
-    size = 0
-    for j in jobs:
-        n = _stamp_bytes(j.stamp)
-        if group and (len(group) >= most or size + n > BATCH_BYTES):
-            tasks.append(tuple(group))
-            group, size = [], 0
-        group.append(j)
-        size += n
-    if group:
-        tasks.append(tuple(group))
+    i = 0
+    while i < len(jobs):
+        most = max(1, math.ceil((len(jobs) - i) * ROUND_SHARE / workers))
+        for _ in range(workers):
+            group: list[BagJob] = []
+            size = 0
+            while i < len(jobs) and len(group) < most:
+                n = _stamp_bytes(jobs[i].stamp)
+                if group and size + n > BATCH_BYTES:
+                    break
+                group.append(jobs[i])
+                size += n
+                i += 1
+            if group:
+                tasks.append(tuple(group))
     return tasks
 
 
@@ -478,7 +496,7 @@ def _run_locked(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]
         # snapshot makes its bag come back here, and it goes round again (rarely more than once)
         known = frozenset(k for k in state if k.endswith(tag))
         jobs = {j.path: j for j in todo}
-        tasks = batches(todo, batch)
+        tasks = partial(batches, todo, batch)     # by the cluster's worker threads
         todo = []
         for outs in dask_results(process_batch, tasks, scheduler=scheduler, workers=workers,
                                  shared={'known': known}):
