@@ -27,6 +27,9 @@ Per bag it measures, all in this one run:
 
 The critical path of a process that reads ahead: the start-up of a process that imports the
 replay modules, plus the core alone over the slices of the rosbags MCAP bag read beforehand.
+The fixed part of a ``trc replay`` process and its rate beyond it: the project's MCAP zstd
+recording at a quarter and at the full length as processes, in turn, best of ``--repeat``;
+the rate is the difference of messages over the difference of times.
 Then the per-message rosbags decoder of ``replay`` (``--decoder rosbags``, the first baseline),
 the traced peak memory of fast replays of a quarter and of the whole recording, and the largest
 resident set of a ``trc replay`` process or its reading child for the same two bags.
@@ -358,6 +361,23 @@ def main() -> int:
         print(f'critical path of a process reading ahead: start-up (Python and the replay '
               f'modules) {t_import:.2f} s + the core alone {t_core:.2f} s = '
               f'{t_import + t_core:.2f} s, {n_all / (t_import + t_core):,.0f} msg/s')
+        nq, nf = a.messages // 4, results['project MCAP zstd'].report.messages['/imu/data']
+        tq = tf = float('inf')
+        for _ in range(a.repeat):                     # the two sizes in turn, best of each
+            for bag in (d / 'quarter', bags['project MCAP zstd']):
+                w = process_s(cmd + ['replay', str(bag), '--line', LINE, '--vehicle', VEHICLE], 1)
+                if bag == d / 'quarter':
+                    tq = min(tq, w)
+                else:
+                    tf = min(tf, w)
+        if tf > tq:
+            rate = (nf - nq) / (tf - tq)
+            print(f'trc replay of the project MCAP zstd recording at {nq:,} and {nf:,} Imu '
+                  f'messages: {tq:.2f} and {tf:.2f} s, so a fixed part of '
+                  f'{tq - nq / rate:.2f} s and {rate:,.0f} msg/s beyond it')
+        else:
+            print(f'trc replay at {nq:,} and {nf:,} Imu messages: {tq:.2f} and {tf:.2f} s, '
+                  'the difference below what this machine resolves')
         ref = [(s.traverse.segment_id, s.traverse.wz) for s in
                results['project MCAP zstd'].segments]
         same = all([(s.traverse.segment_id, s.traverse.wz) for s in r.segments] == ref
