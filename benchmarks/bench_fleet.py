@@ -5,9 +5,10 @@ Throughput: a synthetic fleet (``--trains`` x ``--days`` recordings resampled fr
 runs on a local Dask cluster of 1 worker, then of 2, both started (and warmed by one bag)
 before the clock starts: a fleet job keeps its cluster. The figures are bags/s, Imu
 messages/s (odometry not counted) and the ratio of 2 workers to 1. The pair runs ``--repeat``
-times (default 3), 1 worker and 2 in turn, each run on a cluster of its own, so that a change
-in the machine's speed during the benchmark (a shared virtual machine's neighbours) falls on
-both; the summary gives the median and the best of each and the median of the rounds' ratios.
+times (default 3), 1 worker and 2 in turn (2 first in every other round), each run on a
+cluster of its own, so that a change in the machine's speed during the benchmark (a shared
+virtual machine's neighbours) falls on both; the summary gives the median and the best of
+each and the median of the rounds' ratios.
 
 In the same run, for the physical limits: the bags' bytes per Imu message, the page-cache read
 bandwidth of their storage files and the sha256 bandwidth of one core over them (best of 3
@@ -158,7 +159,8 @@ def main() -> int:
     ap.add_argument('--repeat', type=int, default=3,
                     help='rounds of the 1- and 2-worker runs, in turn (default 3)')
     ap.add_argument('--batch', type=int, default=None,
-                    help="bags per Dask task (default: run_fleet's, by the bags' sizes)")
+                    help="bags per Dask task (default: run_fleet's, by the bags' sizes and "
+                    "the cluster's worker threads)")
     a = ap.parse_args()
     if a.repeat < 1:
         ap.error(f'--repeat {a.repeat} must be >= 1')
@@ -178,7 +180,7 @@ def main() -> int:
               f'{imu / alone:,.0f} Imu msg per CPU s')
         walls: dict[int, list[float]] = {1: [], 2: []}
         for k in range(a.repeat):
-            for w in (1, 2):
+            for w in ((1, 2) if k % 2 == 0 else (2, 1)):     # a drift falls on both ways
                 wall, wcpu, dcpu = throughput(bags, d / f'r{k}w{w}', w, a.batch)
                 walls[w].append(wall)
                 print(f'round {k + 1}, {w} worker(s): {len(bags)} bags in {wall:.2f} s = '

@@ -333,6 +333,31 @@ def test_jobs_made_from_the_cluster_size_see_its_worker_threads(scheduler):
     out = sorted(cluster.dask_results(abs, plan, scheduler=scheduler, workers=None))
     assert seen == [2]
     assert out == list(range(6))
+    # threads, not workers: one worker of three threads (in this process, started quickly)
+    from dask.distributed import LocalCluster
+    with LocalCluster(n_workers=1, threads_per_worker=3, processes=False,
+                      dashboard_address=':0') as three:
+        assert sorted(cluster.dask_results(abs, plan, scheduler=three.scheduler_address,
+                                           workers=None)) == list(range(9))
+    assert seen == [2, 3]
+
+
+def test_run_fleet_plans_its_tasks_for_the_cluster_it_runs_on(tmp_path, scheduler,
+                                                              monkeypatch):
+    """run_fleet hands batches the worker threads of the cluster (the module's: two)."""
+    from trc_monitor.app.fleet import pipeline
+    seen = []
+    real = pipeline.batches
+
+    def spy(jobs, batch=None, *, workers=1):
+        seen.append((len(jobs), batch, workers))
+        return real(jobs, batch, workers=workers)
+
+    monkeypatch.setattr(pipeline, 'batches', spy)
+    bags = [bag(tmp_path / f'bag{i}', seed=i) for i in range(3)]
+    s = run_fleet(bags, tmp_path / 'ds', mapping=[], default_line=None, scheduler=scheduler)
+    assert s.done_now == 3
+    assert seen == [(3, None, 2)]
 
 
 def test_a_shared_value_small_or_large_reaches_every_task_the_same(scheduler, monkeypatch):

@@ -81,7 +81,9 @@ def dask_results(func: Callable[..., Any],
     """``func(job, **shared)`` for every job, in completion order; a job's error is raised here.
 
     ``jobs`` may be a function that makes them from the cluster's size: it is called as
-    ``jobs(workers=N)``, N the worker threads of the cluster once connected (at least 1).
+    ``jobs(workers=N)``, N the worker threads of the cluster once at least one worker has
+    joined it (a scheduler started without workers is waited for, as its tasks would be). An
+    adaptive cluster is planned at its size then.
     Each value of ``shared`` is sent to every worker once (scattered, broadcast), not once per
     job: for a large read-only argument such as the keys already in a dataset. A small one (a
     container of at most :data:`SHARED_INLINE_ITEMS` items, such as the keys of a new dataset)
@@ -98,6 +100,7 @@ def dask_results(func: Callable[..., Any],
         kwargs = {k: v if _inline(v) else client.scatter([v], broadcast=True)[0]
                   for k, v in (shared or {}).items()}
         if callable(jobs):
+            client.wait_for_workers(1)
             jobs = jobs(workers=max(1, sum(client.nthreads().values())))
         for fut in as_completed(client.map(func, list(jobs), pure=False, **kwargs)):
             yield fut.result()

@@ -400,7 +400,8 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
 
 #: a Dask task holds bags of at most this many bytes of files together (its first bag: any size)
 BATCH_BYTES = 16 << 20
-#: the share of the bags left that one round of tasks (one per worker) takes at most
+#: a task of a round (one task per worker) holds at most ceil(bags left x this / workers) bags:
+#: a round takes about this share of the bags left (more when few are left, by the rounding)
 ROUND_SHARE = 0.5
 
 
@@ -415,9 +416,10 @@ def batches(jobs: Sequence[BagJob], batch: int | None = None, *, workers: int = 
             ) -> list[tuple[BagJob, ...]]:
     """The jobs in order, ``batch`` per Dask task, or by default in tasks that shrink.
 
-    By default the tasks come in rounds of ``workers`` (the cluster's worker threads), and a
-    round's tasks take at most :data:`ROUND_SHARE` of the bags left between them: with 32 bags
-    on 2 workers 8, 8, 4, 4, 2, 2, 1, 1, 1, 1 (factoring, as in the loop schedulers of
+    By default the tasks come in rounds of ``workers`` (the cluster's worker threads), and each
+    task of a round holds at most ``ceil(left * ROUND_SHARE / workers)`` of the ``left`` bags
+    (:data:`ROUND_SHARE`), so a round takes about half of them: with 32 bags on 2 workers
+    8, 8, 4, 4, 2, 2, 1, 1, 1, 1 (factoring, as in the loop schedulers of
     parallel runtimes). Large tasks first spread the scheduler's and the driver's work per
     task over many small bags; the tasks shrink to single bags at the end, so the workers
     finish close together. Consecutive bags share a task only while their files (by
