@@ -84,6 +84,7 @@ def dask_results(func: Callable[..., Any],
     ``jobs(workers=N)``, N the worker threads of the cluster once at least one worker has
     joined it (a scheduler started without workers is waited for, as its tasks would be). An
     adaptive cluster is planned at its size then.
+
     Each value of ``shared`` is sent to every worker once (scattered, broadcast), not once per
     job: for a large read-only argument such as the keys already in a dataset. A small one (a
     container of at most :data:`SHARED_INLINE_ITEMS` items, such as the keys of a new dataset)

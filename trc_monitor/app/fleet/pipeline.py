@@ -419,12 +419,11 @@ def batches(jobs: Sequence[BagJob], batch: int | None = None, *, workers: int = 
     By default the tasks come in rounds of ``workers`` (the cluster's worker threads), and each
     task of a round holds at most ``ceil(left * ROUND_SHARE / workers)`` of the ``left`` bags
     (:data:`ROUND_SHARE`), so a round takes about half of them: with 32 bags on 2 workers
-    8, 8, 4, 4, 2, 2, 1, 1, 1, 1 (factoring, as in the loop schedulers of
-    parallel runtimes). Large tasks first spread the scheduler's and the driver's work per
-    task over many small bags; the tasks shrink to single bags at the end, so the workers
-    finish close together. Consecutive bags share a task only while their files (by
-    their stamps) stay within :data:`BATCH_BYTES`: a large bag (a train-day is gigabytes)
-    has a task of its own.
+    8, 8, 4, 4, 2, 2, 1, 1, 1, 1 (factoring, as in the loop schedulers of parallel runtimes).
+    Large tasks first spread the scheduler's and the driver's work per task over many small
+    bags; the tasks shrink to single bags at the end, so the workers finish close together.
+    Consecutive bags share a task only while their files (by their stamps) stay within
+    :data:`BATCH_BYTES`: a large bag (a train-day is gigabytes) has a task of its own.
 
     Raises
     ------
@@ -441,7 +440,7 @@ def batches(jobs: Sequence[BagJob], batch: int | None = None, *, workers: int = 
     i = 0
     while i < len(jobs):
         most = max(1, math.ceil((len(jobs) - i) * ROUND_SHARE / workers))
-        for _ in range(workers):
+        for _ in range(min(workers, len(jobs) - i)):
             group: list[BagJob] = []
             size = 0
             while i < len(jobs) and len(group) < most:
