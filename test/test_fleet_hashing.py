@@ -254,7 +254,8 @@ def test_batches_of_a_given_size_are_the_plain_slices():
 
 
 def test_default_batches_shrink_round_by_round_within_the_byte_bound():
-    """Factoring: each round of ``workers`` tasks takes at most half the bags left."""
+    """Factoring: each task of a round of ``workers`` holds at most ceil(left / 2 / workers)
+    of the bags left, about half of them a round."""
     from trc_monitor.app.fleet.pipeline import BATCH_BYTES, batches
     mb = 1 << 20
     # 32 small bags on 2 workers: rounds of 32/2/2 = 8, then 4, 2, 1 and 1 bags a task
