@@ -35,7 +35,7 @@ setup(
     python_requires='>=3.11',
     entry_points={
         'console_scripts': [
-            'trc = trc_monitor.cli:main',
+            'trc = trc_monitor.cli:console',
             'comfort_monitor = trc_monitor.ros.entry:comfort_monitor',
             'managed_comfort_monitor = trc_monitor.ros.entry:managed_comfort_monitor',
             'trc_launch = trc_monitor.ros.entry:trc_launch',

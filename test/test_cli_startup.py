@@ -9,6 +9,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -94,3 +95,49 @@ def test_help_lists_every_command_and_a_bad_command_is_an_argparse_error() -> No
     bad = subprocess.run([sys.executable, '-m', 'trc_monitor.cli', 'replya'],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "invalid choice: 'replya'" in bad.stderr
+
+
+def _frozen_during(call: str) -> dict[str, bool]:
+    """What the garbage collector no longer sees while ``trc catalog lines`` runs, ``call``
+    (``cli.console()`` or ``cli.main()``) in a new process: the command's module (imported by
+    the call, its ``add_parser``), and an object the command makes."""
+    code = ('import contextlib, gc, io, sys\nimport trc_monitor.cli as cli\n'
+            "assert 'trc_monitor.cli.catalog' not in sys.modules\n"
+            'seen = {}\n'
+            'real = cli.command_module\n'
+            'def command_module(name):\n'
+            '    mod = real(name)\n'
+            '    run = mod.run\n'
+            '    def spy(args):\n'
+            '        made = [object()]\n'
+            '        tracked = [id(o) for o in gc.get_objects()]\n'
+            "        seen['module'] = id(mod.add_parser) not in tracked\n"
+            "        seen['made'] = id(made) not in tracked\n"
+            '        return run(args)\n'
+            '    mod.run = spy\n'
+            '    return mod\n'
+            'cli.command_module = command_module\n'
+            "sys.argv = ['trc', 'catalog', 'lines']\n"
+            'with contextlib.redirect_stdout(io.StringIO()):\n'
+            f'    assert {call} == 0\n'
+            'print(json.dumps(seen))')
+    out = subprocess.run([sys.executable, '-c', 'import json\n' + code], capture_output=True,
+                         text=True, check=True, timeout=120)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_the_executable_freezes_the_imports_and_main_does_not() -> None:
+    # the console script's entry freezes what the imports made, the command's module among
+    # them, before the command runs; what the command makes stays the collector's. main() as
+    # a library call, as in the tests, freezes nothing
+    assert _frozen_during('cli.console()') == {'module': True, 'made': False}
+    assert _frozen_during('cli.main()') == {'module': False, 'made': False}
+
+
+def test_the_trc_executable_is_the_freezing_entry() -> None:
+    import ast
+    setup = (Path(__file__).resolve().parents[1] / 'setup.py').read_text(encoding='utf-8')
+    scripts = [node.value for node in ast.walk(ast.parse(setup))
+               if isinstance(node, ast.Constant) and isinstance(node.value, str)
+               and node.value.startswith('trc =')]
+    assert scripts == ['trc = trc_monitor.cli:console']

@@ -177,6 +177,43 @@ def test_stopping_early_kills_and_reaps_the_child(forks):
     assert reaped(forks)
 
 
+def test_the_child_reads_before_the_first_item_is_asked_for(tmp_path, forks):
+    started = tmp_path / 'started'
+
+    def make():
+        started.write_text(str(os.getpid()))    # in the child, before its first item
+        yield from range(3)
+
+    gen = read_ahead(make, what='test', state=lambda: None, restore=lambda s: None)
+    assert len(forks) == 1                   # forked by the call, no item taken yet
+    deadline = time.monotonic() + 10
+    while not started.exists() and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert started.read_text() == str(forks[0])
+    assert list(gen) == [0, 1, 2] and reaped(forks)
+
+
+def test_closing_a_reader_never_iterated_stops_and_reaps_its_child(tmp_path, forks):
+    started, done = tmp_path / 'started', tmp_path / 'cleaned'
+
+    def make():
+        started.write_text('yes')
+        try:
+            yield from itertools.count()         # would run for ever
+        finally:
+            done.write_text('yes')
+
+    fds = len(os.listdir('/proc/self/fd'))
+    gen = read_ahead(make, what='test', state=lambda: None, restore=lambda s: None)
+    assert len(forks) == 1 and len(os.listdir('/proc/self/fd')) == fds + 1   # the pipe's end
+    deadline = time.monotonic() + 10
+    while not started.exists() and time.monotonic() < deadline:
+        time.sleep(0.005)
+    gen.close()                                  # never iterated: the child is reading
+    assert reaped(forks) and done.read_text() == 'yes'
+    assert len(os.listdir('/proc/self/fd')) == fds
+
+
 def test_the_child_runs_at_most_two_items_ahead(tmp_path):
     log = tmp_path / 'made'
     log.write_text('')

@@ -240,14 +240,15 @@ def replay(info: BagInfo, cfg: MonitorConfig, store: PredictionStore, *, imu_top
     if not MIN_SLICE_S <= slice_s <= MAX_SLICE_S:
         raise InputError(f'{slice_s=} must be >= {MIN_SLICE_S:g} and <= {MAX_SLICE_S:g} s')
     report = ReadReport(problems=list(info.notes))
-    core = MonitorCore(cfg.settings, cfg.line, store)
     res = ReplayResult(bag=info.path, line=cfg.line.name, imu_topic=imu_topic,
                        odom_topic=odom_topic, decoder=decoder, report=report)
     grid = cfg.settings.window.grid
     ahead_ns = int(round(grid.reorder_s * 1e9 - grid.period_ns))
+    # a child reading ahead starts now: it reads its first slice while the core is built
     stream = _sliced(info, imu_topic, odom_topic, decoder, int(slice_s * 1e9),
                      node_order(cfg.settings), report, read_ahead and ahead.available())
     with closing(stream):               # a child reading ahead is stopped if the core fails
+        core = MonitorCore(cfg.settings, cfg.line, store)
         for item in stream:
             if isinstance(item, Restart):   # all so far is void: start again from nothing
                 core = MonitorCore(cfg.settings, cfg.line, store)

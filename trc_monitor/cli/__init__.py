@@ -7,6 +7,7 @@ and the others appear in ``trc --help`` by name and help line only (:data:`COMMA
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import os
 import sys
@@ -84,8 +85,16 @@ def one_blas_thread(command: str | None) -> None:
             os.environ['OPENBLAS_NUM_THREADS'] = '1'
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run one command; print ``error: ...`` on stderr and return non-zero on bad input."""
+def main(argv: Sequence[str] | None = None, *, freeze_imports: bool = False) -> int:
+    """Run one command; print ``error: ...`` on stderr and return non-zero on bad input.
+
+    With ``freeze_imports`` (the ``trc`` executable, :func:`console`) the objects alive once
+    the command's module is imported (the modules, their functions and classes) are moved out
+    of the garbage collector's reach (:func:`gc.freeze`): its collections during the command
+    and the one at the interpreter's exit then skip them. They are freed as before; only a
+    reference cycle made by the imports is never collected. A caller that runs several
+    commands in one process (the tests) leaves it off.
+    """
     words = list(sys.argv[1:] if argv is None else argv)
     ros: list[str] = []
     if '--ros-args' in words:                  # rclpy's own arguments (play, record)
@@ -94,7 +103,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = _command_word(words)
     one_blas_thread(command)
     try:
-        args = _parser([COMMANDS[command][0]] if command else []).parse_args(words)
+        parser = _parser([COMMANDS[command][0]] if command else [])
+        if freeze_imports:
+            gc.freeze()
+        args = parser.parse_args(words)
         args.ros_args = ros
         return int(command_module(args.command).run(args))
     except TrcError as err:
@@ -108,5 +120,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def console() -> int:
+    """The ``trc`` executable (setup.py's console script): :func:`main` with ``sys.argv``, the
+    imports frozen out of the garbage collector.
+
+    The collection that Python runs as it exits traversed every object of the imports: 28-55
+    ms after a ``trc replay``, against 12-18 ms with them frozen (docs/benchmarks.md).
+    """
+    return main(freeze_imports=True)
+
+
 if __name__ == '__main__':  # pragma: no cover
-    sys.exit(main())
+    sys.exit(console())

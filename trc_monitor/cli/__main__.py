@@ -1,6 +1,6 @@
 """``python -m trc_monitor.cli``: the same as the ``trc`` console script."""
 import sys
 
-from trc_monitor.cli import main
+from trc_monitor.cli import console
 
-sys.exit(main())
+sys.exit(console())

@@ -39,7 +39,7 @@ import threading
 import time
 import traceback
 from collections.abc import Callable, Generator, Iterator
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 from trc_monitor.base.errors import BagError, TrcError
 
@@ -261,6 +261,10 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
                restore: Callable[[Any], None]) -> Generator[T, None, None]:
     """The items of ``make()``, produced in a forked child while the caller consumes them.
 
+    The child is forked before this returns, so it reads while the caller prepares to consume
+    (``trc replay`` builds its monitor core meanwhile). Close the generator (or exhaust it),
+    even one never iterated: that stops and reaps the child.
+
     Parameters
     ----------
     make : callable
@@ -287,6 +291,14 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
     -----
     Where ``fork`` fails (no process or memory to spare), ``make()`` runs here instead.
     """
+    items = _reading(make, what, state, restore)
+    next(items)                        # up to the fork: the marker after it
+    return cast(Generator[T, None, None], items)
+
+
+def _reading(make: Callable[[], Iterator[T]], what: str, state: Callable[[], Any],
+             restore: Callable[[Any], None]) -> Generator[T | None, None, None]:
+    """:func:`read_ahead`'s generator: first None once the child is forked, then the items."""
     parent = os.getpid()
     r, w = os.pipe()
     _widen(w)
@@ -295,6 +307,7 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
     except OSError:                                    # no process to spare: read here
         os.close(r)
         os.close(w)
+        yield None
         yield from make()
         return
     if pid == 0:                                       # the child: never returns
@@ -307,6 +320,7 @@ def read_ahead(make: Callable[[], Iterator[T]], *, what: str, state: Callable[[]
     os.close(w)
     finished = False
     try:
+        yield None                     # forked: the caller goes on while the child reads
         while True:
             try:
                 frame = _receive(r)
