@@ -288,10 +288,16 @@ def test_default_batches_shrink_round_by_round_within_the_byte_bound():
 def test_batches_refuse_sizes_below_one():
     from trc_monitor.app.fleet.pipeline import batches
     from trc_monitor.base.errors import InputError
-    with pytest.raises(InputError, match='batch=0 must be >= 1'):
-        batches(_jobs([1]), 0)
-    with pytest.raises(InputError, match='workers=0 must be >= 1'):
+    for bad in (0, -3, 1.5, 2.0, True, '2', None):
+        kwargs = {'workers': bad} if bad is None else {}
+        what = 'workers' if bad is None else 'batch'
+        with pytest.raises(InputError) as err:
+            batches(_jobs([1]), None if bad is None else bad, **kwargs)
+        assert str(err.value) == f'{what}={bad!r} must be an integer >= 1'
+    with pytest.raises(InputError, match=r'^workers=0 must be an integer >= 1$'):
         batches(_jobs([1]), workers=0)
+    with pytest.raises(InputError, match=r'^batch=1\.5 must be an integer >= 1$'):
+        run_fleet([], Path('/nonexistent'), mapping=[], default_line=None, batch=1.5)
 
 
 def test_default_batching_writes_the_same_dataset_as_one_bag_per_task(tmp_path, scheduler,

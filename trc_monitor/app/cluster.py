@@ -21,11 +21,31 @@ cluster started by hand, set the same keys in its Dask configuration.
 from __future__ import annotations
 
 import logging
+import math
 import os
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 from trc_monitor.base.errors import InputError
+
+#: how long a run on an existing scheduler waits for its first worker by default [s]: workers
+#: started after the scheduler (or by an autoscaler) have time to join; a cluster that never
+#: gets one is an error, not a run that waits for ever
+WORKER_WAIT_S = 600.0
+#: the longest wait that may be asked for [s] (a day)
+MAX_WORKER_WAIT_S = 86_400.0
+
+
+def worker_wait(value: float) -> float:
+    """``value`` as a wait for the first worker [s]: a number > 0 and at most a day."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as err:
+        raise InputError(f'--worker-wait={value!r} must be a number') from err
+    if not (math.isfinite(v) and 0.0 < v <= MAX_WORKER_WAIT_S):
+        raise InputError(f'--worker-wait={value!r} must be > 0 and <= '
+                         f'{MAX_WORKER_WAIT_S:g} s')
+    return v
 
 
 def connect(address: str, *, timeout_s: float = 10.0) -> Any:
@@ -76,13 +96,18 @@ def _inline(value: Any) -> bool:
 
 def dask_results(func: Callable[..., Any],
                  jobs: Sequence[Any] | Callable[..., Sequence[Any]], *, scheduler: str | None,
-                 workers: int | None, shared: Mapping[str, Any] | None = None
-                 ) -> Iterator[Any]:
+                 workers: int | None, shared: Mapping[str, Any] | None = None,
+                 worker_wait_s: float = WORKER_WAIT_S) -> Iterator[Any]:
     """``func(job, **shared)`` for every job, in completion order; a job's error is raised here.
 
+    On an existing ``scheduler`` the run waits for a first worker to join, at most
+    ``worker_wait_s`` (:data:`WORKER_WAIT_S` by default, :func:`worker_wait`), before anything
+    is sent to the cluster (a shared value, a task): a cluster without workers is an
+    :class:`InputError` naming the scheduler and the wait. Workers lost later (all of them
+    gone in the middle of a run) are the cluster's failure: its tasks wait for new ones.
+
     ``jobs`` may be a function that makes them from the cluster's size: it is called as
-    ``jobs(workers=N)``, N the worker threads of the cluster once at least one worker has
-    joined it (a scheduler started without workers is waited for, as its tasks would be). An
+    ``jobs(workers=N)``, N the worker threads of the cluster once a worker has joined it. An
     adaptive cluster is planned at its size then.
 
     Each value of ``shared`` is sent to every worker once (scattered, broadcast), not once per
@@ -91,6 +116,7 @@ def dask_results(func: Callable[..., Any],
     goes with each task instead.
     """
     from dask.distributed import Client, as_completed
+    wait_s = worker_wait(worker_wait_s)
     cluster = None
     if scheduler:
         client = connect(scheduler)
@@ -98,10 +124,11 @@ def dask_results(func: Callable[..., Any],
         cluster = local_cluster(workers or os.cpu_count() or 1)
         client = Client(cluster)
     try:
+        # a local cluster has its workers when it is made: no wait there
+        _first_worker(client, scheduler, wait_s)
         kwargs = {k: v if _inline(v) else client.scatter([v], broadcast=True)[0]
                   for k, v in (shared or {}).items()}
         if callable(jobs):
-            client.wait_for_workers(1)
             jobs = jobs(workers=max(1, sum(client.nthreads().values())))
         for fut in as_completed(client.map(func, list(jobs), pure=False, **kwargs)):
             yield fut.result()
@@ -109,3 +136,16 @@ def dask_results(func: Callable[..., Any],
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _first_worker(client: Any, address: str | None, wait_s: float) -> None:
+    """Wait until the scheduler at ``address`` (None: the local cluster's) has a worker, at
+    most ``wait_s``."""
+    try:
+        client.wait_for_workers(1, timeout=wait_s)
+    except TimeoutError as err:
+        if address is None:
+            raise InputError(f'the local Dask cluster has no worker after {wait_s:g} s '
+                             '(--worker-wait)') from err
+        raise InputError(f'--scheduler {address!r}: no worker joined within {wait_s:g} s '
+                         f'(--worker-wait); start one with: dask worker {address}') from err

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import operator
 import re
 from collections.abc import Iterable
 from typing import TYPE_CHECKING
@@ -40,6 +41,19 @@ def at_least(name: str, value: float, minimum: float, unit: str = '') -> float:
     v = positive(name, value) if minimum > 0 else non_negative(name, value)
     if v < minimum:
         raise InputError(f'{name}={value!r} must be >= {minimum:g}{unit}')
+    return v
+
+
+def count(name: str, value: int, minimum: int = 1) -> int:
+    """Return ``value`` if it is an integer (not a bool, not a float) >= ``minimum``."""
+    if isinstance(value, bool):
+        raise InputError(f'{name}={value!r} must be an integer >= {minimum}')
+    try:
+        v = operator.index(value)
+    except TypeError as err:
+        raise InputError(f'{name}={value!r} must be an integer >= {minimum}') from err
+    if v < minimum:
+        raise InputError(f'{name}={value!r} must be an integer >= {minimum}')
     return v
 
 

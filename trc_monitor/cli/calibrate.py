@@ -25,6 +25,7 @@ from trc_monitor.app.calibration.run import (
     report,
     serial_mapper,
 )
+from trc_monitor.app.cluster import WORKER_WAIT_S, worker_wait
 from trc_monitor.base.errors import InputError
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
@@ -54,6 +55,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='site catalog folder for the entry (default: OUT/catalog)')
     p.add_argument('--scheduler', default=None, metavar='ADDRESS',
                    help='an existing Dask scheduler, e.g. tcp://10.0.0.5:8786')
+    p.add_argument('--worker-wait', type=float, default=WORKER_WAIT_S, metavar='S',
+                   help='with --scheduler: wait at most S seconds for a first worker '
+                   f'({WORKER_WAIT_S:g})')
     p.add_argument('--workers', type=int, default=None,
                    help='local worker processes (default: the cores; 0: in this process)')
     p.add_argument('--json', action='store_true', help='print the report as JSON')
@@ -66,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
                          'weighs the misfit)')
     if args.workers is not None and args.workers < 0:
         raise InputError(f'--workers {args.workers!r} must be >= 0')
+    worker_wait(args.worker_wait)
     line, vehicle = get_line(args.line), get_vehicle(args.vehicle)
     conf = load_sim_config()
     ms = read_recordings(args.recordings)
@@ -84,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
                       track=track if has_track else None, params=params,
                       measurements=tuple(ms), seeds=args.seeds, conf=conf)
     mapper = (serial_mapper if args.workers == 0
-              else dask_mapper(args.scheduler, args.workers))
+              else dask_mapper(args.scheduler, args.workers, worker_wait_s=args.worker_wait))
     bar = Progress('calibrate')
     try:
         cal = calibrate(problem, out, mapper=mapper, progress=bar)

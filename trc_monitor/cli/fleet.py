@@ -12,6 +12,7 @@ import argparse
 import json
 from pathlib import Path
 
+from trc_monitor.app.cluster import WORKER_WAIT_S, worker_wait
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.outputs import writable_dir, writable_file
 from trc_monitor.base.resources import sample_bag
@@ -32,6 +33,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='bag glob -> vehicle_id, run_id, line')
     p.add_argument('--scheduler', default=None, metavar='ADDRESS',
                    help='an existing Dask scheduler')
+    p.add_argument('--worker-wait', type=float, default=WORKER_WAIT_S, metavar='S',
+                   help='with --scheduler: wait at most S seconds for a first worker '
+                   f'({WORKER_WAIT_S:g})')
     p.add_argument('--workers', type=int, default=None, help='local workers (the cores)')
     p.add_argument('--max-bags', type=int, default=None,
                    help='send at most this many bags to the workers')
@@ -149,6 +153,7 @@ def run(args: argparse.Namespace) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise InputError(f'--{name.replace("_", "-")} {v!r} must be >= 1')
+    worker_wait(args.worker_wait)
     writable_dir('--out', args.out)
     bags = expand_inputs(args.inputs)
     if not bags:
@@ -164,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
         s = run_fleet(bags, Path(args.out), mapping=load_mapping(args.mapping),
                       default_line=args.line, params=params, scheduler=args.scheduler,
                       workers=args.workers, max_bags=args.max_bags, rehash=args.rehash,
-                      progress=bar)
+                      worker_wait_s=args.worker_wait, progress=bar)
     finally:
         bar.close()
     doc = {'bags': s.bags, 'done_before': s.done_before, 'done_now': s.done_now,

@@ -14,6 +14,7 @@ import time
 from dataclasses import replace
 from typing import Any
 
+from trc_monitor.app.cluster import WORKER_WAIT_S, worker_wait
 from trc_monitor.app.study.analyse import analyse
 from trc_monitor.app.study.grid import load_grid
 from trc_monitor.app.study.run import run_study
@@ -32,6 +33,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='results folder (default: study_<name>)')
     p.add_argument('--scheduler', default=None, metavar='ADDRESS',
                    help='an existing Dask scheduler, e.g. tcp://10.0.0.5:8786')
+    p.add_argument('--worker-wait', type=float, default=WORKER_WAIT_S, metavar='S',
+                   help='with --scheduler: wait at most S seconds for a first worker '
+                   f'({WORKER_WAIT_S:g})')
     p.add_argument('--workers', type=int, default=None,
                    help='local worker processes (default: the cores)')
     p.add_argument('--seeds', type=int, default=None, help="override the grid's seeds")
@@ -52,12 +56,14 @@ def run(args: argparse.Namespace) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise InputError(f'--{name.replace("_", "-")} {v!r} must be >= 1')
+    worker_wait(args.worker_wait)
     out = writable_dir('--out', args.out or f'study_{grid.name}')
     bar = Progress('study')
     t0 = time.monotonic()
     try:
         results, ran = run_study(grid, out, scheduler=args.scheduler, workers=args.workers,
-                                 max_cases=args.max_cases, progress=bar)
+                                 max_cases=args.max_cases, worker_wait_s=args.worker_wait,
+                                 progress=bar)
     finally:
         bar.close()
     wall = time.monotonic() - t0

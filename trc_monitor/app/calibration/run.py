@@ -22,7 +22,7 @@ import numpy as np
 from trc_monitor.app.calibration.measurements import Measurement
 from trc_monitor.app.calibration.params import FreeParameter, apply
 from trc_monitor.app.calibration.surface import FitResult, Misfit, design, fit, fit_surface
-from trc_monitor.app.cluster import dask_results
+from trc_monitor.app.cluster import WORKER_WAIT_S, dask_results, worker_wait
 from trc_monitor.app.study.run import CaseResult, ResultStore
 from trc_monitor.base.errors import InputError, TrcError
 from trc_monitor.catalog.lines import Line
@@ -105,10 +105,15 @@ def measured_line(line: Line, ms: Iterable[Measurement]) -> Line:
                    gaps=())
 
 
-def dask_mapper(scheduler: str | None, workers: int | None) -> Mapper:
-    """The Dask path of ``trc study``: an existing scheduler or a local cluster."""
+def dask_mapper(scheduler: str | None, workers: int | None, *,
+                worker_wait_s: float = WORKER_WAIT_S) -> Mapper:
+    """The Dask path of ``trc study``: an existing scheduler (a first worker waited for at
+    most ``worker_wait_s``) or a local cluster."""
+    worker_wait(worker_wait_s)
+
     def run(func: Callable[[Any], Any], jobs: Sequence[Any]) -> Iterator[Any]:
-        return dask_results(func, jobs, scheduler=scheduler, workers=workers)
+        return dask_results(func, jobs, scheduler=scheduler, workers=workers,
+                            worker_wait_s=worker_wait_s)
     return run
 
 

@@ -44,7 +44,7 @@ from functools import cache, partial
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.app.cluster import dask_results
+from trc_monitor.app.cluster import WORKER_WAIT_S, dask_results, worker_wait
 from trc_monitor.app.fleet.lock import dataset_lock
 from trc_monitor.app.fleet.sources import BagIdentity, bag_stamp, content_hash, identify
 from trc_monitor.app.replay import ReplayResult, keep_heap_memory, replay_bag
@@ -63,6 +63,7 @@ from trc_monitor.app.rows import (
     window_columns,
 )
 from trc_monitor.base.errors import InputError, TrcError
+from trc_monitor.base.validate import count
 from trc_monitor.prediction.model import MODEL_VERSION as PREDICTION_VERSION
 from trc_monitor.storage.reader import open_bag
 
@@ -376,6 +377,7 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
               default_line: str | None, params: dict[str, Any] | None = None,
               scheduler: str | None = None, workers: int | None = None,
               max_bags: int | None = None, rehash: bool = False, batch: int | None = None,
+              worker_wait_s: float = WORKER_WAIT_S,
               progress: Callable[[int, int, str], None] | None = None) -> FleetSummary:
     """Process the bags not yet in ``dataset`` (by content hash and pipeline version).
 
@@ -384,10 +386,14 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
     ``max_bags`` bounds the bags sent to the workers, ``batch`` the bags per Dask task (by
     default tasks of small bags that shrink towards the end: :func:`batches`). One
     driver at a time (:func:`~trc_monitor.app.fleet.lock.dataset_lock`); a bag rewritten with
-    new content replaces its earlier rows (:func:`replace_older`).
+    new content replaces its earlier rows (:func:`replace_older`). On an existing
+    ``scheduler`` a first worker is waited for at most ``worker_wait_s``
+    (:func:`~trc_monitor.app.cluster.dask_results`).
     """
-    if batch is not None and batch < 1:
-        raise InputError(f'{batch=} must be >= 1')
+    for name, value in (('batch', batch), ('workers', workers)):
+        if value is not None:
+            count(name, value)
+    worker_wait(worker_wait_s)
     try:
         (dataset / '_state').mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -395,7 +401,8 @@ def run_fleet(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
     with dataset_lock(dataset):
         return _run_locked(bags, dataset, mapping=mapping, default_line=default_line,
                            params=params, scheduler=scheduler, workers=workers,
-                           max_bags=max_bags, rehash=rehash, batch=batch, progress=progress)
+                           max_bags=max_bags, rehash=rehash, batch=batch,
+                           worker_wait_s=worker_wait_s, progress=progress)
 
 
 #: a Dask task holds bags of at most this many bytes of files together (its first bag: any size)
@@ -428,14 +435,12 @@ def batches(jobs: Sequence[BagJob], batch: int | None = None, *, workers: int = 
     Raises
     ------
     InputError
-        ``batch`` or ``workers`` below 1.
+        ``batch`` or ``workers`` not an integer >= 1.
     """
     if batch is not None:
-        if batch < 1:
-            raise InputError(f'{batch=} must be >= 1')
+        batch = count('batch', batch)
         return [tuple(jobs[i:i + batch]) for i in range(0, len(jobs), batch)]
-    if workers < 1:
-        raise InputError(f'{workers=} must be >= 1')
+    workers = count('workers', workers)
     tasks: list[tuple[BagJob, ...]] = []
     i = 0
     while i < len(jobs):
@@ -465,7 +470,7 @@ def _count_known(summary: FleetSummary, path: str, st: dict[str, Any]) -> None:
 def _run_locked(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]],
                 default_line: str | None, params: dict[str, Any] | None,
                 scheduler: str | None, workers: int | None, max_bags: int | None,
-                rehash: bool, batch: int | None,
+                rehash: bool, batch: int | None, worker_wait_s: float,
                 progress: Callable[[int, int, str], None] | None) -> FleetSummary:
     t0 = time.perf_counter()
     for stale in dataset.rglob('.*.tmp*'):     # left by a crash mid-write (one driver only)
@@ -500,7 +505,7 @@ def _run_locked(bags: list[Path], dataset: Path, *, mapping: list[dict[str, str]
         tasks = partial(batches, todo, batch)     # by the cluster's worker threads
         todo = []
         for outs in dask_results(process_batch, tasks, scheduler=scheduler, workers=workers,
-                                 shared={'known': known}):
+                                 shared={'known': known}, worker_wait_s=worker_wait_s):
             for out in outs:
                 if not _collect(dataset, state, summary, out):
                     todo.append(replace(jobs[out.path], key=out.key))

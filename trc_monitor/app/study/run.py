@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from trc_monitor.app.cluster import dask_results
+from trc_monitor.app.cluster import WORKER_WAIT_S, dask_results, worker_wait
 from trc_monitor.app.study.grid import StudyCase, StudyGrid
 from trc_monitor.base.damping import damping_from_ratio
 from trc_monitor.base.errors import InputError, TrcError
@@ -119,14 +119,17 @@ class ResultStore:
 
 def run_study(grid: StudyGrid, out: Path, *, scheduler: str | None = None,
               workers: int | None = None, max_cases: int | None = None,
+              worker_wait_s: float = WORKER_WAIT_S,
               progress: Callable[[int, int, str], None] | None = None
               ) -> tuple[list[CaseResult], int]:
     """Run the cases not yet in ``out`` on Dask; (all results in case order, cases run now).
 
     ``scheduler`` is the address of an existing Dask scheduler; without it a local cluster of
-    ``workers`` processes (default: the machine's cores) is started and closed. ``max_cases``
-    stops after that many new cases (what an interruption leaves; tests use it).
+    ``workers`` processes (default: the machine's cores) is started and closed; on a scheduler
+    a first worker is waited for at most ``worker_wait_s``. ``max_cases`` stops after that
+    many new cases (what an interruption leaves; tests use it).
     """
+    worker_wait(worker_wait_s)
     conf = load_sim_config()
     store = ResultStore(out)
     cases = grid.cases()
@@ -137,7 +140,8 @@ def run_study(grid: StudyGrid, out: Path, *, scheduler: str | None = None,
         todo = todo[:max_cases]
     ran = 0
     if todo:
-        for r in dask_results(run_case, todo, scheduler=scheduler, workers=workers):
+        for r in dask_results(run_case, todo, scheduler=scheduler, workers=workers,
+                              worker_wait_s=worker_wait_s):
             store.put(r)
             ran += 1
             if progress is not None:
