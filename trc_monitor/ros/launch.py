@@ -27,6 +27,7 @@ from pathlib import Path
 from types import FrameType
 
 from trc_monitor.base.errors import TrcError
+from trc_monitor.ros.entry import asked_to_stop
 from trc_monitor.ros.launch_file import PACKAGE, LaunchNode, find_launch_file, read_launch_file
 
 
@@ -121,6 +122,8 @@ def run_processes(nodes: list[LaunchNode]) -> int:
                 stopped.add(c.pid)
 
     before = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    if asked_to_stop():               # Ctrl-C while the launcher started (ros/entry.py)
+        asked.append(signal.SIGINT)
     try:
         for command in commands:
             if asked:                 # stopped while starting: start no more

@@ -24,6 +24,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from trc_monitor.base.enums import ExecutorKind
 from trc_monitor.base.errors import TrcError
+from trc_monitor.ros.entry import asked_to_stop
 
 EXECUTORS: tuple[ExecutorKind, ...] = get_args(ExecutorKind)
 
@@ -38,6 +39,8 @@ def init(args: Sequence[str]) -> threading.Event:
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
+    if asked_to_stop():             # Ctrl-C while the executable started (ros/entry.py)
+        stop.set()
     return stop
 
 
