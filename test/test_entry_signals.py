@@ -33,7 +33,7 @@ def _run_entry(tmp_path, source, call='entry.run("fakenode")'):
     code = f'import sys\nfrom trc_monitor.ros import entry\nsys.exit({call})'
     env = dict(os.environ, PYTHONPATH=f'{tmp_path}{os.pathsep}{os.environ.get("PYTHONPATH", "")}')
     return subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                          env=env, timeout=120)
+                          env=env, timeout=30)
 
 
 def test_ctrl_c_in_a_callback_of_the_import_stops_the_start(tmp_path):
@@ -74,6 +74,43 @@ def test_a_second_ctrl_c_while_starting_raises(tmp_path):
         """)
     assert out.returncode == 0, out
     assert out.stderr.strip() == 'fakenode: stopped while starting'
+
+
+def test_sigterm_while_importing_is_a_clean_stop_too(tmp_path):
+    out = _run_entry(tmp_path, """
+        import os, signal
+        os.kill(os.getpid(), signal.SIGTERM)
+        def main():
+            print('main ran')
+            return 3
+        """)
+    assert out.returncode == 0, out
+    assert 'main ran' not in out.stdout
+    assert out.stderr.strip() == 'fakenode: stopped while starting'
+
+
+def test_the_nodes_own_handler_stays_after_its_main(tmp_path):
+    # a node that set its handler keeps it to the process's end (a launcher's SIGINT to a
+    # node on its way out then meets it, not Python's default)
+    out = _run_entry(tmp_path, """
+        import signal
+        def mine(signum, frame):
+            pass
+        def main():
+            signal.signal(signal.SIGINT, mine)
+            signal.signal(signal.SIGTERM, mine)
+            return 0
+        """, call='(entry.run("fakenode"), print(__import__("signal").getsignal(2).__name__, '
+                  '__import__("signal").getsignal(15).__name__))[0]')
+    assert out.returncode == 0 and out.stdout.strip() == 'mine mine', out
+
+
+def test_a_second_run_in_one_process_starts_afresh(tmp_path):
+    # the first start was stopped; the next one in the same process is not stopped by it
+    (tmp_path / 'quiet.py').write_text('def main():\n    return 5\n')
+    out = _run_entry(tmp_path, IN_A_CALLBACK,
+                     call='(entry.run("fakenode"), print(entry.run("quiet")))[0]')
+    assert out.returncode == 0 and out.stdout.strip() == '5', out
 
 
 def test_the_handler_before_is_back_after_the_run(tmp_path):

@@ -7,13 +7,15 @@ would end the process with a ``KeyboardInterrupt`` traceback of the import and d
 Each entry point here imports its node only when run, and an interrupt before the node has
 set its handler ends the executable as a signal does later: quietly, exit 0.
 
-Until then SIGINT is only remembered (:func:`asked_to_stop`), not raised: Python's own handler
-raises ``KeyboardInterrupt`` wherever the interpreter is, and in a callback that the import
-machinery or the garbage collector runs (a weak reference's, a ``__del__``) such an exception
-is printed ("Exception ignored in ...") and dropped, so the node started as if no Ctrl-C had
-come (seen in ``test_node_process.py`` under load: ``trc_launch`` ran on). The node's own
-handler (:func:`~trc_monitor.ros.spinning.init`, the launcher's) takes over and stops at once
-if SIGINT came before it. A second Ctrl-C while starting raises, for a start that hangs.
+Until then SIGINT and SIGTERM are only remembered (:func:`asked_to_stop`), not acted on:
+Python's own SIGINT handler raises ``KeyboardInterrupt`` wherever the interpreter is, and in a
+callback that the import machinery or the garbage collector runs (a weak reference's, a
+``__del__``) such an exception is printed ("Exception ignored in ...") and dropped, so the
+node started as if no Ctrl-C had come (seen in ``test_node_process.py`` under load:
+``trc_launch`` ran on). The node's own handler (:func:`~trc_monitor.ros.spinning.init`, the
+launcher's) takes over and stops at once if a signal came before it. A second signal while
+starting raises, for a start that hangs. Before :func:`run` sets this (Python's own start-up
+and site, the first 30-40 ms) a signal still meets Python's defaults.
 """
 from __future__ import annotations
 
@@ -23,24 +25,28 @@ from collections.abc import Callable
 from importlib import import_module
 from types import FrameType
 
+#: the signals :func:`run` remembers until the node's own handler takes over
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: the signals that came while this executable started, before its node's own handler
 _ASKED: list[int] = []
 
 
 def _remember(signum: int, frame: FrameType | None) -> None:
-    if _ASKED:                      # a second Ctrl-C: the start may hang, stop it now
+    if _ASKED:                      # a second signal: the start may hang, stop it now
         raise KeyboardInterrupt
     _ASKED.append(signum)
 
 
 def asked_to_stop() -> bool:
-    """Whether SIGINT came while this executable started (before its node's handler)."""
+    """Whether SIGINT or SIGTERM came while this executable started (before its node's
+    handler)."""
     return bool(_ASKED)
 
 
 def run(module: str) -> int:
-    """``module.main()``, an interrupt while it still starts being a clean stop (0)."""
-    previous = signal.signal(signal.SIGINT, _remember)
+    """``module.main()``, a signal while it still starts being a clean stop (0)."""
+    _ASKED.clear()
+    previous = {sig: signal.signal(sig, _remember) for sig in SIGNALS}
     try:
         main: Callable[[], int] = import_module(module).main
         if _ASKED:                  # during the imports: the node is not started
@@ -49,8 +55,10 @@ def run(module: str) -> int:
     except KeyboardInterrupt:       # before the node's own handler: stopped as asked
         print(f'{module.rsplit(".", 1)[-1]}: stopped while starting', file=sys.stderr)
         return 0
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    finally:                        # the node's own handler, once set, stays to the end
+        for sig, handler in previous.items():
+            if signal.getsignal(sig) is _remember:
+                signal.signal(sig, handler)
 
 
 def comfort_monitor() -> int:
