@@ -30,7 +30,7 @@ def main():
 
 def _run_entry(tmp_path, source, call='entry.run("fakenode")'):
     (tmp_path / 'fakenode.py').write_text(textwrap.dedent(source))
-    code = f'import sys\nfrom trc_monitor.ros import entry\nsys.exit({call})'
+    code = f'import signal, sys\nfrom trc_monitor.ros import entry\nsys.exit({call})'
     env = dict(os.environ, PYTHONPATH=f'{tmp_path}{os.pathsep}{os.environ.get("PYTHONPATH", "")}')
     return subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           env=env, timeout=30)
@@ -113,10 +113,12 @@ def test_a_second_run_in_one_process_starts_afresh(tmp_path):
     assert out.returncode == 0 and out.stdout.strip() == '5', out
 
 
-def test_the_handler_before_is_back_after_the_run(tmp_path):
+def test_the_handlers_before_are_back_after_the_run(tmp_path):
+    # whatever they were (Python's own, or SIG_IGN in a shell's background job)
     out = _run_entry(tmp_path, 'def main():\n    return 0\n',
-                     call='(entry.run("fakenode"), print(__import__("signal").getsignal(2) '
-                          'is __import__("signal").default_int_handler))[0]')
+                     call='(before := [signal.getsignal(s) for s in entry.SIGNALS], '
+                          'entry.run("fakenode"), '
+                          'print([signal.getsignal(s) for s in entry.SIGNALS] == before))[1]')
     assert out.returncode == 0 and out.stdout.strip() == 'True', out
 
 
