@@ -132,3 +132,31 @@ def test_the_launcher_asked_to_stop_while_starting_starts_no_node(monkeypatch):
     nodes = read_launch_file(find_launch_file('comfort_monitor_sim'), {})
     assert launch.run_processes(nodes) == 0
     assert signal.getsignal(signal.SIGINT) is before
+
+
+@pytest.mark.parametrize('command', ['play', 'record'])
+def test_trc_play_and_record_do_not_drop_a_ctrl_c_while_rclpy_loads(command, tmp_path):
+    # the node module (here a stand-in, loaded by a finder) meets SIGINT in a weak reference's
+    # callback while it is imported: the command stops as interrupted, its node never runs
+    node = {'play': 'bag_player', 'record': 'bag_recorder'}[command]
+    source = IN_A_CALLBACK.replace('def main():', 'def main(*args, **kwargs):')
+    argv = (['play', 'bags/isfahan_line1_50kmh'] if command == 'play'
+            else ['record', str(tmp_path / 'out'), '--topics', '/imu/data'])
+    code = textwrap.dedent(f"""
+        import importlib.abc, importlib.util, sys
+        class Finder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+            def find_spec(self, name, path, target=None):
+                if name == 'trc_monitor.ros.{node}':
+                    return importlib.util.spec_from_loader(name, self)
+            def create_module(self, spec):
+                return None
+            def exec_module(self, module):
+                exec({source!r}, module.__dict__)
+        sys.meta_path.insert(0, Finder())
+        from trc_monitor.cli import main
+        sys.exit(main({argv!r}))
+        """)
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=30, cwd=os.path.dirname(os.path.dirname(__file__)))
+    assert out.returncode == 130, out
+    assert 'main ran' not in out.stdout and out.stderr.strip() == 'error: interrupted', out

@@ -11,6 +11,7 @@ import argparse
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.outputs import writable_dir
 from trc_monitor.base.validate import positive
+from trc_monitor.ros.entry import asked_to_stop, starting
 from trc_monitor.storage.playback import parse_topics
 
 
@@ -47,13 +48,19 @@ def run(args: argparse.Namespace) -> int:
         positive('--clock-hz', args.clock_hz)
         if args.delay_s < 0:
             raise InputError(f'--delay-s {args.delay_s!r} must be >= 0')
-        from trc_monitor.ros import bag_player
-        return bag_player.main(['trc'] + args.ros_args, bag=args.bag, topics=topics,
-                               rate=args.rate, loop=args.loop, clock_hz=args.clock_hz,
-                               delay_s=args.delay_s, wait=args.wait_for_subscribers)
+        with starting():            # a Ctrl-C while rclpy loads is not dropped
+            from trc_monitor.ros import bag_player
+            if asked_to_stop():
+                raise KeyboardInterrupt
+            return bag_player.main(['trc'] + args.ros_args, bag=args.bag, topics=topics,
+                                   rate=args.rate, loop=args.loop, clock_hz=args.clock_hz,
+                                   delay_s=args.delay_s, wait=args.wait_for_subscribers)
     if args.duration is not None:
         positive('--duration', args.duration)
     writable_dir('out', args.out)
-    from trc_monitor.ros import bag_recorder
-    return bag_recorder.main(['trc'] + args.ros_args, out=args.out, topics=topics,
-                             duration_s=args.duration)
+    with starting():
+        from trc_monitor.ros import bag_recorder
+        if asked_to_stop():
+            raise KeyboardInterrupt
+        return bag_recorder.main(['trc'] + args.ros_args, out=args.out, topics=topics,
+                                 duration_s=args.duration)

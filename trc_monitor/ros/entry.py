@@ -15,13 +15,15 @@ node started as if no Ctrl-C had come (seen in ``test_node_process.py`` under lo
 ``trc_launch`` ran on). The node's own handler (:func:`~trc_monitor.ros.spinning.init`, the
 launcher's) takes over and stops at once if a signal came before it. A second signal while
 starting raises, for a start that hangs. Before :func:`run` sets this (Python's own start-up
-and site, the first 30-40 ms) a signal still meets Python's defaults.
+and site, the first 30-40 ms) a signal still meets Python's defaults. ``trc play`` and
+``trc record`` start their nodes inside :func:`starting` too (``cli/bagtools.py``).
 """
 from __future__ import annotations
 
 import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from importlib import import_module
 from types import FrameType
 
@@ -43,22 +45,34 @@ def asked_to_stop() -> bool:
     return bool(_ASKED)
 
 
-def run(module: str) -> int:
-    """``module.main()``, a signal while it still starts being a clean stop (0)."""
+@contextmanager
+def starting() -> Iterator[None]:
+    """SIGINT and SIGTERM remembered, not acted on, while a ROS executable starts (module text).
+
+    A node's own handler set inside takes over and is kept; otherwise the handlers before are
+    back at the end. :func:`asked_to_stop` tells whether a signal came.
+    """
     _ASKED.clear()
     previous = {sig: signal.signal(sig, _remember) for sig in SIGNALS}
     try:
-        main: Callable[[], int] = import_module(module).main
-        if _ASKED:                  # during the imports: the node is not started
-            raise KeyboardInterrupt
-        return main()
-    except KeyboardInterrupt:       # before the node's own handler: stopped as asked
-        print(f'{module.rsplit(".", 1)[-1]}: stopped while starting', file=sys.stderr)
-        return 0
+        yield
     finally:                        # the node's own handler, once set, stays to the end
         for sig, handler in previous.items():
             if signal.getsignal(sig) is _remember:
                 signal.signal(sig, handler)
+
+
+def run(module: str) -> int:
+    """``module.main()``, a signal while it still starts being a clean stop (0)."""
+    try:
+        with starting():
+            main: Callable[[], int] = import_module(module).main
+            if _ASKED:              # during the imports: the node is not started
+                raise KeyboardInterrupt
+            return main()
+    except KeyboardInterrupt:       # before the node's own handler: stopped as asked
+        print(f'{module.rsplit(".", 1)[-1]}: stopped while starting', file=sys.stderr)
+        return 0
 
 
 def comfort_monitor() -> int:
