@@ -106,11 +106,13 @@ def test_the_nodes_own_handler_stays_after_its_main(tmp_path):
 
 
 def test_a_second_run_in_one_process_starts_afresh(tmp_path):
-    # the first start was stopped; the next one in the same process is not stopped by it
+    # the first start was stopped; what comes after it in the same process is not stopped by
+    # it: another run, or a node's own start outside one
     (tmp_path / 'quiet.py').write_text('def main():\n    return 5\n')
     out = _run_entry(tmp_path, IN_A_CALLBACK,
-                     call='(entry.run("fakenode"), print(entry.run("quiet")))[0]')
-    assert out.returncode == 0 and out.stdout.strip() == '5', out
+                     call='(entry.run("fakenode"), print(entry.asked_to_stop()), '
+                          'print(entry.run("quiet")))[0]')
+    assert out.returncode == 0 and out.stdout.split() == ['False', '5'], out
 
 
 def test_the_handlers_before_are_back_after_the_run(tmp_path):

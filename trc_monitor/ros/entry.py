@@ -60,6 +60,7 @@ def starting() -> Iterator[None]:
         for sig, handler in previous.items():
             if signal.getsignal(sig) is _remember:
                 signal.signal(sig, handler)
+        _ASKED.clear()              # a later start in this process is not stopped by it
 
 
 def run(module: str) -> int:
