@@ -90,8 +90,8 @@ def main(argv: Sequence[str] | None = None, *, freeze_imports: bool = False) -> 
 
     With ``freeze_imports`` (the ``trc`` executable, :func:`console`) the objects alive once
     the command's module is imported (the modules, their functions and classes) are moved out
-    of the garbage collector's reach (:func:`gc.freeze`): its collections during the command
-    and the one at the interpreter's exit then skip them. They are freed as before; only a
+    of the garbage collector's reach (:func:`gc.freeze`): its full collections during the
+    command and the one at the interpreter's exit then skip them. They are freed as before; only a
     reference cycle made by the imports is never collected. A caller that runs several
     commands in one process (the tests) leaves it off.
     """

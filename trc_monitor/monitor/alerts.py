@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from trc_monitor.base.enums import AlertLevel, AlertReason
 from trc_monitor.base.errors import InputError
-from trc_monitor.base.validate import at_least, positive
+from trc_monitor.base.validate import at_least, count, positive
 from trc_monitor.monitor.outputs import bounded
 
 #: the levels and reasons under their message names (``ComfortAlert.OK``, ``REASON_*``)
@@ -82,9 +82,7 @@ class AlertSettings:
         positive('gravity_tolerance_mps2', self.gravity_tolerance_mps2)
         positive('flatline_std_mps2', self.flatline_std_mps2)
         for name in ('raise_windows', 'clear_windows', 'fault_windows', 'data_loss_windows'):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise InputError(f'{name}={v!r} must be an integer >= 1')
+            count(name, getattr(self, name))
 
 
 @dataclass(frozen=True, kw_only=True)

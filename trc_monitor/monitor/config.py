@@ -17,7 +17,7 @@ from trc_monitor.base.enums import Axis, ExecutorKind, LateralAxis
 from trc_monitor.base.enums import PredictionSource as S
 from trc_monitor.base.errors import CatalogError, InputError
 from trc_monitor.base.resources import comfort_defaults
-from trc_monitor.base.validate import choice, positive
+from trc_monitor.base.validate import choice, count, positive
 from trc_monitor.catalog.lines import DEFAULT_LINE, Line, get_line
 from trc_monitor.catalog.vehicles import DEFAULT_VEHICLE, Vehicle, get_vehicle
 from trc_monitor.comfort.resample import GridSettings
@@ -242,12 +242,6 @@ class MonitorConfig:
     executor: ExecutorKind
 
 
-def _int(name: str, v: Any, minimum: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-        raise InputError(f'{name}={v!r} must be an integer >= {minimum}')
-    return v
-
-
 def _bool(name: str, v: Any) -> bool:
     if not isinstance(v, bool):
         raise InputError(f'{name}={v!r} must be true or false')
@@ -276,8 +270,8 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
                                               reorder_s=p['reorder_s']),
                             window_s=conf['window_s'], hop_s=conf['hop_s'])
     auto = int(round(window.window_s / window.hop_s)) + 1
-    raise_w = _int('raise_windows', p['raise_windows'], 0) or auto
-    clear_w = _int('clear_windows', p['clear_windows'], 0) or raise_w
+    raise_w = count('raise_windows', p['raise_windows'], 0) or auto
+    clear_w = count('clear_windows', p['clear_windows'], 0) or raise_w
     alerts = AlertSettings(
         wz_warn=p['wz_warn'], wz_error=p['wz_error'], wz_hysteresis=p['wz_hysteresis'],
         raise_windows=raise_w, clear_windows=clear_w, deviation_warn=p['deviation_warn'],
@@ -320,7 +314,7 @@ def build_config(values: Mapping[str, Any]) -> MonitorConfig:
         odom_topic=_topic('odom_topic', p['odom_topic']),
         prediction_topic=_topic('prediction_topic', p['prediction_topic']),
         diagnostics_period_s=positive('diagnostics_period_s', p['diagnostics_period_s']),
-        imu_batch=_int('imu_batch', p['imu_batch'], 1), raw_imu=_bool('raw_imu', p['raw_imu']),
+        imu_batch=count('imu_batch', p['imu_batch'], 1), raw_imu=_bool('raw_imu', p['raw_imu']),
         executor=cast(ExecutorKind, choice('executor', p['executor'], get_args(ExecutorKind))))
 
 

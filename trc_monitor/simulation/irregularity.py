@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from trc_monitor.base.errors import InputError
 from trc_monitor.base.severity import FRA_CLASS, LIMIT_MM, SEVERITIES
-from trc_monitor.base.validate import choice, finite_array, positive
+from trc_monitor.base.validate import choice, count, finite_array, positive
 
 OMEGA1_PER_M = 0.0233
 OMEGA2_PER_M = 0.131
@@ -92,9 +92,7 @@ def random_profile(*, length_m: float, severity: str, seed: int, dx_m: float = 0
     choice('severity', severity, SEVERITIES)
     length = positive('length_m', length_m)
     dx = positive('dx_m', dx_m)
-    if not isinstance(n_terms, int) or n_terms < 1:
-        raise InputError(f'{n_terms=} must be an integer >= 1')
-    terms = n_terms
+    terms = count('n_terms', n_terms)
     rng = np.random.default_rng(seed)
     n_min, n_max = 1.0 / LAMBDA_MAX_M, 1.0 / LAMBDA_MIN_M
     dn = (n_max - n_min) / terms
@@ -151,9 +149,7 @@ def cosine_series(amp: ArrayLike, phase: ArrayLike, *, n0_per_m: float, dn_per_m
     dn, dx = positive('dn_per_m', dn_per_m), positive('dx_m', dx_m)
     if not math.isfinite(n0_per_m):
         raise InputError(f'{n0_per_m=} must be finite')
-    if not isinstance(n_points, int) or n_points < 1:
-        raise InputError(f'{n_points=} must be an integer >= 1')
-    k_terms, total = a.size, n_points
+    k_terms, total = a.size, count('n_points', n_points)
     size = scipy.fft.next_fast_len(SERIES_BLOCK + k_terms - 1)
     block = size - k_terms + 1                          # grid points per FFT block
     alpha = 2.0 * math.pi * dn * dx
