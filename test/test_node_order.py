@@ -346,3 +346,82 @@ def test_node_order_bounds_are_checked():
     with pytest.raises(InputError, match='confirm=0'):
         NodeOrder(tolerance_ns=1, confirm=0, pending_ns=1, speed_limit_mps=1.0,
                   pose_limit_m=1.0)
+
+
+def _segment_runs(segs):
+    return [(s.traverse.segment_id, s.traverse.n_samples) for s in segs]
+
+
+def test_a_pose_that_wraps_crosses_no_segment_between():
+    """A loop line: the pose runs 900 -> 1100 m at 10 m/s and is reported modulo 1000 m. The
+    samples between the last fix before the wrap and the wrap's fix were placed on a line
+    from 999.5 m down to 0 m (every other 40 m segment of tehran_line1 got one sample, twelve
+    phantom traverses). Now each segment the train is inside for 4 s (40 m at 10 m/s) has
+    exactly 4 s of the 640 Hz grid: 2560 samples (1/640 s is 1 562 500 ns, so the grid
+    stamps and the 20 Hz fixes are exact, and a fix is at the wrap, t = 10 s)."""
+    rec = sine_recording(20.0, odom_hz=20.0, start_x=900.0)
+    rec = replace(rec, pose_x_m=rec.pose_x_m % 1000.0)
+    cfg = build_config(SETTINGS)
+    segs, _, _, counters = node_records(rec, cfg)
+    runs = _segment_runs(segs)
+    assert [r[0] for r in runs] == ['S23', 'S24', 'S25', 'S01', 'S02', 'S03']
+    assert runs[1:5] == [('S24', 2560), ('S25', 2560), ('S01', 2560), ('S02', 2560)]
+    assert all(s.traverse.complete and s.traverse.valid for s in segs[1:5])
+
+
+def test_a_pose_reset_crosses_no_segment_between():
+    """The pose is reset to 0 at t = 10.3 s (603 m, inside S16 600-640 m): S16 keeps the
+    0.3 s (192 samples) it was inside before the reset, and then S01 follows; none of
+    S15-S02, which the line through the jump crossed, appears."""
+    rec = sine_recording(16.0, odom_hz=20.0, start_x=500.0)
+    to = (rec.odom_stamp_ns - rec.odom_stamp_ns[0]) * 1e-9
+    pose = np.where(to < 10.3, rec.pose_x_m, 10.0 * (to - 10.3))
+    rec = replace(rec, pose_x_m=pose)
+    cfg = build_config(SETTINGS)
+    segs, _, _, _ = node_records(rec, cfg)
+    runs = _segment_runs(segs)
+    assert [r[0] for r in runs] == ['S13', 'S14', 'S15', 'S16', 'S01', 'S02']
+    assert runs[3] == ('S16', 192)
+    assert runs[1:3] == [('S14', 2560), ('S15', 2560)]
+
+
+@pytest.mark.parametrize('case', ['wrap', 'reset'])
+def test_a_pose_jump_replays_as_the_node(tmp_path, case):
+    rec = sine_recording(20.0, odom_hz=20.0, start_x=900.0 if case == 'wrap' else 500.0)
+    to = (rec.odom_stamp_ns - rec.odom_stamp_ns[0]) * 1e-9
+    pose = (rec.pose_x_m % 1000.0 if case == 'wrap'
+            else np.where(to < 10.3, rec.pose_x_m, 10.0 * (to - 10.3)))
+    assert_replay_is_the_node(tmp_path, replace(rec, pose_x_m=pose), (2.0, 8.0, 16.0))
+
+
+@pytest.mark.parametrize('direction', [1, -1])
+def test_the_points_samples_are_placed_by_across_a_jump(direction):
+    """Before a jump the accumulator gets one more point 1 ns before the fix, where the fix
+    before stood then at its rate (10 m/s, the way the chainage moved: +-1 m from 999 to
+    999.5 m of pose in 50 ms); a step the speed explains and the first fix get none. One fix
+    at a time (the node's path) gives the same points as the whole batch (the replay's)."""
+    t = np.array([0, 5 * 10**7, 10**8, 15 * 10**7], np.int64)
+    pose = np.array([999.0, 999.5, 0.0, 0.5])
+    speed = np.full(4, 10.0)
+    start = 0.0 if direction == 1 else 2000.0
+    settings = PositionSettings(start_chainage_m=start, direction=direction)
+    batch = PositionTracker(settings).push_fixes(t, speed, pose)
+    c = start + direction * pose
+    moved = c[1] + direction * 10.0 * (10**8 - 1 - 5 * 10**7) * 1e-9
+    assert batch.place_t_ns.tolist() == [0, 5 * 10**7, 10**8 - 1, 10**8, 15 * 10**7]
+    assert batch.place_chainage_m.tolist() == pytest.approx(
+        [c[0], c[1], moved, c[2], c[3]], rel=0, abs=1e-9)
+    assert batch.t_ns.tolist() == t.tolist() and batch.chainage_m.tolist() == c.tolist()
+    one = PositionTracker(settings)
+    got_t, got_c = [], []
+    for k in range(4):
+        f = one.push_fixes(t[k:k + 1], speed[k:k + 1], pose[k:k + 1])
+        got_t += f.place_t_ns.tolist()
+        got_c += f.place_chainage_m.tolist()
+    assert got_t == batch.place_t_ns.tolist() and got_c == batch.place_chainage_m.tolist()
+
+
+def test_no_point_is_added_between_fixes_1_ns_apart():
+    f = PositionTracker(PositionSettings()).push_fixes(
+        np.array([0, 1], np.int64), np.zeros(2), np.array([0.0, 500.0]))
+    assert f.place_t_ns.tolist() == [0, 1] and f.place_chainage_m.tolist() == [0.0, 500.0]

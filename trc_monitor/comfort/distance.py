@@ -4,7 +4,9 @@ This is the per-segment value of the paper's Figure 9 and Table 7: the Sperling 
 the carbody acceleration recorded while the train was inside one segment. The computation is
 told where the train is by position fixes ``(t_ns, chainage_m)``; it never reads a clock. A grid
 sample's chainage is the linear interpolation between the two fixes around its stamp; samples
-before the first fix or after the last have no position and are counted, not used.
+before the first fix or after the last have no position and are counted, not used. (Across a
+pose that jumps, the monitor core gives one more fix 1 ns before the jump, where the train was
+then: :class:`~trc_monitor.monitor.position.Fixes`.)
 
 A traverse is one maximal run of consecutive grid samples inside the same interval, so a train
 may cross segments in either direction. It is ``complete`` when the run was entered from, and

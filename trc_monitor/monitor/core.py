@@ -423,9 +423,10 @@ class MonitorCore:
                 self._pos = PositionTracker(self.settings.position,
                                             hold_limit_s=self.settings.max_traverse_s)
             self._pos.hold_from_ns = self._hold_from()
-            ft, fc, _ = self._pos.push_many(tr, vx[:, 0], vx[:, 1])
-            if ft.size:
-                self._traverses(self._segacc.push_position(ft, fc), out)
+            f = self._pos.push_fixes(tr, vx[:, 0], vx[:, 1])
+            if f.t_ns.size:
+                self._traverses(self._segacc.push_position(f.place_t_ns, f.place_chainage_m),
+                                out)
         return out
 
     def _hold_from(self) -> int:
@@ -452,9 +453,10 @@ class MonitorCore:
         for tr, vx, back in self._odom_guard.flush():
             if not back:
                 self._pos.hold_from_ns = self._hold_from()
-                ft, fc, _ = self._pos.push_many(tr, vx[:, 0], vx[:, 1])
-                if ft.size:
-                    self._traverses(self._segacc.push_position(ft, fc), out)
+                f = self._pos.push_fixes(tr, vx[:, 0], vx[:, 1])
+                if f.t_ns.size:
+                    self._traverses(self._segacc.push_position(f.place_t_ns,
+                                                               f.place_chainage_m), out)
         for tr, ar, back in self._imu_guard.flush():
             if back:
                 self._restart_stream(out)

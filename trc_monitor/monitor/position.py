@@ -55,6 +55,26 @@ class Fix:
     speed_mps: float
 
 
+@dataclass(frozen=True, eq=False)
+class Fixes:
+    """The fixes one push accepted, and the points the segment accumulator places samples by.
+
+    ``t_ns``, ``chainage_m``, ``speed_mps``: the accepted fixes. ``place_t_ns`` and
+    ``place_chainage_m``: the same fixes, and before each fix whose pose step no travel at the
+    fixes' speeds explains (a pose that wraps or is reset: :meth:`PositionTracker._keep`) one
+    more point 1 ns before it, at the chainage the fix before reached by then at its rate. A
+    sample between two such fixes is then placed the way :meth:`PositionTracker.chainage_at`
+    places a window, moved on from the fix before, and not on a line through the jump (which
+    crossed every segment between the two chainages in one odometry period).
+    """
+
+    t_ns: NDArray[np.int64]
+    chainage_m: NDArray[np.float64]
+    speed_mps: NDArray[np.float64]
+    place_t_ns: NDArray[np.int64]
+    place_chainage_m: NDArray[np.float64]
+
+
 class PositionTracker:
     """Turns odometry samples into chainage fixes and answers look-ups by stamp.
 
@@ -92,6 +112,12 @@ class PositionTracker:
         A sample is rejected (and counted) when a value is not finite or its stamp is not later
         than every stamp accepted before it, exactly as one :meth:`push` after another.
         """
+        f = self.push_fixes(t_ns, speed_mps, pose_x_m)
+        return f.t_ns, f.chainage_m, f.speed_mps
+
+    def push_fixes(self, t_ns: NDArray[np.int64], speed_mps: NDArray[np.float64],
+                   pose_x_m: NDArray[np.float64]) -> Fixes:
+        """:meth:`push_many`, with the points the segment accumulator places samples by."""
         last = int(self._t[-1]) if self._t.size else None
         t = np.asarray(t_ns, np.int64)
         if (t.size and (last is None or t[0] > last) and bool((t[1:] > t[:-1]).all())
@@ -110,8 +136,7 @@ class PositionTracker:
                           np.asarray(pose_x_m, float)[ok])
 
     def _keep(self, t: NDArray[np.int64], speed: NDArray[np.float64],
-              pose: NDArray[np.float64]
-              ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+              pose: NDArray[np.float64]) -> Fixes:
         """Add accepted samples (stamps, forward speed, pose x) as fixes; return them.
 
         A fix keeps the chainage's rate for look-ups after it (:meth:`chainage_at`). On
@@ -122,12 +147,14 @@ class PositionTracker:
         fix, no step, or a step no travel at that speed explains: a pose that wraps or is
         reset, beyond twice the distance at the faster of the two speeds plus
         :data:`STEP_SLACK_M`) it is ``direction`` times the signed twist, REP 105's forward
-        motion along +x of the odometry frame.
+        motion along +x of the odometry frame. A step beyond that reach is a jump: the
+        samples before it are placed from the fix before (:class:`Fixes`).
         """
         if t.size == 1 and self._t.size:
             return self._keep_one(t, float(speed[0]), float(pose[0]))
         st = self.settings
         v = np.abs(speed)
+        jumps = None
         if st.source == 'pose_x':
             s = pose
             rate = st.direction * speed
@@ -142,6 +169,11 @@ class PositionTracker:
                          + STEP_SLACK_M)
                 told = (step != 0.0) & (np.abs(step) <= reach)
                 rate[first:] = np.where(told, np.copysign(v[first:], step), rate[first:])
+                far = (np.abs(step) > reach) & (t[first:] - prev_t > 1)
+                if far.any():
+                    at = np.flatnonzero(far)                 # in the steps' numbering
+                    prev_r = np.concatenate((self._r[-1:], rate[:-1]))
+                    jumps = (at + first, prev_t[at], prev_c[at], prev_r[at])
         else:
             rate = st.direction * v
             tt = np.concatenate((self._t[-1:], t))
@@ -156,16 +188,23 @@ class PositionTracker:
             c = st.start_chainage_m + st.direction * s
         self._cols.append(t, c, v, rate)
         self._trim()
-        return t, c, v
+        if jumps is None:
+            return Fixes(t, c, v, t, c)
+        where, t0, c0, r0 = jumps
+        tb = t[where] - 1
+        # where the fix before stood at tb, moved on at its rate: chainage_at's formula
+        cb = c0 + r0 * (tb - t0).astype(np.float64) * 1e-9
+        return Fixes(t, c, v, np.insert(t, where, tb), np.insert(c, where, cb))
 
-    def _keep_one(self, t: NDArray[np.int64], speed: float, pose: float
-                  ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    def _keep_one(self, t: NDArray[np.int64], speed: float, pose: float) -> Fixes:
         """:meth:`_keep` of one fix after others (the live node's case), in Python floats: the
         same operations on the same numbers, without a dozen numpy calls on one element."""
         st = self.settings
         t0 = int(t[0])
         v = abs(speed)
         t_prev, c_prev, v_prev = int(self._t[-1]), float(self._c[-1]), float(self._v[-1])
+        r_prev = float(self._r[-1])
+        jump = False
         if st.source == 'pose_x':
             c = st.start_chainage_m + st.direction * pose
             rate = st.direction * speed
@@ -173,13 +212,19 @@ class PositionTracker:
             reach = 2.0 * max(v, v_prev) * ((t0 - t_prev) * 1e-9) + STEP_SLACK_M
             if step != 0.0 and abs(step) <= reach:
                 rate = math.copysign(v, step)
+            jump = abs(step) > reach and t0 - t_prev > 1
         else:
             self._s = self._s + 0.5 * (v_prev + v) * ((t0 - t_prev) * 1e-9)
             c = st.start_chainage_m + st.direction * self._s
             rate = st.direction * v
         self._cols.append_one(t0, c, v, rate)
         self._trim()
-        return t, np.array([c]), np.array([v])
+        ca, va = np.array([c]), np.array([v])
+        if not jump:
+            return Fixes(t, ca, va, t, ca)
+        tb = t0 - 1
+        cb = c_prev + r_prev * (tb - t_prev) * 1e-9
+        return Fixes(t, ca, va, np.array([tb, t0], np.int64), np.array([cb, c]))
 
     def _trim(self) -> None:
         """Take the views again, and drop the fixes no look-up may need (class text)."""
