@@ -137,7 +137,10 @@ def test_bad_parameter_changes_are_rejected_with_a_reason(node):
                           (Parameter('wz_warn', value='x'), "wz_warn='x' must be a number"),
                           (Parameter('wz_error', value=1.0), 'wz_error=1.0 must be > wz_warn'),
                           (Parameter('line', value='other'), 'read-only'),
-                          (Parameter('imu_timeout_s', value=0.0), 'imu_timeout_s=0.0')):
+                          (Parameter('imu_timeout_s', value=0.0), 'imu_timeout_s=0.0'),
+                          # rclpy's own parameter: its type named, not "unknown parameter"
+                          (Parameter('use_sim_time', value=1),
+                           'use_sim_time=1 must be a bool, not integer')):
         res, = node.set_parameters([param])
         assert not res.successful and reason in res.reason
     assert node.core.alerts.s.wz_warn == 2.0

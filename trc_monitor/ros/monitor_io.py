@@ -139,10 +139,16 @@ class MonitorIO:
             parameter, descriptor, check_read_only)
         if result.successful or 'read-only' in result.reason:
             return result
-        try:
-            check_param(parameter.name, parameter.value)
-        except TrcError as err:
-            result.reason = str(err)          # our wording: name, value and the bound
+        if parameter.name in PARAMETERS:
+            try:
+                check_param(parameter.name, parameter.value)
+            except TrcError as err:
+                result.reason = str(err)      # our wording: name, value and the bound
+        elif result.reason.startswith('Wrong parameter type') and descriptor is not None:
+            # rclpy's own (use_sim_time): its reason gives the types as numbers
+            want = Parameter.Type(descriptor.type).name.lower()
+            got = Parameter.Type(parameter.type_).name.lower()
+            result.reason = f'{parameter.name}={parameter.value!r} must be a {want}, not {got}'
         if parameter.name not in result.reason:
             result.reason = f'{parameter.name}={parameter.value!r}: {result.reason}'
         return result

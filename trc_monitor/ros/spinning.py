@@ -9,6 +9,7 @@
 """
 from __future__ import annotations
 
+import re
 import signal
 import sys
 import threading
@@ -17,22 +18,44 @@ from types import FrameType
 from typing import get_args
 
 import rclpy
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from trc_monitor.base.enums import ExecutorKind
-from trc_monitor.base.errors import TrcError
+from trc_monitor.base.errors import InputError, TrcError
 from trc_monitor.ros.entry import asked_to_stop
 
 EXECUTORS: tuple[ExecutorKind, ...] = get_args(ExecutorKind)
+#: what building a node raises for a bad argument or parameter: ours, and rclpy's for what it
+#: checks itself (``use_sim_time`` of the wrong type, a node name remapped to an invalid one)
+START_ERRORS: tuple[type[Exception], ...] = (TrcError, ParameterException,
+                                             NameValidationException)
+#: rcl's error text ends each cause with where in its C sources it was raised
+_RCL_PLACE = re.compile(r', at /[^,]*?:\d+')
+
+
+def rcl_text(err: Exception) -> str:
+    """An rcl error's message without the C source places (``, at /.../arguments.c:352``)."""
+    text = _RCL_PLACE.sub('', str(err))
+    return text.removeprefix('failed to initialize rcl: ')
 
 
 def init(args: Sequence[str]) -> threading.Event:
-    """``rclpy.init`` with SIGINT/SIGTERM setting the returned event instead of shutting down."""
+    """``rclpy.init`` with SIGINT/SIGTERM setting the returned event instead of shutting down.
+
+    ROS arguments rcl refuses (``--params-file`` of a file that does not open or parse, ``-p
+    name`` without a value) raise :class:`InputError` with rcl's reason.
+    """
     stop = threading.Event()
-    rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
+    except rclpy_implementation.RCLError as err:
+        # a bad --ros-args: a parameter file that does not open or parse, a malformed -p
+        raise InputError(f'the ROS arguments are refused: {rcl_text(err)}') from err
 
     def handler(signum: int, frame: FrameType | None) -> None:
         stop.set()
@@ -68,16 +91,21 @@ def run_node(argv: Sequence[str] | None, name: str, make: Callable[[], Node], *,
     """The ``main`` of a node executable.
 
     ``rclpy`` is initialised with :func:`init`; ``make()`` builds the node (a
-    :class:`TrcError` there, a bad parameter, is one ``error: NAME: ...`` line and exit 2); the
+    :class:`TrcError` there, a bad parameter, or rclpy's refusal of an argument or of a parameter
+    it checks itself, is one ``error: NAME: ...`` line and exit 2); the
     node spins on ``executor(node)`` until a signal, or until ``failed(node)`` returns an error
     (then one ``error:`` line and exit 2); ``finish(node)`` runs while the context is still up
     (a monitor publishes what its stream still holds); exit 0 after a signal.
     """
-    stop = init(sys.argv if argv is None else argv)
+    try:
+        stop = init(sys.argv if argv is None else argv)
+    except TrcError as err:
+        print(f'error: {name}: {err}', file=sys.stderr)
+        return 2
     try:
         try:
             node = make()
-        except TrcError as err:
+        except START_ERRORS as err:
             print(f'error: {name}: {err}', file=sys.stderr)
             return 2
         ex = make_executor(executor(node))
