@@ -107,6 +107,44 @@ def test_raw_cdr_path_equals_the_message_path(ros):
         n.destroy_node()
 
 
+def test_raw_odometry_equals_the_message_path_and_a_bad_one_is_counted(ros):
+    """The Odometry subscription takes CDR bytes (rclpy drops, uncounted, a message it cannot
+    deserialize): the same windows as the message path, and a cut message counted, named in
+    the odometry diagnostics."""
+    from rclpy.serialization import serialize_message
+    t, acc = imu_samples(6.0)
+    ot, ov, ox = odom_samples(6.0)
+    nodes = []
+    for raw in (False, True):
+        n = ComfortMonitor(parameter_overrides=[
+            Parameter('line', value='tehran_line1'), Parameter('start_chainage_m', value=0.0)])
+        n.pub_index, n.pub_diag = Spy(), Spy()
+        k = 0
+        for i in range(t.size):
+            while k < ot.size and ot[k] <= t[i]:
+                msg = odom_msg(ot[k], ov[k], ox[k])
+                n.on_odom_raw(serialize_message(msg)) if raw else n.on_odom(msg)
+                k += 1
+            n.on_imu(imu_msg(t[i], acc[i]))
+        n.flush_imu()
+        nodes.append(n)
+    a, b = (n.pub_index.msgs for n in nodes)
+    assert len(a) == len(b) >= 1
+    assert [(m.chainage_m, m.speed_mps, m.segment_id) for m in a] == [
+        (m.chainage_m, m.speed_mps, m.segment_id) for m in b]
+    assert b[-1].segment_id and b[-1].speed_mps == pytest.approx(float(ov[0]))
+    full = serialize_message(odom_msg(ot[-1] + 10**7, 10.0, 0.0))
+    nodes[1].publish_diagnostics()
+    nodes[1].on_odom_raw(full[:200])                          # cut: dropped, counted
+    assert nodes[1].bad_odometry_messages == 1
+    nodes[1].publish_diagnostics()
+    status = {s.name.split(': ')[-1]: s for s in nodes[1].pub_diag.msgs[-1].status}['odometry']
+    assert '1 undecodable Odometry messages dropped' in status.message
+    assert ('bad_odometry_messages', '1') in [(v.key, v.value) for v in status.values]
+    for n in nodes:
+        n.destroy_node()
+
+
 def test_diagnostics_go_stale_without_data(node):
     clock = {'now': 5_000_000_000}
     node.now_ns = lambda: clock['now']

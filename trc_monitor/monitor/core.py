@@ -206,6 +206,7 @@ _ODOM_EVENTS = (('odometry_outlier_stamps', 'outlier stamps dropped'),
                 ('nonfinite_odometry', 'non-finite samples dropped'),
                 ('rejected_odometry', 'samples out of order or repeated dropped'),
                 ('odometry_clock_jumps', 'clock jumps followed'),
+                ('bad_odometry_messages', 'undecodable Odometry messages dropped'),
                 ('samples_without_position', 'IMU samples left without a position'))
 
 
@@ -616,7 +617,8 @@ class MonitorCore:
         self._last_receipt[kind] = now_ns
 
     def diagnostics(self, now_ns: int, *, period_s: float = 1.0,
-                    bad_imu_messages: int = 0) -> list[DiagnosticReport]:
+                    bad_imu_messages: int = 0,
+                    bad_odometry_messages: int = 0) -> list[DiagnosticReport]:
         """One report per concern (:data:`DIAGNOSTIC_TASKS`); rates over the last ``period_s``.
 
         A counter that grew since the previous call makes its concern WARN for that report and
@@ -633,7 +635,8 @@ class MonitorCore:
         if rates['imu'] > 2.0 * s.window.fs_hz:
             self.bursts += 1
         c = self.counters()
-        c.update(bad_imu_messages=bad_imu_messages, bursts=self.bursts)
+        c.update(bad_imu_messages=bad_imu_messages, bad_odometry_messages=bad_odometry_messages,
+                 bursts=self.bursts)
         prev, self._diag_prev = self._diag_prev, dict(c)
         reports = []
         for task, kind, timeout, events, label in (

@@ -48,7 +48,7 @@ from trc_monitor.monitor.config import (
 from trc_monitor.monitor.core import MonitorCore, MonitorOutput
 from trc_monitor.monitor.predictions import SOURCE_CODES, PredictionStore
 from trc_monitor.ros import convert
-from trc_monitor.storage.cdr import decode_imu
+from trc_monitor.storage.cdr import decode_imu, decode_odometry
 
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -188,6 +188,7 @@ class MonitorIO:
         self._batch_a: list[tuple[float, float, float]] = []
         self._due_ns = 0          # an IMU stamp at or after this completes a window
         self.bad_imu_messages = 0
+        self.bad_odometry_messages = 0
 
     def make_publishers(self, create: Any) -> None:
         """The five outputs, made by ``create(type, topic, qos)`` (plain or lifecycle)."""
@@ -207,7 +208,8 @@ class MonitorIO:
         else:
             imu = node.create_subscription(Imu, cfg.imu_topic, self.on_imu, SENSOR_QOS)
         return [imu,
-                node.create_subscription(Odometry, cfg.odom_topic, self.on_odom, SENSOR_QOS),
+                node.create_subscription(Odometry, cfg.odom_topic, self.on_odom_raw,
+                                         SENSOR_QOS, raw=True),
                 node.create_subscription(SegmentPrediction, cfg.prediction_topic,
                                          self.on_prediction, LATCHED_QOS)]
 
@@ -254,11 +256,26 @@ class MonitorIO:
 
     def on_odom(self, msg: Odometry) -> None:
         """An Odometry message in (after the IMU samples that arrived before it)."""
+        self._odom(convert.stamp_ns(msg.header.stamp), msg.pose.pose.position.x,
+                   msg.twist.twist.linear.x)
+
+    def on_odom_raw(self, buf: bytes) -> None:
+        """An Odometry message as CDR bytes in (the subscription's path: rclpy drops a message
+        it cannot deserialize without telling the node); an undecodable one is counted."""
+        try:
+            t_ns, x, v = decode_odometry(buf)
+        except TrcError as err:
+            self.bad_odometry_messages += 1
+            node: Any = self
+            node.get_logger().warning(f'Odometry message dropped: {err}',
+                                      throttle_duration_sec=5.0)
+            return
+        self._odom(t_ns, x, v)
+
+    def _odom(self, t_ns: int, pose_x_m: float, speed_mps: float) -> None:
         self.flush_imu()    # keep the order in which the data arrived
         self.core.note_receipt('odom', self.now_ns())
-        self.publish(self.core.push_odometry(convert.stamp_ns(msg.header.stamp),
-                                             speed_mps=msg.twist.twist.linear.x,
-                                             pose_x_m=msg.pose.pose.position.x))
+        self.publish(self.core.push_odometry(t_ns, speed_mps=speed_mps, pose_x_m=pose_x_m))
 
     def on_prediction(self, msg: SegmentPrediction) -> None:
         """A SegmentPrediction of this line in: its curve goes into the store."""
@@ -296,7 +313,8 @@ class MonitorIO:
         self.flush_imu()          # a stream that stops leaves no sample waiting in the batch
         now = self.now_ns()
         reports = self.core.diagnostics(now, period_s=self.cfg.diagnostics_period_s,
-                                        bad_imu_messages=self.bad_imu_messages)
+                                        bad_imu_messages=self.bad_imu_messages,
+                                        bad_odometry_messages=self.bad_odometry_messages)
         self.pub_diag.publish(convert.diagnostics_msg(
             reports, now_ns=now, node_name=node.get_fully_qualified_name(),
             hardware_id=self._frame_id or 'imu'))

@@ -18,7 +18,8 @@ endian, 0x0000 big endian); no message object is built.
 * :func:`decode_imu` decodes one Imu message (the live node's ``raw=True`` subscription) with
   two ``struct`` unpacks; a buffer that is too short (it must reach the end of
   linear_acceleration) or of another encapsulation raises
-  :class:`~trc_monitor.base.errors.InputError`.
+  :class:`~trc_monitor.base.errors.InputError`; :func:`decode_odometry` the same for one
+  Odometry message (it must hold all its doubles, as in bulk).
 * :func:`decode_imu_bulk` and :func:`decode_odometry_bulk` decode the serialized messages of one
   topic lying in one byte buffer (``offsets`` and ``lengths`` say where each one is), all at
   once with numpy gathers (no compiler, so no start-up cost). A message that is too short (it
@@ -67,12 +68,12 @@ def doubles_start(p: int) -> int:
     return 4 + ((p + 7) // 8) * 8
 
 
-def _order(buf: bytes | memoryview) -> str:
+def _order(buf: bytes | memoryview, name: str = 'Imu') -> str:
     if len(buf) < 4:
-        raise InputError(f'Imu CDR of {len(buf)} bytes is shorter than its header')
+        raise InputError(f'{name} CDR of {len(buf)} bytes is shorter than its header')
     kind = buf[1]
     if buf[0] != 0 or kind not in (0, 1):
-        raise InputError(f'Imu CDR encapsulation {bytes(buf[:2]).hex()} is not plain CDR')
+        raise InputError(f'{name} CDR encapsulation {bytes(buf[:2]).hex()} is not plain CDR')
     return '<' if kind == 1 else '>'
 
 
@@ -108,6 +109,46 @@ def decode_imu(buf: bytes | memoryview) -> tuple[int, float, float, float, str]:
     ax, ay, az = struct.unpack_from(bo + 'ddd', buf, start + IMU_ACCEL)
     frame = bytes(buf[HEADER_BYTES:HEADER_BYTES + max(flen - 1, 0)]).decode('utf-8', 'replace')
     return sec * 1_000_000_000 + nsec, ax, ay, az, frame
+
+
+def decode_odometry(buf: bytes | memoryview) -> tuple[int, float, float]:
+    """Decode one serialized ``nav_msgs/Odometry``.
+
+    Parameters
+    ----------
+    buf : bytes or memoryview
+        The CDR bytes, encapsulation header first.
+
+    Returns
+    -------
+    tuple
+        ``(stamp_ns, pose_x_m, speed_mps)``: the header stamp in ns, pose.position.x and
+        twist.linear.x.
+
+    Raises
+    ------
+    InputError
+        When the buffer is not plain CDR, or ends before its strings or before the last of its
+        680 bytes of doubles (the rule of :func:`decode_odometry_bulk`, so the node and a
+        replay of its recording keep the same messages); the message says which.
+    """
+    bo = _order(buf, 'Odometry')
+    if len(buf) < HEADER_BYTES:
+        raise InputError(f'Odometry CDR of {len(buf)} bytes is too short for a header')
+    sec, nsec, flen = struct.unpack_from(bo + 'iII', buf, 4)
+    p = ((12 + flen + 3) // 4) * 4                   # child_frame_id's length, aligned to 4
+    if 4 + p + 4 > len(buf):
+        raise InputError(f'Odometry CDR of {len(buf)} bytes ends before child_frame_id '
+                         f'(frame_id length {flen})')
+    (clen,) = struct.unpack_from(bo + 'I', buf, 4 + p)
+    start = doubles_start(p + 4 + clen)
+    end = start + ODOM_DOUBLES
+    if end > len(buf):
+        raise InputError(f'Odometry CDR of {len(buf)} bytes ends before its doubles end '
+                         f'(needs {end}; frame_id length {flen}, child_frame_id {clen})')
+    (x,) = struct.unpack_from(bo + 'd', buf, start)
+    (v,) = struct.unpack_from(bo + 'd', buf, start + ODOM_TWIST)
+    return sec * 1_000_000_000 + nsec, x, v
 
 
 def gather(buf: NDArray[np.uint8], dtype: Any, pos: NDArray[np.int64]) -> NDArray[Any]:
