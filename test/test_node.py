@@ -346,3 +346,19 @@ def test_a_bad_baseline_leaves_the_node_on_its_fallback_and_a_message_brings_one
         assert hit.wz == 1.5 and hit.spread == pytest.approx(0.05)
     finally:
         n.destroy_node()
+
+
+def test_a_change_of_the_imu_frame_is_counted_and_named(node):
+    """Two sensors on one topic (or one re-configured) mix in the windows: each change of
+    frame_id is counted, and the IMU diagnostics warn naming it."""
+    t, acc = imu_samples(0.5)
+    node.publish_diagnostics()
+    for i in range(t.size):
+        m = imu_msg(t[i], acc[i])
+        m.header.frame_id = 'carbody_imu' if i < 100 or i >= 200 else 'bogie_imu'
+        node.on_imu(m)
+    assert node.imu_frame_changes == 2
+    node.publish_diagnostics()
+    status = {s.name.split(': ')[-1]: s for s in node.pub_diag.msgs[-1].status}['imu input']
+    assert '2 changes of the Imu frame_id' in status.message
+    assert ('imu_frame_changes', '2') in [(v.key, v.value) for v in status.values]

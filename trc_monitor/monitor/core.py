@@ -199,6 +199,7 @@ _IMU_EVENTS = (('outlier_stamps', 'outlier stamps dropped'),
                ('clock_jumps_back', 'clock jumps back followed (new stream)'),
                ('grid_restarts', 'grid restarts after a silence'),
                ('bad_imu_messages', 'undecodable Imu messages dropped'),
+               ('imu_frame_changes', 'changes of the Imu frame_id (two sensors on the topic?)'),
                ('bursts', 'bursts above twice the grid rate'))
 _ODOM_EVENTS = (('odometry_outlier_stamps', 'outlier stamps dropped'),
                 ('out_of_range_odometry', 'samples beyond speed_limit_mps or POSE_LIMIT_M '
@@ -618,11 +619,13 @@ class MonitorCore:
 
     def diagnostics(self, now_ns: int, *, period_s: float = 1.0,
                     bad_imu_messages: int = 0,
-                    bad_odometry_messages: int = 0) -> list[DiagnosticReport]:
+                    bad_odometry_messages: int = 0,
+                    imu_frame_changes: int = 0) -> list[DiagnosticReport]:
         """One report per concern (:data:`DIAGNOSTIC_TASKS`); rates over the last ``period_s``.
 
         A counter that grew since the previous call makes its concern WARN for that report and
-        is named in the message; the values carry the running totals. Silence beyond
+        is named in the message (the node's own counters come in as arguments: undecodable
+        messages, changes of the Imu frame_id); the values carry the running totals. Silence beyond
         ``imu_timeout_s`` / ``odom_timeout_s`` makes the input STALE.
         """
         s = self.settings
@@ -636,7 +639,7 @@ class MonitorCore:
             self.bursts += 1
         c = self.counters()
         c.update(bad_imu_messages=bad_imu_messages, bad_odometry_messages=bad_odometry_messages,
-                 bursts=self.bursts)
+                 imu_frame_changes=imu_frame_changes, bursts=self.bursts)
         prev, self._diag_prev = self._diag_prev, dict(c)
         reports = []
         for task, kind, timeout, events, label in (

@@ -189,6 +189,7 @@ class MonitorIO:
         self._due_ns = 0          # an IMU stamp at or after this completes a window
         self.bad_imu_messages = 0
         self.bad_odometry_messages = 0
+        self.imu_frame_changes = 0
 
     def make_publishers(self, create: Any) -> None:
         """The five outputs, made by ``create(type, topic, qos)`` (plain or lifecycle)."""
@@ -228,7 +229,14 @@ class MonitorIO:
         """Batch one sample; hand the batch over when it is full or completes a window."""
         self._batch_t.append(t_ns)
         self._batch_a.append((ax, ay, az))
-        self._frame_id = frame_id
+        if frame_id != self._frame_id:
+            if self._frame_id:     # a second sensor on the topic, or one re-configured
+                self.imu_frame_changes += 1
+                node: Any = self
+                node.get_logger().warning(
+                    f'Imu frame_id changed from {self._frame_id!r} to {frame_id!r}: the '
+                    'windows take the samples of both', throttle_duration_sec=5.0)
+            self._frame_id = frame_id
         if len(self._batch_t) >= self.cfg.imu_batch or t_ns >= self._due_ns:
             self.flush_imu()
 
@@ -314,7 +322,8 @@ class MonitorIO:
         now = self.now_ns()
         reports = self.core.diagnostics(now, period_s=self.cfg.diagnostics_period_s,
                                         bad_imu_messages=self.bad_imu_messages,
-                                        bad_odometry_messages=self.bad_odometry_messages)
+                                        bad_odometry_messages=self.bad_odometry_messages,
+                                        imu_frame_changes=self.imu_frame_changes)
         self.pub_diag.publish(convert.diagnostics_msg(
             reports, now_ns=now, node_name=node.get_fully_qualified_name(),
             hardware_id=self._frame_id or 'imu'))
