@@ -660,8 +660,10 @@ def _loop_place(self, tk, v, g, piece, ch, idx, unknown=None):
             same_piece = run.piece == piece
             out.append(self._close(exited=same_piece and k != UNKNOWN))
             run = None
+        prev = self._prev
+        if prev is not None and prev[0] != piece:      # the segments crossed in a silence
+            out.extend(self._crossed(self._prev_t_ns, prev[1], int(tk[a]), k))
         if k >= 0 and run is None:
-            prev = self._prev
             entered = prev is not None and prev[0] == piece and prev[1] != UNKNOWN
             run = self._run = _Run(idx=k, piece=piece, entered=entered,
                                    t_start_ns=int(round(tk[a])), entry_m=float(ch[a]))
@@ -676,6 +678,7 @@ def _loop_place(self, tk, v, g, piece, ch, idx, unknown=None):
             run.t_last_ns = int(round(tk[b - 1]))
             run.exit_m = float(ch[b - 1])
         self._prev = (piece, k)
+        self._prev_t_ns = int(tk[b - 1])
     return out
 
 

@@ -425,3 +425,31 @@ def test_no_point_is_added_between_fixes_1_ns_apart():
     f = PositionTracker(PositionSettings()).push_fixes(
         np.array([0, 1], np.int64), np.zeros(2), np.array([0.0, 500.0]))
     assert f.place_t_ns.tolist() == [0, 1] and f.place_chainage_m.tolist() == [0.0, 500.0]
+
+
+def _imu_silent(rec, start_s, end_s):
+    t = (rec.imu_stamp_ns - rec.imu_stamp_ns[0]) * 1e-9
+    keep = (t < start_s) | (t >= end_s)
+    return replace(rec, imu_stamp_ns=rec.imu_stamp_ns[keep], accel_mps2=rec.accel_mps2[keep])
+
+
+@pytest.mark.parametrize('end_s', [13.0, 17.0])
+def test_segments_crossed_while_the_imu_is_silent_are_reported(tmp_path, end_s):
+    """The IMU silent from 5 s (50 m, in S02) at 10 m/s; the odometry goes on. Through 8 s
+    (hole filled on the grid, shorter than restart_gap_s = 10 s) S03 (80-120 m) has a traverse
+    with reason 'gap'; through 12 s (a new grid piece) it had none, and S04 neither: both are
+    now invalid 'gap' traverses without samples, from the first fix inside (8.0 s at 80 m,
+    20 Hz odometry) to the last (11.95 s at 119.5 m)."""
+    rec = _imu_silent(sine_recording(24.0, odom_hz=20.0), 5.0, end_s)
+    segs, _ = assert_replay_is_the_node(tmp_path, rec, (2.0, 8.0, 16.0))
+    by_id = {s.traverse.segment_id: s.traverse for s in segs}
+    assert [s.traverse.segment_id for s in segs][:4] == ['S01', 'S02', 'S03', 'S04']
+    s03 = by_id['S03']
+    assert (s03.valid, s03.reason) == (False, 'gap')
+    if end_s == 17.0:
+        t0 = int(rec.odom_stamp_ns[0])
+        assert s03.n_samples == 0 and by_id['S04'].n_samples == 0
+        assert (s03.t_start_ns - t0, s03.t_end_ns - t0) == (8 * 10**9, 11_950_000_000)
+        assert (s03.entry_chainage_m, s03.exit_chainage_m) == (80.0, pytest.approx(119.5))
+        assert (by_id['S04'].valid, by_id['S04'].reason) == (False, 'gap')
+        assert by_id['S05'].n_samples > 0                    # samples again from 170 m

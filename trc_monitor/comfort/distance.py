@@ -203,6 +203,7 @@ class SegmentAccumulator:
                                   NDArray[np.bool_], int]] = []
         self._run: _Run | None = None
         self._prev: tuple[int, int] | None = None   # (piece, idx) of the last sample placed
+        self._prev_t_ns = 0                          # and its stamp
         self._first_fix_ns: int | None = None
         #: samples before this stamp have no position: the fixes before it were dropped by the
         #: age bound of :meth:`_add_fixes` (None: not yet)
@@ -386,8 +387,12 @@ class SegmentAccumulator:
                 same_piece = run.piece == piece
                 out.append(self._close(exited=same_piece and k != UNKNOWN))
                 run = None
+            prev = self._prev
+            if prev is not None and prev[0] != piece:
+                # a new piece of the grid (a restart after a silence): the segments the fixes
+                # crossed while no sample came
+                out.extend(self._crossed(self._prev_t_ns, prev[1], int(t_a), k))
             if k >= 0 and run is None:
-                prev = self._prev
                 entered = prev is not None and prev[0] == piece and prev[1] != UNKNOWN
                 run = self._run = _Run(idx=k, piece=piece, entered=entered,
                                        t_start_ns=int(round(t_a)), entry_m=c_a)
@@ -403,6 +408,34 @@ class SegmentAccumulator:
                 run.t_last_ns = int(round(t_b))
                 run.exit_m = c_b
             self._prev = (piece, k)
+            self._prev_t_ns = int(t_b)
+        return out
+
+    def _crossed(self, t0_ns: int, k0: int, t1_ns: int, k1: int) -> list[TraverseResult]:
+        """The intervals the fixes stamped strictly between two samples (``t0``, in interval
+        ``k0``, and ``t1`` in ``k1``) went through, without the one at each end: one invalid
+        traverse each (``'gap'``, no sample), so that a silence of the IMU longer than the
+        restart gap leaves a record of every segment it hid, as a shorter one (whose gap is
+        filled on the grid) does."""
+        a = int(self._fix_t.searchsorted(t0_ns, side='right'))
+        b = int(self._fix_t.searchsorted(t1_ns, side='left'))
+        if b <= a:
+            return []
+        t, c = self._fix_t[a:b], self._fix_c[a:b]
+        idx = self._iv.index(c)
+        cuts = np.flatnonzero(idx[1:] != idx[:-1]) + 1
+        starts = np.concatenate(([0], cuts))
+        ends = np.concatenate((cuts, [idx.size])) - 1
+        out = []
+        for n, (i, j) in enumerate(zip(starts.tolist(), ends.tolist())):
+            k = int(idx[i])
+            if k < 0 or (n == 0 and k == k0) or (n == starts.size - 1 and k == k1):
+                continue
+            out.append(_traverse_result(
+                segment_id=self._iv.items[k].segment_id, t_start_ns=int(t[i]),
+                t_end_ns=int(t[j]), entry_chainage_m=float(c[i]), exit_chainage_m=float(c[j]),
+                n_samples=0, complete=True, valid=False, reason='gap', wz=None,
+                a_w_rms_mps2=None))
         return out
 
     def _close(self, *, exited: bool) -> TraverseResult:
