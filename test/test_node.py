@@ -222,6 +222,9 @@ def test_every_bound_is_checked_by_build_config():
         build_config({'executor': 'fast'})
     with pytest.raises(TrcError, match='imu_batch=2.5 must be an integer'):
         build_config({'imu_batch': 2.5})
+    # 1e20 (20 digits in a parameter file) is beyond int64, and the parsers give a double
+    with pytest.raises(TrcError, match=r'imu_batch=1e\+20 must be an integer within \[1, '):
+        build_config({'imu_batch': 1e20})
     assert build_config({'wz_warn': 2}).settings.alerts.wz_warn == 2.0
 
 

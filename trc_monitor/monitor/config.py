@@ -181,6 +181,11 @@ def check_param(name: str, value: Any) -> Any:
         v = float(v)
     kind: Any = spec.kind
     if not isinstance(v, kind) or (kind is int and isinstance(v, bool)):
+        if (kind is int and isinstance(v, float) and v.is_integer()
+                and spec.low is not None and spec.high is not None):
+            # a whole number beyond int64 that a YAML or ROS parser read as a double
+            raise InputError(f'{name}={value!r} must be an integer within [{spec.low:g}, '
+                             f'{spec.high:g}] (a number this large was read as a float)')
         raise InputError(f'{name}={value!r} must be {_KIND_TEXT[spec.kind]}')
     if spec.choices and v not in spec.choices:
         raise InputError(f'{name}={value!r} must be one of '
