@@ -27,20 +27,22 @@ NO_SIZE = {zstd.CompressionParameter.content_size_flag: 0}
 
 
 def reference(data, size):
-    """What the reader made of a zstd chunk before: bytes of the chunk's size, or why not."""
+    """What the reader made of a zstd chunk before: bytes of the chunk's size, or why not (a
+    size other than the chunk's, or an error; the chunk is skipped for either)."""
     try:
         out = bytes(zstd.decompress(data))
-    except zstd.ZstdError as err:
-        return 'error', str(err)
-    return ('ok', out) if len(out) == size else ('size', len(out))
+    except zstd.ZstdError:
+        return ('error',)
+    return ('ok', out) if len(out) == size else ('size',)
 
 
 def reader(data, size):
     try:
         out = bytes(mcap_scan._decompress('zstd', memoryview(data), size))
-    except ValueError as err:
-        return 'error', str(err)
-    return ('ok', out) if len(out) == size else ('size', len(out))
+    except ValueError:
+        return ('error',)
+    assert len(out) <= size + 1           # never more than the chunk declares, and one byte
+    return ('ok', out) if len(out) == size else ('size',)
 
 
 def payloads():
@@ -99,3 +101,42 @@ def test_without_zstandard_the_reference_decompresses(monkeypatch):
     frame = zstd.compress(payload)
     assert mcap_scan._zstd_one_pass(memoryview(frame), len(payload)) is None
     assert reader(frame, len(payload)) == ('ok', payload)
+
+
+def test_a_bomb_is_stopped_at_the_size_the_chunk_declares():
+    """64 MiB of zeros in a 2 kB frame without its content size, in a chunk that declares 100
+    bytes: decoded to 101 bytes, not 64 MiB (the reference decodes it all); a declared size
+    beyond MAX_CHUNK_BYTES is refused before any decoding."""
+    bomb = zstd.compress(b'\0' * (64 << 20), options=NO_SIZE)
+    assert len(bomb) < 4096
+    assert len(mcap_scan._decompress('zstd', memoryview(bomb), 100)) == 101
+    assert reader(bomb, 100) == reference(bomb, 100) == ('size',)
+    with pytest.raises(ValueError, match='beyond the bound of 1073741824'):
+        mcap_scan._decompress('zstd', memoryview(bomb), mcap_scan.MAX_CHUNK_BYTES + 1)
+
+
+def test_lz4_declaring_a_huge_content_size_is_a_skipped_chunk_not_a_memory_error():
+    """An lz4 frame whose header says 2^40 bytes: lz4.frame.decompress allocated that much
+    at once (MemoryError); now a ValueError (the chunk is skipped and noted)."""
+    lz4frame = pytest.importorskip('lz4.frame')
+    payload = b'abc' * 100
+    bad = bytearray(lz4frame.compress(payload, store_size=True))
+    bad[6:14] = struct.pack('<Q', 1 << 40)
+    for hc in range(256):        # the header checksum over the changed size
+        bad[14] = hc
+        try:
+            lz4frame.LZ4FrameDecompressor().decompress(bytes(bad), max_length=10)
+        except RuntimeError as err:
+            if 'eaderChecksum' in str(err):
+                continue
+        break
+    with pytest.raises(ValueError, match='lz4'):
+        mcap_scan._decompress('lz4', memoryview(bytes(bad)), len(payload))
+    good = lz4frame.compress(payload * 1000)
+    assert mcap_scan._decompress('lz4', memoryview(good), 300) == (payload * 1000)[:301]
+    assert mcap_scan._decompress('lz4', memoryview(good), 300_000) == payload * 1000
+
+
+def test_an_unknown_compression_is_a_value_error_the_chunk_skipped():
+    with pytest.raises(ValueError, match="chunk compression 'gzip' is not supported"):
+        mcap_scan._decompress('gzip', memoryview(b'xyz'), 3)

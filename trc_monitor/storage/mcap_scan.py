@@ -30,6 +30,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from io import BufferedReader
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,6 +46,9 @@ OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END = 0x02, 3, 4
 OP_MESSAGE_INDEX = 0x07
 MAX_RECORD = 1 << 34          # a length beyond 16 GiB is corruption, not data
 MAX_GAPS = 1024               # non-message runs in an indexed chunk before walking it instead
+#: the largest uncompressed size a compressed chunk may declare [bytes]: rosbag2 and the mcap
+#: writers make chunks of 1-4 MiB by default; memory stays one chunk deep below this bound
+MAX_CHUNK_BYTES = 1 << 30
 #: The fixed fields of a Message record: opcode, length, then its content's channel id,
 #: sequence, log and publish times (31 bytes; the serialized message follows).
 MESSAGE = np.dtype([('op', 'u1'), ('length', '<i8'), ('channel', '<u2'), ('sequence', '<u4'),
@@ -52,9 +56,19 @@ MESSAGE = np.dtype([('op', 'u1'), ('length', '<i8'), ('channel', '<u2'), ('seque
 
 
 def _decompress(kind: str, data: memoryview, size: int) -> Content:
-    """The chunk's records; an uncompressed chunk is a view of the record read (no copy)."""
+    """The chunk's records; an uncompressed chunk is a view of the record read (no copy).
+
+    A compressed chunk is decoded to at most ``size`` + 1 bytes, ``size`` being the
+    uncompressed size its record declares (at most :data:`MAX_CHUNK_BYTES`): a frame that holds
+    more (a decompression bomb: zeros compress about 30 000 to 1 in zstd) or declares more in
+    its own header is stopped there, and the caller finds the size wrong and skips the chunk.
+    ValueError for a compression that is not supported or a frame that does not decode.
+    """
     if kind == '':
         return data
+    if size > MAX_CHUNK_BYTES:
+        raise ValueError(f'it declares {size} bytes uncompressed, beyond the bound of '
+                         f'{MAX_CHUNK_BYTES} (MAX_CHUNK_BYTES)')
     if kind == 'zstd':                 # imported only for a zstd chunk
         got = _zstd_one_pass(data, size)
         if got is not None:
@@ -64,13 +78,34 @@ def _decompress(kind: str, data: memoryview, size: int) -> Content:
         else:  # the same module, from PyPI
             from backports import zstd
         try:
-            return bytes(zstd.decompress(data))
+            return _zstd_frames(zstd, data, size + 1)
         except zstd.ZstdError as err:
             raise ValueError(str(err)) from err
     if kind == 'lz4':
         import lz4.frame
-        return bytes(lz4.frame.decompress(data))
-    raise BagError(f'chunk compression {kind!r} is not supported (none, zstd, lz4)')
+        try:
+            return bytes(lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=size + 1))
+        except (RuntimeError, MemoryError) as err:     # MemoryError: a size its header claims
+            raise ValueError(f'lz4: {err or type(err).__name__}') from err
+    raise ValueError(f'chunk compression {kind!r} is not supported (none, zstd, lz4)')
+
+
+def _zstd_frames(zstd: Any, data: memoryview, most: int) -> bytes:
+    """The frames of ``data`` one after another, as ``zstd.decompress`` reads them, but never
+    more than ``most`` bytes out; a frame cut short is a ValueError, as there."""
+    out = bytearray()
+    rest: bytes | memoryview = data
+    while True:                                     # at least one frame, as there
+        d = zstd.ZstdDecompressor()
+        out += d.decompress(rest, max_length=most - len(out))
+        if not d.eof:
+            if d.needs_input:
+                raise ValueError('zstd: the data end inside a frame')
+            break                                   # at the bound: more than declared
+        rest = d.unused_data
+        if not rest or len(out) >= most:
+            break
+    return bytes(out)
 
 
 #: the largest zstd window the reference decoder (``compression.zstd``) accepts: zstd's default
@@ -126,6 +161,10 @@ class McapScanner:
     schemas: dict[int, tuple[str, str]] = field(default_factory=dict)   # id -> (name, text)
     channels: dict[int, tuple[str, int, str]] = field(default_factory=dict)  # id -> topic ...
     walked: int = 0                 # chunks read by the record walk (no usable message index)
+    #: the message type each topic asked for must have (topic -> ``pkg/msg/Type``): a channel of
+    #: that topic whose schema names another type is not read, and noted once
+    types: dict[str, str] = field(default_factory=dict)
+    _refused: set[int] = field(default_factory=set, repr=False)
     _tables: tuple[tuple[tuple[str, int], ...], NDArray[np.int64]] | None = field(
         default=None, repr=False)     # the topics asked for, and the channel -> stream table
 
@@ -148,6 +187,7 @@ class McapScanner:
                 raise struct.error(f'schema data of {n} bytes runs past its record')
             text = bytes(content[p + 4:p + 4 + n]).decode('utf-8', 'replace')
             self.schemas[sid] = (name, text)
+            self._tables = None
         elif op == OP_CHANNEL:
             cid, sid = struct.unpack_from('<HH', content, 0)
             topic, p = _string(content, 4)
@@ -261,9 +301,19 @@ class McapScanner:
         key = tuple(topics.items())
         if self._tables is None or self._tables[0] != key:
             w = np.full(1 << 16, -1, np.int64)
-            for cid, (topic, _sid, _enc) in self.channels.items():
-                if topic in topics:
-                    w[cid] = topics[topic]
+            for cid, (topic, sid, _enc) in self.channels.items():
+                if topic not in topics:
+                    continue
+                want = self.types.get(topic)
+                name = self.schemas[sid][0] if sid in self.schemas else None
+                if want and name is not None and _type_key(name) != _type_key(want):
+                    if cid not in self._refused:
+                        self._refused.add(cid)
+                        self.report.problem(
+                            f'{self.path.name}: channel {cid} of topic {topic!r} has the '
+                            f'schema {name!r}, not {want}; its messages are not read')
+                    continue
+                w[cid] = topics[topic]
             self._tables = (key, w)
         return self._tables[1]
 
@@ -306,7 +356,8 @@ class McapScanner:
                 cid, = struct.unpack_from('<H', content, 0)
                 topic = self.channels.get(cid, ('',))[0]
                 if topic in want:
-                    (t,) = struct.unpack_from('<Q', content, 6)
+                    # log time as the chunked path reads it (int64: 2^63 and beyond negative)
+                    (t,) = struct.unpack_from('<q', content, 6)
                     loose.append((want[topic], t, content[22:]))
                     if len(loose) >= 65536:
                         yield _loose_block(loose)
@@ -408,6 +459,12 @@ class McapScanner:
         rep.chunks += 1
         return RawBlock(stream=chan[:k], log_ns=log[:k], buf=buf, offsets=offs[:k],
                         lengths=lens[:k])
+
+
+def _type_key(name: str) -> str:
+    """A message type's name without the ``msg`` part (``sensor_msgs/msg/Imu`` and the ROS 1
+    form ``sensor_msgs/Imu`` are the same type)."""
+    return name.replace('/msg/', '/')
 
 
 def _index_entries(indexes: list[Content], size: int

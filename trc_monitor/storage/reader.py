@@ -34,6 +34,8 @@ from trc_monitor.storage.cdr import STATUS_TEXT, decode_imu_bulk, decode_odometr
 from trc_monitor.storage.mcap_scan import McapScanner
 from trc_monitor.storage.records import (
     CUSTOM_PARAMETERS,
+    IMU_TYPE,
+    ODOM_TYPE,
     ImuArrays,
     OdomArrays,
     RawBlock,
@@ -502,8 +504,9 @@ def _fast(info: BagInfo, names: tuple[str, str], report: ReadReport,
         for k, f in enumerate(info.files):
             if info.storage == 'mcap':
                 # each block is decoded before the next is read: the chunk buffers are reused
-                blocks: Iterator[RawBlock | Restart] = McapScanner(f, report).blocks(
-                    topics, reuse=True)
+                scanner = McapScanner(f, report, types={names[0]: IMU_TYPE,
+                                                        names[1]: ODOM_TYPE})
+                blocks: Iterator[RawBlock | Restart] = scanner.blocks(topics, reuse=True)
             else:       # (the same holds for the one-pass page reader's buffer)
                 blocks = _sqlite_blocks(f, topics, report, speculative, pages=k != by_sqlite)
             for b in blocks:
