@@ -225,6 +225,8 @@ def test_every_bound_is_checked_by_build_config():
     # 1e20 (20 digits in a parameter file) is beyond int64, and the parsers give a double
     with pytest.raises(TrcError, match=r'imu_batch=1e\+20 must be an integer within \[1, '):
         build_config({'imu_batch': 1e20})
+    with pytest.raises(TrcError, match=r'imu_batch=32.0 must be an integer$'):
+        build_config({'imu_batch': 32.0})           # a whole float in range: no "this large"
     assert build_config({'wz_warn': 2}).settings.alerts.wz_warn == 2.0
 
 
@@ -365,3 +367,12 @@ def test_a_change_of_the_imu_frame_is_counted_and_named(node):
     status = {s.name.split(': ')[-1]: s for s in node.pub_diag.msgs[-1].status}['imu input']
     assert '2 changes of the Imu frame_id' in status.message
     assert ('imu_frame_changes', '2') in [(v.key, v.value) for v in status.values]
+
+
+def test_changes_to_and_from_an_empty_frame_id_count_too(node):
+    t, acc = imu_samples(0.1)
+    for i, frame in enumerate(['', '', 'imu_a', '', 'imu_a', 'imu_a', '']):
+        m = imu_msg(t[i], acc[i])
+        m.header.frame_id = frame
+        node.on_imu(m)
+    assert node.imu_frame_changes == 4              # the first message's frame is no change

@@ -52,3 +52,16 @@ def test_a_malformed_parameter_override(arg):
 
 def test_use_sim_time_of_the_wrong_type():
     assert_one_error(run('-p', 'use_sim_time:=1'), 'use_sim_time=1 must be a bool, not integer')
+
+
+def test_trc_launch_in_one_process_with_a_missing_parameter_file(tmp_path):
+    """In one process the file reaches rcl when the node is made (its ``cli_args``)."""
+    missing = tmp_path / 'nope.yaml'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(int(os.environ.get('ROS_DOMAIN_ID', '0')) + 100))
+    res = subprocess.run([sys.executable, '-c', START.replace('comfort_monitor', 'trc_launch'),
+                          '--params-file', str(missing), 'comfort_monitor'],
+                         capture_output=True, text=True, timeout=60, env=env)
+    assert res.returncode == 2 and 'Traceback' not in res.stderr, res.stderr
+    errors = [line for line in res.stderr.splitlines() if line.startswith('error: ')]
+    assert len(errors) == 1 and str(missing) in errors[0] and '.c:' not in errors[0]
+    assert 'the ROS arguments are refused' in errors[0]

@@ -355,8 +355,8 @@ def _segment_runs(segs):
 def test_a_pose_that_wraps_crosses_no_segment_between():
     """A loop line: the pose runs 900 -> 1100 m at 10 m/s and is reported modulo 1000 m. The
     samples between the last fix before the wrap and the wrap's fix were placed on a line
-    from 999.5 m down to 0 m (every other 40 m segment of tehran_line1 got one sample, twelve
-    phantom traverses). Now each segment the train is inside for 4 s (40 m at 10 m/s) has
+    from 999.5 m down to 0 m (S24 down to S02 got one or two samples each: 23 phantom
+    traverses). Now each segment the train is inside for 4 s (40 m at 10 m/s) has
     exactly 4 s of the 640 Hz grid: 2560 samples (1/640 s is 1 562 500 ns, so the grid
     stamps and the 20 Hz fixes are exact, and a fix is at the wrap, t = 10 s)."""
     rec = sine_recording(20.0, odom_hz=20.0, start_x=900.0)

@@ -181,7 +181,7 @@ def check_param(name: str, value: Any) -> Any:
         v = float(v)
     kind: Any = spec.kind
     if not isinstance(v, kind) or (kind is int and isinstance(v, bool)):
-        if (kind is int and isinstance(v, float) and v.is_integer()
+        if (kind is int and isinstance(v, float) and abs(v) >= 2.0**63
                 and spec.low is not None and spec.high is not None):
             # a whole number beyond int64 that a YAML or ROS parser read as a double
             raise InputError(f'{name}={value!r} must be an integer within [{spec.low:g}, '

@@ -163,7 +163,13 @@ def run_one_process(nodes: list[LaunchNode]) -> int:
         return 2
     import rclpy
 
-    from trc_monitor.ros.spinning import START_ERRORS, init, make_executor, spin_until_stopped
+    from trc_monitor.ros.spinning import (
+        START_ERRORS,
+        init,
+        make_executor,
+        spin_until_stopped,
+        start_error_text,
+    )
 
     stop = init(['trc_launch'])
     started = []
@@ -172,7 +178,7 @@ def run_one_process(nodes: list[LaunchNode]) -> int:
             for n in nodes:
                 started.append(IN_PROCESS[n.executable]()(cli_args=_ros_args(n)))
         except START_ERRORS as err:
-            print(f'error: {err}', file=sys.stderr)
+            print(f'error: {start_error_text(err)}', file=sys.stderr)
             return 2
         executor = make_executor('events')
         for node in started:

@@ -184,6 +184,7 @@ class MonitorIO:
         self.cfg, self.store = cfg, store
         self.core = MonitorCore(cfg.settings, cfg.line, store)
         self._frame_id = ''
+        self._frame_seen = False    # the first Imu's frame_id is no change
         self._batch_t: list[int] = []
         self._batch_a: list[tuple[float, float, float]] = []
         self._due_ns = 0          # an IMU stamp at or after this completes a window
@@ -229,14 +230,14 @@ class MonitorIO:
         """Batch one sample; hand the batch over when it is full or completes a window."""
         self._batch_t.append(t_ns)
         self._batch_a.append((ax, ay, az))
-        if frame_id != self._frame_id:
-            if self._frame_id:     # a second sensor on the topic, or one re-configured
+        if frame_id != self._frame_id or not self._frame_seen:
+            if self._frame_seen:   # a second sensor on the topic, or one re-configured
                 self.imu_frame_changes += 1
                 node: Any = self
                 node.get_logger().warning(
                     f'Imu frame_id changed from {self._frame_id!r} to {frame_id!r}: the '
                     'windows take the samples of both', throttle_duration_sec=5.0)
-            self._frame_id = frame_id
+            self._frame_id, self._frame_seen = frame_id, True
         if len(self._batch_t) >= self.cfg.imu_batch or t_ns >= self._due_ns:
             self.flush_imu()
 

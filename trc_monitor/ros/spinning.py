@@ -33,7 +33,8 @@ EXECUTORS: tuple[ExecutorKind, ...] = get_args(ExecutorKind)
 #: what building a node raises for a bad argument or parameter: ours, and rclpy's for what it
 #: checks itself (``use_sim_time`` of the wrong type, a node name remapped to an invalid one)
 START_ERRORS: tuple[type[Exception], ...] = (TrcError, ParameterException,
-                                             NameValidationException)
+                                             NameValidationException,
+                                             rclpy_implementation.RCLError)
 #: rcl's error text ends each cause with where in its C sources it was raised
 _RCL_PLACE = re.compile(r', at /[^,]*?:\d+')
 
@@ -42,6 +43,14 @@ def rcl_text(err: Exception) -> str:
     """An rcl error's message without the C source places (``, at /.../arguments.c:352``)."""
     text = _RCL_PLACE.sub('', str(err))
     return text.removeprefix('failed to initialize rcl: ')
+
+
+def start_error_text(err: Exception) -> str:
+    """What the ``error:`` line says of one of :data:`START_ERRORS` (a node's ROS arguments,
+    given as ``cli_args``, are parsed by rcl when the node is made)."""
+    if isinstance(err, rclpy_implementation.RCLError):
+        return f'the ROS arguments are refused: {rcl_text(err)}'
+    return str(err)
 
 
 def init(args: Sequence[str]) -> threading.Event:
@@ -106,7 +115,7 @@ def run_node(argv: Sequence[str] | None, name: str, make: Callable[[], Node], *,
         try:
             node = make()
         except START_ERRORS as err:
-            print(f'error: {name}: {err}', file=sys.stderr)
+            print(f'error: {name}: {start_error_text(err)}', file=sys.stderr)
             return 2
         ex = make_executor(executor(node))
         ex.add_node(node)
