@@ -91,4 +91,4 @@ def test_a_channel_of_the_imu_topic_with_another_schema_is_not_read_and_noted(tm
     assert stamps.size == 640                       # the Imu channel only, not 690
     assert stamps.tolist() == [10**18 + k * 1_562_500 for k in range(640)]
     notes = [p for p in rep.problems if 'channel 3' in p]
-    assert len(notes) == 1 and f"has the schema {ODOM_TYPE!r}, not {IMU_TYPE}" in notes[0]
+    assert len(notes) == 1 and f'has the schema {ODOM_TYPE!r}, not {IMU_TYPE}' in notes[0]
