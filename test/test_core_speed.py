@@ -662,7 +662,8 @@ def _loop_place(self, tk, v, g, piece, ch, idx, unknown=None):
             run = None
         prev = self._prev
         if prev is not None and prev[0] != piece:      # the segments crossed in a silence
-            out.extend(self._crossed(self._prev_t_ns, prev[1], int(tk[a]), k))
+            out.extend(self._crossed(self._prev_t_ns, prev[1], self._prev_c, int(tk[a]), k,
+                                     float(ch[a])))
         if k >= 0 and run is None:
             entered = prev is not None and prev[0] == piece and prev[1] != UNKNOWN
             run = self._run = _Run(idx=k, piece=piece, entered=entered,
@@ -678,7 +679,7 @@ def _loop_place(self, tk, v, g, piece, ch, idx, unknown=None):
             run.t_last_ns = int(round(tk[b - 1]))
             run.exit_m = float(ch[b - 1])
         self._prev = (piece, k)
-        self._prev_t_ns = int(tk[b - 1])
+        self._prev_t_ns, self._prev_c = int(tk[b - 1]), float(ch[b - 1])
     return out
 
 

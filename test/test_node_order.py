@@ -438,8 +438,8 @@ def test_segments_crossed_while_the_imu_is_silent_are_reported(tmp_path, end_s):
     """The IMU silent from 5 s (50 m, in S02) at 10 m/s; the odometry goes on. Through 8 s
     (hole filled on the grid, shorter than restart_gap_s = 10 s) S03 (80-120 m) has a traverse
     with reason 'gap'; through 12 s (a new grid piece) it had none, and S04 neither: both are
-    now invalid 'gap' traverses without samples, from the first fix inside (8.0 s at 80 m,
-    20 Hz odometry) to the last (11.95 s at 119.5 m)."""
+    now invalid 'gap' traverses without samples, entered and left where the line through the
+    20 Hz fixes meets the segment's ends (8.0 s at 80 m, 12.0 s at 120 m)."""
     rec = _imu_silent(sine_recording(24.0, odom_hz=20.0), 5.0, end_s)
     segs, _ = assert_replay_is_the_node(tmp_path, rec, (2.0, 8.0, 16.0))
     by_id = {s.traverse.segment_id: s.traverse for s in segs}
@@ -449,7 +449,39 @@ def test_segments_crossed_while_the_imu_is_silent_are_reported(tmp_path, end_s):
     if end_s == 17.0:
         t0 = int(rec.odom_stamp_ns[0])
         assert s03.n_samples == 0 and by_id['S04'].n_samples == 0
-        assert (s03.t_start_ns - t0, s03.t_end_ns - t0) == (8 * 10**9, 11_950_000_000)
-        assert (s03.entry_chainage_m, s03.exit_chainage_m) == (80.0, pytest.approx(119.5))
+        assert (s03.t_start_ns - t0, s03.t_end_ns - t0) == (8 * 10**9, 12 * 10**9)
+        assert (s03.entry_chainage_m, s03.exit_chainage_m) == (80.0, 120.0)
         assert (by_id['S04'].valid, by_id['S04'].reason) == (False, 'gap')
         assert by_id['S05'].n_samples > 0                    # samples again from 170 m
+
+
+def test_a_segment_crossed_between_two_fixes_in_a_silence_is_reported():
+    """The IMU silent from 5 s to 17 s and the odometry out from 6 s to 12 s (10 m/s): S03
+    (80-120 m) holds no fix, and the line from the fix at 5.95 s (59.5 m) to the one at
+    12.0 s (120 m) meets 80 m at 5.95 + 20.5 / 60.5 * 6.05 = 8.0 s; S04 is entered at 12.0 s,
+    the fix at 120 m, and left at 16.0 s."""
+    rec = _imu_silent(without_odometry(sine_recording(24.0, odom_hz=20.0), 6.0, 6.0), 5.0,
+                      17.0)
+    segs, _, _, _ = node_records(rec, build_config(SETTINGS))
+    gaps = [s.traverse for s in segs if s.traverse.n_samples == 0]
+    t0 = int(rec.odom_stamp_ns[0])
+    assert [(g.segment_id, g.reason, g.complete) for g in gaps] == [
+        ('S03', 'gap', True), ('S04', 'gap', True)]
+    assert [(g.t_start_ns - t0, g.t_end_ns - t0) for g in gaps] == [
+        (8 * 10**9, 12 * 10**9), (12 * 10**9, 16 * 10**9)]
+    assert [(g.entry_chainage_m, g.exit_chainage_m) for g in gaps] == [(80.0, 120.0),
+                                                                     (120.0, 160.0)]
+
+
+def test_a_silence_while_standing_or_reversing_inside_one_segment_reports_nothing_more():
+    """Standing at 50 m (S02) through a 12 s silence: no crossing. Going 50 -> 70 -> 45 m in
+    it (inside S02 throughout): none either."""
+    for pose in (lambda to: np.full(to.size, 50.0),
+                 lambda to: 50.0 + 20.0 * np.sin(np.pi * to / 24.0) - 5.0 * (to > 12.0)):
+        rec = sine_recording(24.0, odom_hz=20.0)
+        to = (rec.odom_stamp_ns - rec.odom_stamp_ns[0]) * 1e-9
+        rec = _imu_silent(replace(rec, pose_x_m=pose(to), speed_mps=np.full(to.size, 0.0)),
+                          5.0, 17.0)
+        segs, _, _, _ = node_records(rec, build_config(SETTINGS))
+        assert [s.traverse for s in segs if s.traverse.n_samples == 0] == []
+        assert {s.traverse.segment_id for s in segs} == {'S02'}

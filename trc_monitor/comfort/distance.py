@@ -203,7 +203,7 @@ class SegmentAccumulator:
                                   NDArray[np.bool_], int]] = []
         self._run: _Run | None = None
         self._prev: tuple[int, int] | None = None   # (piece, idx) of the last sample placed
-        self._prev_t_ns = 0                          # and its stamp
+        self._prev_t_ns, self._prev_c = 0, 0.0       # and its stamp and chainage
         self._first_fix_ns: int | None = None
         #: samples before this stamp have no position: the fixes before it were dropped by the
         #: age bound of :meth:`_add_fixes` (None: not yet)
@@ -391,7 +391,8 @@ class SegmentAccumulator:
             if prev is not None and prev[0] != piece:
                 # a new piece of the grid (a restart after a silence): the segments the fixes
                 # crossed while no sample came
-                out.extend(self._crossed(self._prev_t_ns, prev[1], int(t_a), k))
+                out.extend(self._crossed(self._prev_t_ns, prev[1], self._prev_c, int(t_a), k,
+                                         float(c_a)))
             if k >= 0 and run is None:
                 entered = prev is not None and prev[0] == piece and prev[1] != UNKNOWN
                 run = self._run = _Run(idx=k, piece=piece, entered=entered,
@@ -408,34 +409,71 @@ class SegmentAccumulator:
                 run.t_last_ns = int(round(t_b))
                 run.exit_m = c_b
             self._prev = (piece, k)
-            self._prev_t_ns = int(t_b)
+            self._prev_t_ns, self._prev_c = int(t_b), float(c_b)
         return out
 
-    def _crossed(self, t0_ns: int, k0: int, t1_ns: int, k1: int) -> list[TraverseResult]:
-        """The intervals the fixes stamped strictly between two samples (``t0``, in interval
-        ``k0``, and ``t1`` in ``k1``) went through, without the one at each end: one invalid
-        traverse each (``'gap'``, no sample), so that a silence of the IMU longer than the
-        restart gap leaves a record of every segment it hid, as a shorter one (whose gap is
-        filled on the grid) does."""
+    def _crossed(self, t0_ns: int, k0: int, c0: float, t1_ns: int, k1: int,
+                 c1: float) -> list[TraverseResult]:
+        """The intervals the train went through between two samples of different grid pieces
+        (a silence longer than the restart gap), without the ones those samples lie in: one
+        invalid traverse each (``'gap'``, no sample), as a shorter silence, whose hole is
+        filled on the grid, leaves one.
+
+        The path is the last sample before (``t0``, ``c0`` in interval ``k0``), the fixes
+        stamped between, and the first sample after; between two points the train is taken
+        to move on the line through them, so an interval crossed between two fixes counts,
+        entered and left where the line meets its ends. Two points 1 ns apart are a jump of
+        the pose (:class:`~trc_monitor.monitor.position.Fixes`), not travel. A sample without
+        a position, or fixes dropped by ``max_fix_age_s``, leave that end of the path
+        unknown: the interval there is not ``complete``.
+        """
         a = int(self._fix_t.searchsorted(t0_ns, side='right'))
         b = int(self._fix_t.searchsorted(t1_ns, side='left'))
-        if b <= a:
+        ts: list[int] = self._fix_t[a:b].tolist()
+        cs: list[float] = self._fix_c[a:b].tolist()
+        known0 = k0 != UNKNOWN and (self._known_from_ns is None or self._known_from_ns <= t0_ns)
+        if known0:
+            ts.insert(0, t0_ns)
+            cs.insert(0, c0)
+        if k1 != UNKNOWN:
+            ts.append(t1_ns)
+            cs.append(c1)
+        if not ts:
             return []
-        t, c = self._fix_t[a:b], self._fix_c[a:b]
-        idx = self._iv.index(c)
-        cuts = np.flatnonzero(idx[1:] != idx[:-1]) + 1
-        starts = np.concatenate(([0], cuts))
-        ends = np.concatenate((cuts, [idx.size])) - 1
+        iv = self._iv
+        edges = np.union1d(iv.starts, iv.ends)
+        # visits: [interval, t in, chainage in, t out, chainage out]
+        visits: list[list[float]] = [[float(iv.index(np.array([cs[0]]))[0]), ts[0], cs[0],
+                                      ts[0], cs[0]]]
+        for i in range(len(ts) - 1):
+            ta, tb, ca, cb = ts[i], ts[i + 1], cs[i], cs[i + 1]
+            if tb - ta > 1 and ca != cb:
+                lo, hi = min(ca, cb), max(ca, cb)
+                cross = edges[(edges > lo) & (edges < hi)]
+                for x in (cross if cb > ca else cross[::-1]).tolist():
+                    tx = ta + int(round((x - ca) / (cb - ca) * (tb - ta)))
+                    after = x if cb > ca else float(np.nextafter(x, -np.inf))
+                    k = int(iv.index(np.array([after]))[0])
+                    visits[-1][3:] = [tx, x]
+                    visits.append([float(k), tx, x, tx, x])
+            k = int(iv.index(np.array([cb]))[0])
+            if k != visits[-1][0]:           # a jump, or a point on an interval's end
+                visits[-1][3:] = [tb, cb]
+                visits.append([float(k), tb, cb, tb, cb])
+            else:
+                visits[-1][3:] = [tb, cb]
         out = []
-        for n, (i, j) in enumerate(zip(starts.tolist(), ends.tolist())):
-            k = int(idx[i])
-            if k < 0 or (n == 0 and k == k0) or (n == starts.size - 1 and k == k1):
+        last = len(visits) - 1
+        for n, (kv, t_in, c_in, t_out, c_out) in enumerate(visits):
+            k = int(kv)
+            if k < 0 or (n == 0 and k0 != UNKNOWN and k == k0) or (
+                    n == last and k1 != UNKNOWN and k == k1):
                 continue
             out.append(_traverse_result(
-                segment_id=self._iv.items[k].segment_id, t_start_ns=int(t[i]),
-                t_end_ns=int(t[j]), entry_chainage_m=float(c[i]), exit_chainage_m=float(c[j]),
-                n_samples=0, complete=True, valid=False, reason='gap', wz=None,
-                a_w_rms_mps2=None))
+                segment_id=iv.items[k].segment_id, t_start_ns=int(t_in), t_end_ns=int(t_out),
+                entry_chainage_m=float(c_in), exit_chainage_m=float(c_out), n_samples=0,
+                complete=(n > 0 or known0) and (n < last or k1 != UNKNOWN), valid=False,
+                reason='gap', wz=None, a_w_rms_mps2=None))
         return out
 
     def _close(self, *, exited: bool) -> TraverseResult:
