@@ -358,6 +358,24 @@ def test_replay_params_refuse_an_unknown_key(bags, tmp_path, capsys):
     one_error(capsys, ['replay', str(bags['mcap']), '--params', str(p)], "'windw_hop'")
 
 
+@pytest.mark.parametrize(('line', 'words'), [
+    ('imu_topic: 5', ('imu_topic=5 must be a string',)),
+    ('odom_topic: [a, b]', ("odom_topic=['a', 'b'] must be a string",)),
+    ('imu_topic: true', ('imu_topic=True must be a string',)),
+    ('prediction_fallback: null', ('prediction_fallback=None must be a string',)),
+    ('vertical_axis: ~', ('vertical_axis=None must be a string',)),
+    ('grid_rate_hz: null', ('grid_rate_hz=None must be a number',)),
+])
+def test_replay_params_of_the_wrong_type_are_named_before_use(bags, tmp_path, capsys, line,
+                                                               words):
+    """Values a parameter file gives are checked before any is used: the topics were chosen
+    (and the axes and fallback split) from them first, and a 5 or a null was an
+    AttributeError traceback (a hostile review, 2026-12-22)."""
+    p = tmp_path / 'p.yaml'
+    p.write_text(f'/**:\n  ros__parameters:\n    {line}\n')
+    one_error(capsys, ['replay', str(bags['mcap']), '--params', str(p)], 'p.yaml', *words)
+
+
 # -- 6. one writable check, before any work --------------------------------------------------
 def test_outputs_that_cannot_be_written_are_refused_first(tmp_path, capsys):
     """Run as root in CI: permission bits do not stop root, a path under a file does."""

@@ -27,7 +27,13 @@ from trc_monitor.base.resources import load_yaml
 from trc_monitor.comfort.distance import MAX_FIX_AGE_S, MAX_PENDING_S
 from trc_monitor.comfort.iso2631 import Iso2631Result
 from trc_monitor.monitor.alerts import Alert
-from trc_monitor.monitor.config import PARAMETERS, MonitorConfig, build_config, make_store
+from trc_monitor.monitor.config import (
+    PARAMETERS,
+    MonitorConfig,
+    build_config,
+    check_param,
+    make_store,
+)
 from trc_monitor.monitor.core import (
     POSE_LIMIT_M,
     BlockRecord,
@@ -356,6 +362,14 @@ def params_file(path: str) -> dict[str, Any]:
     if unknown:
         raise InputError(f'--params {path!r}: unknown parameter {unknown[0]!r} of {NODE} '
                          '(its parameters: trc_monitor/monitor/config.py, docs/monitor.md)')
+    for key, value in values.items():
+        # each value checked before any is used (a topic of 5, a null axis): as the node's
+        # parameters are when declared; null is no ROS parameter value
+        if key in PARAMETERS:
+            try:
+                values[key] = check_param(key, value)
+            except InputError as err:
+                raise InputError(f'--params {path!r}: {err}') from err
     return values
 
 
