@@ -254,6 +254,7 @@ def test_a_cut_sqlite_file_keeps_what_can_be_read(bags, tmp_path, capsys):
     ('../other/x.mcap', ['lies outside the bag folder']),
     ('loop.mcap', ['cannot be used']),
     ('fifo.mcap', ['not a regular file']),
+    ('a\0b.mcap', ['must be a relative file name']),       # os calls refuse a NUL (ValueError)
 ])
 def test_storage_files_are_regular_files_inside_the_bag_folder(bags, tmp_path, capsys, name,
                                                                words):
@@ -374,6 +375,30 @@ def test_replay_params_of_the_wrong_type_are_named_before_use(bags, tmp_path, ca
     p = tmp_path / 'p.yaml'
     p.write_text(f'/**:\n  ros__parameters:\n    {line}\n')
     one_error(capsys, ['replay', str(bags['mcap']), '--params', str(p)], 'p.yaml', *words)
+
+
+@pytest.mark.parametrize(('argv', 'words'), [
+    (['fleet-synth', '{out}', '--seed', '-1'], ('seed=-1 must be >= 0',)),
+    (['fleet-synth', '{out}', '--degrade', 'S02:nan'], ('degrade S02=nan', 'within +-1')),
+    (['fleet-synth', '{out}', '--degrade', 'S02:inf'], ('degrade S02=inf',)),
+    (['fleet-synth', '{out}', '--degrade', 'S02:1.5'], ('degrade S02=1.5',)),
+    (['fleet-synth', '{out}', '--step', 'S02:1:nan'], ('step S02: size=nan must be finite',)),
+    (['fleet', '{bag}', '--out', '{out}', '--workers', '257'], ('--workers 257 must be <= 256',)),
+    (['fleet', '{bag}', '--out', '{out}', '--workers', '99999999999999999999'],
+     ('--workers 99999999999999999999 must be <= 256',)),
+    (['study', '{grid}', '--out', '{out}', '--workers', '257'], ('--workers 257 must be <= 256',)),
+    (['calibrate', '{bag}', '--line', 'x', '--vehicle', 'y', '--free', 'z', '--workers', '257'],
+     ('--workers 257 must be >= 0 and <= 256',)),
+])
+def test_synthetic_fleet_and_worker_counts_are_bounded_before_any_work(bags, tmp_path, capsys,
+                                                                       argv, words):
+    """A negative seed was numpy's ValueError traceback; a NaN rate wrote NaN samples into
+    every bag (exit 0); 10^20 local workers made dask build that many worker specs until the
+    kernel killed the driver at 24 GB (a hostile review, 2026-12-22)."""
+    out = tmp_path / 'out'
+    values = {'out': str(out), 'bag': str(bags['mcap']), 'grid': str(_grid(tmp_path))}
+    one_error(capsys, [a.format(**values) for a in argv], *words)
+    assert not out.exists() or not any(out.iterdir())      # nothing written
 
 
 # -- 6. one writable check, before any work --------------------------------------------------

@@ -24,3 +24,11 @@ SIM_MAX_RUN_S = 3600.0
 SIM_MAX_SEEDS = 1000
 #: ``trc study``: cases of one grid; cases are expanded lazily, the count is checked first
 STUDY_MAX_CASES = 100_000
+#: ``--workers`` of ``trc fleet``, ``trc study`` and ``trc calibrate``: local worker processes
+#: (about 100 MB each; a machine with more cores than this uses ``--scheduler``)
+MAX_LOCAL_WORKERS = 256
+#: ``trc fleet-synth --degrade``: a segment's vertical acceleration grows at most this much
+#: per day (|rate|; 1.0 doubles it every day)
+SYNTH_MAX_DEGRADE_PER_DAY = 1.0
+#: ``trc fleet-synth --seed``: numpy's seeds are non-negative integers
+SYNTH_MAX_SEED = 2**63 - 1

@@ -27,6 +27,7 @@ from trc_monitor.app.calibration.run import (
 )
 from trc_monitor.app.cluster import WORKER_WAIT_S, worker_wait
 from trc_monitor.base.errors import InputError
+from trc_monitor.base.limits import MAX_LOCAL_WORKERS
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.cli.progress import Progress
@@ -68,8 +69,9 @@ def run(args: argparse.Namespace) -> int:
     if not 2 <= args.seeds <= MAX_SEEDS:
         raise InputError(f'--seeds {args.seeds!r} must be 2..{MAX_SEEDS} (the seed spread '
                          'weighs the misfit)')
-    if args.workers is not None and args.workers < 0:
-        raise InputError(f'--workers {args.workers!r} must be >= 0')
+    if args.workers is not None and not 0 <= args.workers <= MAX_LOCAL_WORKERS:
+        raise InputError(f'--workers {args.workers!r} must be >= 0 and <= {MAX_LOCAL_WORKERS} '
+                         '(local processes; a larger cluster is a --scheduler)')
     worker_wait(args.worker_wait)
     line, vehicle = get_line(args.line), get_vehicle(args.vehicle)
     conf = load_sim_config()

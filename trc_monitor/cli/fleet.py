@@ -14,6 +14,7 @@ from pathlib import Path
 
 from trc_monitor.app.cluster import WORKER_WAIT_S, worker_wait
 from trc_monitor.base.errors import InputError
+from trc_monitor.base.limits import MAX_LOCAL_WORKERS
 from trc_monitor.base.outputs import writable_dir, writable_file
 from trc_monitor.base.resources import sample_bag
 from trc_monitor.cli.progress import Progress
@@ -153,6 +154,9 @@ def run(args: argparse.Namespace) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise InputError(f'--{name.replace("_", "-")} {v!r} must be >= 1')
+    if args.workers is not None and args.workers > MAX_LOCAL_WORKERS:
+        raise InputError(f'--workers {args.workers!r} must be <= {MAX_LOCAL_WORKERS} (local '
+                         'processes; a larger cluster is a --scheduler)')
     worker_wait(args.worker_wait)
     writable_dir('--out', args.out)
     bags = expand_inputs(args.inputs)

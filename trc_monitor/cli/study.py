@@ -20,6 +20,7 @@ from trc_monitor.app.study.grid import load_grid
 from trc_monitor.app.study.run import run_study
 from trc_monitor.app.study.table import cells, cells_csv
 from trc_monitor.base.errors import InputError
+from trc_monitor.base.limits import MAX_LOCAL_WORKERS
 from trc_monitor.base.outputs import writable_dir
 from trc_monitor.cli.progress import Progress
 
@@ -56,6 +57,9 @@ def run(args: argparse.Namespace) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise InputError(f'--{name.replace("_", "-")} {v!r} must be >= 1')
+    if args.workers is not None and args.workers > MAX_LOCAL_WORKERS:
+        raise InputError(f'--workers {args.workers!r} must be <= {MAX_LOCAL_WORKERS} (local '
+                         'processes; a larger cluster is a --scheduler)')
     worker_wait(args.worker_wait)
     out = writable_dir('--out', args.out or f'study_{grid.name}')
     bar = Progress('study')

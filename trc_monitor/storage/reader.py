@@ -119,7 +119,7 @@ def storage_file(folder: Path, name: object) -> Path:
     bag folder; anything else (``/etc/passwd``, ``../other/x.mcap``, a FIFO, a device, a
     symlink loop) is a :class:`BagError`. Checked with ``stat``: a FIFO is never opened.
     """
-    if not isinstance(name, str) or not name or Path(name).is_absolute():
+    if not isinstance(name, str) or not name or '\0' in name or Path(name).is_absolute():
         raise BagError(f'{folder}: storage file {name!r} must be a relative file name inside '
                        'the bag folder')
     try:

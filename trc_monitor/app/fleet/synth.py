@@ -15,12 +15,14 @@ base bag's axis mapping and line, so ``trc fleet`` needs no mapping file for it.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from trc_monitor.base.errors import InputError
+from trc_monitor.base.limits import SYNTH_MAX_DEGRADE_PER_DAY, SYNTH_MAX_SEED
 from trc_monitor.catalog.lines import DEFAULT_LINE, get_line
 from trc_monitor.monitor.axes import parse_axis
 from trc_monitor.storage.reader import open_bag, read_streams
@@ -52,6 +54,15 @@ class FleetSpec:
             raise InputError(f'trains={self.trains} and days={self.days} must be >= 1')
         if not 0 <= self.vehicle_spread < 1:
             raise InputError(f'vehicle_spread={self.vehicle_spread!r} must be in [0, 1)')
+        if not 0 <= self.seed <= SYNTH_MAX_SEED:
+            raise InputError(f'seed={self.seed!r} must be >= 0 and <= 2**63 - 1')
+        for sid, rate in self.degrade.items():
+            if not abs(rate) <= SYNTH_MAX_DEGRADE_PER_DAY:          # NaN fails too
+                raise InputError(f'degrade {sid}={rate!r} must be a rate per day within '
+                                 f'+-{SYNTH_MAX_DEGRADE_PER_DAY:g}')
+        for sid, (_day, size) in self.step.items():
+            if not math.isfinite(size):
+                raise InputError(f'step {sid}: size={size!r} must be finite')
 
     def vehicle_factor(self, train: int) -> float:
         """The comfort factor of train ``train`` (0-based): from 1 - spread to 1 + spread."""
