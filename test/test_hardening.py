@@ -306,6 +306,10 @@ def test_csv_lines_are_bounded_and_must_be_utf8(tmp_path, capsys):
     far = tmp_path / 'far.csv'
     far.write_text('t,a\n0,0\n1e300,0\n')
     one_error(capsys, ['wz', str(far)], "'1e300' s is beyond")
+    # finite, but its square overflowed: NaN windows marked valid (a hostile review)
+    huge = tmp_path / 'huge.csv'
+    huge.write_text('t,a\n0,0\n0.01,1e200\n')
+    one_error(capsys, ['wz', str(huge)], "line 3: a='1e200' m/s^2 is beyond +-1961.33")
 
 
 def test_wz_grid_size_is_bounded(tmp_path, capsys):

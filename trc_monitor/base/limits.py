@@ -18,6 +18,9 @@ CSV_MAX_LINE_CHARS = 4096
 CSV_MAX_ROWS = 20_000_000
 #: CSV times: |t| below this many seconds (2^63 ns is 9.2e9 s)
 CSV_MAX_ABS_TIME_S = 4.0e9
+#: CSV accelerations: |a| at most 200 g (the monitor's largest ``accel_limit_mps2``); 1e200
+#: m/s^2 overflowed the squared spectrum into NaN windows marked valid
+CSV_MAX_ABS_ACCEL_MPS2 = 200 * 9.80665
 #: ``trc simulate``: one simulated run may last at most this long (segment length / speed)
 SIM_MAX_RUN_S = 3600.0
 #: ``trc simulate --seeds``: profiles per segment and speed

@@ -12,7 +12,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from trc_monitor.base.errors import InputError
-from trc_monitor.base.limits import CSV_MAX_ABS_TIME_S, CSV_MAX_LINE_CHARS, CSV_MAX_ROWS
+from trc_monitor.base.limits import (
+    CSV_MAX_ABS_ACCEL_MPS2,
+    CSV_MAX_ABS_TIME_S,
+    CSV_MAX_LINE_CHARS,
+    CSV_MAX_ROWS,
+)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -106,6 +111,10 @@ def read_accel_csv(path: str | Path, *, time_column: str | None = None,
             if abs(tv) > CSV_MAX_ABS_TIME_S:
                 raise InputError(f'{p}: line {n}: {tcol}={row[ti].strip()!r} s is beyond '
                                  f'+-{CSV_MAX_ABS_TIME_S:g} s')
+            if abs(xv) > CSV_MAX_ABS_ACCEL_MPS2:
+                raise InputError(f'{p}: line {n}: {acol}={row[ai].strip()!r} m/s^2 is beyond '
+                                 f'+-{CSV_MAX_ABS_ACCEL_MPS2:g} m/s^2 (200 g; a unit other '
+                                 'than m/s^2?)')
             ts.append(tv)
             xs.append(xv)
             line_no.append(n)
