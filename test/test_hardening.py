@@ -248,6 +248,79 @@ def test_a_cut_sqlite_file_keeps_what_can_be_read(bags, tmp_path, capsys):
         assert code == 2 and len(err.strip().splitlines()) == 1 and err.startswith('error: ')
 
 
+def _rows_sqlite_reads(db):
+    """Rows SQLite itself gives in id order before it stops (the independent count)."""
+    con = sqlite3.connect(f'file:{db}?mode=ro', uri=True)
+    n = 0
+    try:
+        for _ in con.execute('SELECT id, topic_id, timestamp, data FROM messages ORDER BY id'):
+            n += 1
+    except sqlite3.DatabaseError:
+        pass
+    finally:
+        con.close()
+    return n
+
+
+@pytest.mark.parametrize('as_file', [False, True])
+def test_one_flipped_bit_in_a_sqlite_page_loses_only_what_sqlite_cannot_read(bags, tmp_path,
+                                                                            capsys, as_file):
+    """A bit flipped in a data page in the middle of the file: every row SQLite reads in id
+    order before the damaged page is replayed. Before (a hostile review, 2026-12-22), one bad
+    page lost its whole block of 65 536 ids (here: every row), and a lone .db3 was refused
+    because counting the topics' rows met the page."""
+    b = copy(bags['sqlite3'], tmp_path)
+    db = next(b.glob('*.db3'))
+    data = bytearray(db.read_bytes())
+    total = _rows_sqlite_reads(db)
+    for off in range(len(data) // 2, len(data), 97):   # the first place that damages a row
+        data[off] ^= 0x10
+        db.write_bytes(bytes(data))
+        readable = _rows_sqlite_reads(db)
+        if 0 < readable < total:
+            break
+        data[off] ^= 0x10
+    else:
+        pytest.skip('no flip damaged a row')
+    doc = replay_json(capsys, db if as_file else b)
+    assert sum(doc['messages'].values()) == readable
+    assert any('unreadable from row id' in x for x in doc['problems'])
+
+
+@pytest.mark.parametrize('as_file', [False, True])
+@pytest.mark.parametrize('kind', ['same type', 'other type'])
+def test_a_topic_listed_twice_in_a_sqlite_topics_table(bags, tmp_path, capsys, as_file, kind):
+    """/imu/data listed again (id 99) and the IMU rows past the middle moved to it: with the
+    same type every row is read (the name -> id map kept only the last id: half the rows
+    lost without a note); with another type those rows are not read, and noted. As a lone
+    .db3 the topic was 'several ... topics (/imu/data, /imu/data)'."""
+    b = copy(bags['sqlite3'], tmp_path)
+    db = next(b.glob('*.db3'))
+    con = sqlite3.connect(db)
+    (imu_id,) = con.execute("SELECT id FROM topics WHERE name = '/imu/data'").fetchone()
+    (total,) = con.execute('SELECT COUNT(*) FROM messages WHERE topic_id = ?',
+                           (imu_id,)).fetchone()
+    typ = 'sensor_msgs/msg/Imu' if kind == 'same type' else 'nav_msgs/msg/Odometry'
+    con.execute('INSERT INTO topics SELECT 99, name, ?, serialization_format, '
+                'offered_qos_profiles, type_description_hash FROM topics WHERE id = ?',
+                (typ, imu_id))
+    (moved,) = con.execute('SELECT COUNT(*) FROM messages WHERE topic_id = ? AND id > '
+                           '(SELECT MAX(id) / 2 FROM messages)', (imu_id,)).fetchone()
+    con.execute('UPDATE messages SET topic_id = 99 WHERE topic_id = ? AND id > '
+                '(SELECT MAX(id) / 2 FROM messages)', (imu_id,))
+    con.commit()
+    con.close()
+    assert 0 < moved < total
+    # (a lone .db3 with the other type has two Odometry topics: the user names one)
+    doc = replay_json(capsys, db if as_file else b, '--odom-topic', '/odom')
+    if kind == 'same type':
+        assert doc['messages']['/imu/data'] == total
+        assert any('listed 2 times' in x for x in doc['problems'])
+    else:
+        assert doc['messages']['/imu/data'] == total - moved
+        assert any("(id 99) has the type 'nav_msgs/msg/Odometry'" in x for x in doc['problems'])
+
+
 # -- 5. one path policy for bags -------------------------------------------------------------
 @pytest.mark.parametrize('name, words', [
     ('/etc/passwd', ['must be a relative file name']),

@@ -306,7 +306,7 @@ class McapScanner:
                     continue
                 want = self.types.get(topic)
                 name = self.schemas[sid][0] if sid in self.schemas else None
-                if want and name is not None and _type_key(name) != _type_key(want):
+                if want and name is not None and type_key(name) != type_key(want):
                     if cid not in self._refused:
                         self._refused.add(cid)
                         self.report.problem(
@@ -461,7 +461,7 @@ class McapScanner:
                         lengths=lens[:k])
 
 
-def _type_key(name: str) -> str:
+def type_key(name: str) -> str:
     """A message type's name without the ``msg`` part (``sensor_msgs/msg/Imu`` and the ROS 1
     form ``sensor_msgs/Imu`` are the same type)."""
     return name.replace('/msg/', '/')

@@ -31,7 +31,7 @@ from trc_monitor.base.errors import BagError, InputError, TrcError
 from trc_monitor.base.resources import load_yaml
 from trc_monitor.base.validate import choice
 from trc_monitor.storage.cdr import STATUS_TEXT, decode_imu_bulk, decode_odometry_bulk
-from trc_monitor.storage.mcap_scan import McapScanner
+from trc_monitor.storage.mcap_scan import McapScanner, type_key
 from trc_monitor.storage.records import (
     CUSTOM_PARAMETERS,
     IMU_TYPE,
@@ -102,9 +102,15 @@ def _sqlite_topics(f: Path) -> list[TopicInfo]:
     try:
         con = sqlite3.connect(f'file:{f}?mode=ro', uri=True)
         try:
-            rows = con.execute('SELECT t.name, t.type, t.serialization_format, '
-                               '(SELECT COUNT(*) FROM messages m WHERE m.topic_id = t.id) '
-                               'FROM topics t ORDER BY t.id').fetchall()
+            try:
+                rows = con.execute('SELECT t.name, t.type, t.serialization_format, '
+                                   '(SELECT COUNT(*) FROM messages m WHERE m.topic_id = t.id) '
+                                   'FROM topics t ORDER BY t.id').fetchall()
+            except SQLITE_ERRORS:
+                # a damaged page among the messages: the topics without their counts, and
+                # the rows read as far as SQLite can (a damaged topics table is an error)
+                rows = [(*r, None) for r in con.execute(
+                    'SELECT name, type, serialization_format FROM topics ORDER BY id')]
         finally:
             con.close()
     except SQLITE_ERRORS as err:
@@ -248,7 +254,8 @@ def choose_topic(info: BagInfo, wanted: str | None, msgtype: str, what: str) -> 
         if t.msgtype != msgtype:
             raise BagError(f'{info.path}: topic {wanted!r} is {t.msgtype}, not {msgtype}')
         return wanted
-    found = [t.name for t in info.topics if t.msgtype == msgtype]
+    # one name once: a sqlite3 topics table may list a name twice (its rows are all read)
+    found = list(dict.fromkeys(t.name for t in info.topics if t.msgtype == msgtype))
     if not found:
         raise BagError(f'{info.path}: no {msgtype} topic for the {what}; the bag has: '
                        f'{info.listing()}')
@@ -283,8 +290,8 @@ LOCK_WAIT_S = 5.0
 
 
 def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport,
-                   speculative: bool = False, pages: bool = True
-                   ) -> Iterator[RawBlock | Restart]:
+                   speculative: bool = False, pages: bool = True,
+                   types: dict[str, str] | None = None) -> Iterator[RawBlock | Restart]:
     """The rows of ``topics`` in play order: from the pages where they serve, else by SQLite.
 
     Checked first (the page reader's first pass) unless ``speculative``: then in one pass, and
@@ -298,8 +305,23 @@ def _sqlite_blocks(f: Path, topics: dict[str, int], report: ReadReport,
     except SQLITE_ERRORS as err:
         raise BagError(f'{f}: cannot open: {err}') from err
     try:
-        ids = {n: i for n, i in con.execute('SELECT name, id FROM topics').fetchall()}
-        want = {ids[name]: s for name, s in topics.items() if name in ids}
+        want: dict[int, int] = {}
+        listed: dict[str, list[int]] = {}
+        for name, i, typ in con.execute('SELECT name, id, type FROM topics').fetchall():
+            if name not in topics:
+                continue
+            expect = (types or {}).get(name)
+            if expect and type_key(str(typ)) != type_key(expect):
+                report.problem(f'{f.name}: topic {name!r} (id {i!r}) has the type {typ!r}, '
+                               f'not {expect}; its rows are not read')
+                continue
+            want[i] = topics[name]
+            listed.setdefault(name, []).append(i)
+        for name, many in listed.items():
+            if len(many) > 1:
+                report.problem(f'{f.name}: topic {name!r} is listed {len(many)} times in the '
+                               f"topics table (ids {', '.join(map(repr, many))}); the rows of "
+                               'each are read')
         if not want or any(not isinstance(i, int) or i < 0 for i in want):
             return
         direct = _direct(f, con, not speculative) if pages else None
@@ -423,8 +445,12 @@ def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
                     'SELECT MIN(id) FROM messages WHERE id > ?', (top,)).fetchone())
                 continue
         except SQLITE_ERRORS as err:
-            report.problem(f'{f.name}: unreadable from row id {a} ({err}); read up to there',
-                           stopped_at=a)
+            # a damaged page inside the block: its rows one by one, as far as SQLite reads
+            block, stop = _rows_until(con, where, args)
+            if block is not None:
+                yield _block(*block, want)
+            report.problem(f'{f.name}: unreadable from row id {stop if stop is not None else a}'
+                           f' ({err}); read up to there', stopped_at=a if stop is None else stop)
             return
         meta = _triples(text)
         if meta is None or int(meta[:, 2].sum()) != len(data):
@@ -433,6 +459,32 @@ def _sqlite_by_id(con: sqlite3.Connection, f: Path, want: dict[int, int],
             return
         a = top + 1 if top < _ID_MAX else None
         yield _block(meta[:, 0], meta[:, 1], meta[:, 2], data, want)
+
+
+def _rows_until(con: sqlite3.Connection, where: str, args: list[int]
+                ) -> tuple[tuple[Any, Any, Any, bytes] | None, int | None]:
+    """The rows of one block read one at a time up to the first SQLite cannot read: (topics,
+    stamps, lengths, bytes) or None if none was read, and the id after the last row read
+    (None when not even the first could be)."""
+    topics: list[int] = []
+    stamps: list[int] = []
+    parts: list[bytes] = []
+    last: int | None = None
+    try:
+        cur = con.execute(f'SELECT id, topic_id, timestamp, data FROM messages WHERE {where} '
+                          'ORDER BY id', args)
+        for rid, topic, stamp, data in cur:
+            topics.append(int(topic))
+            stamps.append(int(stamp))
+            parts.append(bytes(data))
+            last = int(rid)
+    except SQLITE_ERRORS:
+        pass
+    stop = None if last is None else last + 1
+    if not parts:
+        return None, stop
+    lens = np.array([len(x) for x in parts], np.int64)
+    return (np.array(topics, np.int64), np.array(stamps, np.int64), lens, b''.join(parts)), stop
 
 
 def _triples(text: str) -> Any:
@@ -508,7 +560,8 @@ def _fast(info: BagInfo, names: tuple[str, str], report: ReadReport,
                                                         names[1]: ODOM_TYPE})
                 blocks: Iterator[RawBlock | Restart] = scanner.blocks(topics, reuse=True)
             else:       # (the same holds for the one-pass page reader's buffer)
-                blocks = _sqlite_blocks(f, topics, report, speculative, pages=k != by_sqlite)
+                blocks = _sqlite_blocks(f, topics, report, speculative, pages=k != by_sqlite,
+                                        types={names[0]: IMU_TYPE, names[1]: ODOM_TYPE})
             for b in blocks:
                 if isinstance(b, Restart):
                     speculative, by_sqlite, again = False, k, True
