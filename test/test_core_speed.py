@@ -692,6 +692,7 @@ def _drain_before(self, *, final):
         if final:
             self.no_position += sum(p[0].size for p in self._pending)
             self._pending.clear()
+            self._pending_n = 0
         return out
     base = int(self._fix_t[0])
     first = base if self._first_fix_ns is None else self._first_fix_ns
@@ -708,7 +709,8 @@ def _drain_before(self, *, final):
             self._pending[0] = (tk[n:], v[n:], g[n:], piece)
             tk, v, g, rel = tk[:n], v[:n], g[:n], rel[:n]
         else:
-            self._pending.pop(0)
+            self._pending.popleft()
+        self._pending_n -= tk.size                  # (the queue's count, kept as the class does)
         ch = np.interp(rel, ft, self._fix_c)
         idx = self._iv.index(ch)
         unknown = 0

@@ -92,3 +92,33 @@ def test_a_channel_of_the_imu_topic_with_another_schema_is_not_read_and_noted(tm
     assert stamps.tolist() == [10**18 + k * 1_562_500 for k in range(640)]
     notes = [p for p in rep.problems if 'channel 3' in p]
     assert len(notes) == 1 and f'has the schema {ODOM_TYPE!r}, not {IMU_TYPE}' in notes[0]
+
+
+def test_a_recording_twice_in_file_order_is_fed_a_window_at_a_time(tmp_path, monkeypatch):
+    """One file holding the same 48 s twice (a recorder restarted, files concatenated): the
+    second copy's stamps and log times jump 48 s back. The slicer's pieces overlapped where
+    the log time went back, so 27 584 samples reached the core for 15 360 in the file (3 jumps
+    back counted for 1, with 12 s), and the replay fed the samples after the jump one at a time
+    (each looked like a jump against the running maximum of the stamps before it): 21 066
+    core calls. Now each sample is fed once, the jump is counted once, and the core is
+    called 621 times (the slicer's pieces, 96 windows of 1 s hops and the jump's few)."""
+    from trc_monitor.app import replay as replay_module
+    from trc_monitor.monitor.config import build_config, make_store
+    from trc_monitor.monitor.core import MonitorCore
+    t0, n, m = 1_777_622_400 * 10**9, 640 * 48, 50 * 48
+    one = sorted([('imu', t0 + k * 1_562_500, imu_cdr(t0 + k * 1_562_500, 9.8 + 0.3 * np.sin(
+        2 * np.pi * 2 * k / 640))) for k in range(n)] + [
+        ('odom', t0 + k * 20_000_000, odom_cdr(t0 + k * 20_000_000, 0.2 * k)) for k in range(m)],
+        key=lambda r: (r[1], r[0] != 'imu'))
+    path = write(tmp_path / 'twice.mcap', one + one, chunked=True)
+    calls = []
+    real = MonitorCore.push_imu
+    monkeypatch.setattr(MonitorCore, 'push_imu',
+                        lambda self, t, a: calls.append(len(t)) or real(self, t, a))
+    cfg = build_config({'line': 'tehran_line1', 'vehicle': 'tehran_metro',
+                        'start_chainage_m': 0.0, 'lateral_axis': 'none'})
+    res = replay_module.replay(open_bag(path), cfg, make_store(cfg), imu_topic='/imu/data',
+                               odom_topic='/odom')
+    assert sum(calls) == 2 * n and res.counters['imu_samples'] == 2 * n
+    assert res.counters['clock_jumps_back'] == 1
+    assert len(calls) < 2000

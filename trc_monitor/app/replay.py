@@ -206,16 +206,22 @@ def _fed(core: MonitorCore, imu: ImuArrays, odom: OdomArrays, ahead_ns: int
         return
     ii = oi = 0
     n = ist.size
+    stale = False           # the odd samples were found against a newest stamp since replaced
     while ii < n:
         due = core.next_due_ns()
         if due is None or core.imu_stamps()[0]:
             j = ii
+            stale = True
         else:
+            if stale:       # against the guard's newest now (a jump back may have been taken)
+                odd = ii + _odd_imu(core, ist[ii:])[1]
+                stale = False
             hit = np.flatnonzero(ist[ii:] >= due)
             j = ii + int(hit[0]) if hit.size else n - 1
             k = int(np.searchsorted(odd, ii, side='left'))
-            if k < odd.size:
-                j = min(j, int(odd[k]))
+            if k < odd.size and int(odd[k]) <= j:
+                j = int(odd[k])
+                stale = True
         k = int(np.searchsorted(odom.log_ns, imu.log_ns[j], side='left'))
         if k > oi:
             yield core.push_odometry_many(ost[oi:k], speed_mps=odom.speed_mps[oi:k],

@@ -100,7 +100,12 @@ class _Cutter:
         if not starts.size:
             yield imu, odom
             return
-        at = np.searchsorted(imu.log_ns, odom.log_ns[starts], side='right').tolist()
+        # where each such fix goes among the IMU samples, never before the one before it: the
+        # pieces are a partition of the slice in file order even where the log time goes back
+        # (a recording concatenated with itself made overlapping pieces, every sample after
+        # the jump fed again)
+        at = np.maximum.accumulate(
+            np.searchsorted(imu.log_ns, odom.log_ns[starts], side='right')).tolist()
         o_bounds = [0, *starts.tolist(), odom.log_ns.size]
         i_bounds = [0, *at, imu.log_ns.size]
         for k in range(len(o_bounds) - 1):

@@ -16,6 +16,7 @@ it exceeds ``max_traverse_s`` (``'too_long'``, a standing train; memory stays bo
 """
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -199,8 +200,11 @@ class SegmentAccumulator:
         # the fixes kept, in buffers that grow by doubling (a push copies only its own fixes)
         self._fixes = Columns(np.int64, np.float64)
         self._fix_t, self._fix_c = self._fixes.views()
-        self._pending: list[tuple[NDArray[np.int64], NDArray[np.float64],
-                                  NDArray[np.bool_], int]] = []
+        # the samples waiting for a fix, as chunks, and how many (a queue: the oldest leave
+        # first, and the count is kept, not summed: a chunk per sample may wait, 3200 of them)
+        self._pending: deque[tuple[NDArray[np.int64], NDArray[np.float64],
+                                   NDArray[np.bool_], int]] = deque()
+        self._pending_n = 0
         self._run: _Run | None = None
         self._prev: tuple[int, int] | None = None   # (piece, idx) of the last sample placed
         self._prev_t_ns, self._prev_c = 0, 0.0       # and its stamp and chainage
@@ -282,19 +286,21 @@ class SegmentAccumulator:
             tk = ch.origin_ns + np.round(
                 np.arange(ch.k0, ch.k0 + ch.values.size) * self._p).astype(np.int64)
             self._pending.append((tk, ch.values, ch.gap, ch.piece))
+            self._pending_n += tk.size
         out = self._drain(final=False)
         # the oldest samples beyond the wait are dropped one by one, so the samples kept are
         # the newest ``max_pending_s`` whatever the sizes of the chunks (the node's and a
         # replay's differ)
-        excess = sum(p[0].size for p in self._pending) - self._max_pending
+        excess = self._pending_n - self._max_pending
         while excess > 0 and self._pending:
             tk, v, g, piece = self._pending[0]
             if tk.size <= excess:
-                self._pending.pop(0)
+                self._pending.popleft()
                 gone = tk.size
             else:
                 self._pending[0] = (tk[excess:], v[excess:], g[excess:], piece)
                 gone = excess
+            self._pending_n -= gone
             self.no_position += gone
             excess -= gone
         return out
@@ -311,8 +317,9 @@ class SegmentAccumulator:
         fix_t, fix_c = self._fix_t, self._fix_c
         if not fix_t.size:
             if final:
-                self.no_position += sum(p[0].size for p in self._pending)
+                self.no_position += self._pending_n
                 self._pending.clear()
+                self._pending_n = 0
             return out
         first = int(fix_t[0]) if self._first_fix_ns is None else self._first_fix_ns
         if self._known_from_ns is not None:
@@ -327,7 +334,8 @@ class SegmentAccumulator:
                 self._pending[0] = (tk[n:], v[n:], g[n:], piece)
                 tk, v, g = tk[:n], v[:n], g[:n]
             else:
-                self._pending.pop(0)
+                self._pending.popleft()
+            self._pending_n -= tk.size
             # the fixes around these samples only (the last at or before the first sample to
             # the first at or after the last one): the same interpolation as over all the
             # fixes, since stamps relative to any fix within 104 days are exact doubles
