@@ -67,9 +67,11 @@ def test_predict_case_from_an_amplitude(capsys):
     (['--line', 'tehran_line1', '--vehicle', 'chr3', '--speed-kmh', '50', '--severity', 'low'],
      '--severity and --max-amplitude-mm go with --track'),
     (['--line', 'tehran_line1', '--vehicle', 'chr3', '--speed-kmh', 'nan'],
-     '--speed-kmh=nan must be > 0'),
+     '--speed-kmh=nan must be > 0 and below 1000 km/h'),
+    (['--line', 'tehran_line1', '--vehicle', 'chr3', '--speed-kmh', '1e308'],
+     '--speed-kmh=1e+308 must be > 0 and below 1000 km/h'),
     (['--line', 'tehran_line1', '--vehicle', 'chr3', '--speed-kmh', '-3'],
-     '--speed-kmh=-3.0 must be > 0'),
+     '--speed-kmh=-3.0 must be > 0 and below 1000 km/h'),
     (['--track', 'tehran_dff', '--vehicle', 'chr3', '--speed-kmh', '50',
       '--max-amplitude-mm', '-1'], 'max_amplitude_mm=-1.0'),
 ])

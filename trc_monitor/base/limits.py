@@ -35,3 +35,6 @@ MAX_LOCAL_WORKERS = 256
 SYNTH_MAX_DEGRADE_PER_DAY = 1.0
 #: ``trc fleet-synth --seed``: numpy's seeds are non-negative integers
 SYNTH_MAX_SEED = 2**63 - 1
+#: train speeds the commands take (``trc predict --speed-kmh``, ``trc simulate --speeds-kmh``)
+#: [km/h]: above 0 and below this (the fastest trains run at about 600 km/h)
+MAX_SPEED_KMH = 1000.0

@@ -20,7 +20,9 @@ def positive(name: str, value: float) -> float:
         v = float(value)
     except (TypeError, ValueError) as err:
         raise InputError(f'{name}={value!r} must be a number') from err
-    if not math.isfinite(v) or v <= 0.0:
+    if not math.isfinite(v):
+        raise InputError(f'{name}={value!r} must be finite and > 0')
+    if v <= 0.0:
         raise InputError(f'{name}={value!r} must be > 0')
     return v
 
@@ -31,7 +33,9 @@ def non_negative(name: str, value: float) -> float:
         v = float(value)
     except (TypeError, ValueError) as err:
         raise InputError(f'{name}={value!r} must be a number') from err
-    if not math.isfinite(v) or v < 0.0:
+    if not math.isfinite(v):
+        raise InputError(f'{name}={value!r} must be finite and >= 0')
+    if v < 0.0:
         raise InputError(f'{name}={value!r} must be >= 0')
     return v
 

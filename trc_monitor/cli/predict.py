@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from typing import Any
 
 from trc_monitor.base.errors import InputError
+from trc_monitor.base.limits import MAX_SPEED_KMH
 from trc_monitor.base.severity import (
     SEVERITIES,
     severity_from_amplitude,
@@ -107,8 +107,9 @@ def _print_table(out: dict[str, Any]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``trc predict``; 0 on success (bad input raises TrcError: ``error: ...``, exit 2)."""
-    if not math.isfinite(args.speed_kmh) or args.speed_kmh <= 0:
-        raise InputError(f'--speed-kmh={args.speed_kmh!r} must be > 0')
+    if not 0 < args.speed_kmh < MAX_SPEED_KMH:         # NaN fails too
+        raise InputError(f'--speed-kmh={args.speed_kmh!r} must be > 0 and below '
+                         f'{MAX_SPEED_KMH:g} km/h')
     out = _line(args) if args.line is not None else _case(args)
     if args.json:
         print(json.dumps(out, indent=2))

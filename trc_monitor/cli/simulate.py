@@ -19,7 +19,7 @@ import numpy as np
 from trc_monitor.app.simulate import simulate_table
 from trc_monitor.app.synthetic import recording_from_run
 from trc_monitor.base.errors import InputError
-from trc_monitor.base.limits import SIM_MAX_RUN_S, SIM_MAX_SEEDS
+from trc_monitor.base.limits import MAX_SPEED_KMH, SIM_MAX_RUN_S, SIM_MAX_SEEDS
 from trc_monitor.base.outputs import writable_dir, writable_file
 from trc_monitor.catalog.lines import Line, get_line
 from trc_monitor.catalog.vehicles import Vehicle, get_vehicle
@@ -125,8 +125,8 @@ def write_bags(out: Path, *, line: Line, vehicle: Vehicle, speeds: list[float],
 
 def run(args: argparse.Namespace) -> int:
     """Run ``trc simulate``; 0 on success (bad input raises TrcError: ``error: ...``, exit 2)."""
-    speeds = _numbers('--speeds-kmh', args.speeds_kmh, lo=0.0, hi=1000.0,
-                      what='> 0 km/h (and below 1000)')
+    speeds = _numbers('--speeds-kmh', args.speeds_kmh, lo=0.0, hi=MAX_SPEED_KMH,
+                      what=f'> 0 km/h (and below {MAX_SPEED_KMH:g})')
     if args.out:
         writable_file('--out', args.out)
     for opt in ('bag', 'histories'):
