@@ -77,6 +77,15 @@ def _order(buf: bytes | memoryview, name: str = 'Imu') -> str:
     return '<' if kind == 1 else '>'
 
 
+def _one_header(buf: bytes | memoryview, name: str) -> tuple[str, int, int, int]:
+    """Byte order, stamp (sec, nanosec) and frame_id length of one message of type ``name``."""
+    bo = _order(buf, name)
+    if len(buf) < HEADER_BYTES:
+        raise InputError(f'{name} CDR of {len(buf)} bytes is too short for a header')
+    sec, nsec, flen = struct.unpack_from(bo + 'iII', buf, 4)
+    return bo, sec, nsec, flen
+
+
 def decode_imu(buf: bytes | memoryview) -> tuple[int, float, float, float, str]:
     """Decode one serialized ``sensor_msgs/Imu``.
 
@@ -97,10 +106,7 @@ def decode_imu(buf: bytes | memoryview) -> tuple[int, float, float, float, str]:
         When the buffer is shorter than the fields read or not plain CDR; the message says
         which.
     """
-    bo = _order(buf)
-    if len(buf) < HEADER_BYTES:
-        raise InputError(f'Imu CDR of {len(buf)} bytes is too short for a header')
-    sec, nsec, flen = struct.unpack_from(bo + 'iII', buf, 4)
+    bo, sec, nsec, flen = _one_header(buf, 'Imu')
     start = doubles_start(12 + flen)
     end = start + IMU_ACCEL + 24
     if end > len(buf):
@@ -132,10 +138,7 @@ def decode_odometry(buf: bytes | memoryview) -> tuple[int, float, float]:
         680 bytes of doubles (the rule of :func:`decode_odometry_bulk`, so the node and a
         replay of its recording keep the same messages); the message says which.
     """
-    bo = _order(buf, 'Odometry')
-    if len(buf) < HEADER_BYTES:
-        raise InputError(f'Odometry CDR of {len(buf)} bytes is too short for a header')
-    sec, nsec, flen = struct.unpack_from(bo + 'iII', buf, 4)
+    bo, sec, nsec, flen = _one_header(buf, 'Odometry')
     p = ((12 + flen + 3) // 4) * 4                   # child_frame_id's length, aligned to 4
     if 4 + p + 4 > len(buf):
         raise InputError(f'Odometry CDR of {len(buf)} bytes ends before child_frame_id '
