@@ -140,3 +140,33 @@ def test_lz4_declaring_a_huge_content_size_is_a_skipped_chunk_not_a_memory_error
 def test_an_unknown_compression_is_a_value_error_the_chunk_skipped():
     with pytest.raises(ValueError, match="chunk compression 'gzip' is not supported"):
         mcap_scan._decompress('gzip', memoryview(b'xyz'), 3)
+
+
+def test_a_chunk_of_many_empty_frames_costs_its_length_not_its_square():
+    """200 000 empty zstd frames (1.7 MB) make no output, so the size bound never stops
+    them; each frame copied the rest of the chunk (quadratic: 7 s a MiB). Counted, not timed:
+    the bytes handed to the decompressors stay within a few times the chunk's length."""
+    empty = zstd.compress(b'')
+    data = empty * 200_000
+    handed = []
+
+    class Counting:
+        def __init__(self):
+            self.d = zstd.ZstdDecompressor()
+
+        def decompress(self, part, max_length):
+            handed.append(len(part))
+            return self.d.decompress(part, max_length=max_length)
+
+        def __getattr__(self, name):
+            return getattr(self.d, name)
+
+    assert mcap_scan._frames(Counting, memoryview(data), 1, 'zstd') == b''
+    assert sum(handed) <= 40 * len(data)      # a piece of 256 bytes for each 9-byte frame
+
+
+def test_several_lz4_frames_in_one_chunk_are_read_one_after_another():
+    lz4frame = pytest.importorskip('lz4.frame')
+    a, b = b'a' * 4000, b'b' * 4000
+    data = lz4frame.compress(a) + lz4frame.compress(b)
+    assert mcap_scan._decompress('lz4', memoryview(data), 8000) == a + b

@@ -26,7 +26,7 @@ from __future__ import annotations
 import struct
 import sys
 import zlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from io import BufferedReader
 from pathlib import Path
@@ -78,34 +78,53 @@ def _decompress(kind: str, data: memoryview, size: int) -> Content:
         else:  # the same module, from PyPI
             from backports import zstd
         try:
-            return _zstd_frames(zstd, data, size + 1)
+            return _frames(zstd.ZstdDecompressor, data, size + 1, 'zstd')
         except zstd.ZstdError as err:
             raise ValueError(str(err)) from err
     if kind == 'lz4':
         import lz4.frame
         try:
-            return bytes(lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=size + 1))
+            return _frames(lz4.frame.LZ4FrameDecompressor, data, size + 1, 'lz4')
         except (RuntimeError, MemoryError) as err:     # MemoryError: a size its header claims
             raise ValueError(f'lz4: {err or type(err).__name__}') from err
     raise ValueError(f'chunk compression {kind!r} is not supported (none, zstd, lz4)')
 
 
-def _zstd_frames(zstd: Any, data: memoryview, most: int) -> bytes:
-    """The frames of ``data`` one after another, as ``zstd.decompress`` reads them, but never
-    more than ``most`` bytes out; a frame cut short is a ValueError, as there."""
+#: the first piece of a frame handed to a decompressor [bytes]; doubled while the frame goes on
+FRAME_PIECE = 256
+FRAME_PIECE_MAX = 1 << 20
+
+
+def _frames(make: Callable[[], Any], data: memoryview, most: int, name: str) -> bytes:
+    """The frames of ``data`` one after another (as ``zstd.decompress`` reads them), never more
+    than ``most`` bytes out; a frame cut short is a ValueError. ``make()`` gives a decompressor
+    for one frame (``ZstdDecompressor``, ``LZ4FrameDecompressor``: ``decompress(data,
+    max_length)``, ``eof``, ``needs_input``, ``unused_data``).
+
+    Each frame is handed over in pieces from 256 bytes, doubling up to 1 MiB, so what is left
+    after a frame (``unused_data``, a copy) is at most one piece: a chunk of 100 000 empty
+    frames, which makes no output for the size bound to stop, took 7 s a MiB when the rest of
+    the chunk was copied after every frame; now it costs a few hundred bytes a frame.
+    """
     out = bytearray()
-    rest: bytes | memoryview = data
-    while True:                                     # at least one frame, as there
-        d = zstd.ZstdDecompressor()
-        out += d.decompress(rest, max_length=most - len(out))
-        if not d.eof:
-            if d.needs_input:
-                raise ValueError('zstd: the data end inside a frame')
-            break                                   # at the bound: more than declared
-        rest = d.unused_data
-        if not rest or len(out) >= most:
-            break
-    return bytes(out)
+    pos, n = 0, len(data)
+    while True:                                     # at least one frame, as zstd.decompress
+        d = make()
+        piece = FRAME_PIECE
+        while True:
+            part = data[pos:pos + piece]
+            out += d.decompress(part, max_length=most - len(out))
+            if d.eof:
+                pos += len(part) - len(d.unused_data or b'')   # (lz4: None for none)
+                break
+            if not d.needs_input:
+                return bytes(out)                   # at the bound: more than declared
+            pos += len(part)
+            if pos >= n:
+                raise ValueError(f'{name}: the data end inside a frame')
+            piece = min(2 * piece, FRAME_PIECE_MAX)
+        if pos >= n or len(out) >= most:
+            return bytes(out)
 
 
 #: the largest zstd window the reference decoder (``compression.zstd``) accepts: zstd's default
