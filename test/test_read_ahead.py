@@ -177,11 +177,19 @@ def test_stopping_early_kills_and_reaps_the_child(forks):
     assert reaped(forks)
 
 
+def mark(path, text):
+    """``text`` into ``path`` whole or not at all: the parent polls for the file, and a plain
+    write let it read the file created but still empty (a CI run, 2026-12-22)."""
+    tmp = path.with_name(path.name + '.tmp')
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 def test_the_child_reads_before_the_first_item_is_asked_for(tmp_path, forks):
     started = tmp_path / 'started'
 
     def make():
-        started.write_text(str(os.getpid()))    # in the child, before its first item
+        mark(started, str(os.getpid()))         # in the child, before its first item
         yield from range(3)
 
     gen = read_ahead(make, what='test', state=lambda: None, restore=lambda s: None)
@@ -197,7 +205,7 @@ def test_closing_a_reader_never_iterated_stops_and_reaps_its_child(tmp_path, for
     started, done = tmp_path / 'started', tmp_path / 'cleaned'
 
     def make():
-        started.write_text('yes')
+        mark(started, 'yes')
         try:
             yield from itertools.count()         # would run for ever
         finally:
