@@ -101,30 +101,33 @@ def _frames(make: Callable[[], Any], data: memoryview, most: int, name: str) -> 
     for one frame (``ZstdDecompressor``, ``LZ4FrameDecompressor``: ``decompress(data,
     max_length)``, ``eof``, ``needs_input``, ``unused_data``).
 
-    Each frame is handed over in pieces from 256 bytes, doubling up to 1 MiB, so what is left
-    after a frame (``unused_data``, a copy) is at most one piece: a chunk of 100 000 empty
-    frames, which makes no output for the size bound to stop, took 7 s a MiB when the rest of
-    the chunk was copied after every frame; now it costs a few hundred bytes a frame.
+    The first frame gets the whole chunk (the usual chunk is one frame: one call, no copy of
+    its output); each later one is handed over in pieces from 256 bytes, doubling up to 1 MiB,
+    so what is left after it (``unused_data``, a copy) is at most one piece: a chunk of 100 000
+    empty frames, which makes no output for the size bound to stop, took 7 s a MiB when the
+    rest of the chunk was copied after every frame; now it costs a few hundred bytes a frame.
     """
-    out = bytearray()
-    pos, n = 0, len(data)
+    parts: list[bytes] = []
+    got, pos, n = 0, 0, len(data)
+    piece = n                                       # the first frame: all of it at once
     while True:                                     # at least one frame, as zstd.decompress
         d = make()
-        piece = FRAME_PIECE
         while True:
             part = data[pos:pos + piece]
-            out += d.decompress(part, max_length=most - len(out))
+            parts.append(d.decompress(part, max_length=most - got))
+            got += len(parts[-1])
             if d.eof:
                 pos += len(part) - len(d.unused_data or b'')   # (lz4: None for none)
                 break
             if not d.needs_input:
-                return bytes(out)                   # at the bound: more than declared
+                return b''.join(parts)              # at the bound: more than declared
             pos += len(part)
             if pos >= n:
                 raise ValueError(f'{name}: the data end inside a frame')
             piece = min(2 * piece, FRAME_PIECE_MAX)
-        if pos >= n or len(out) >= most:
-            return bytes(out)
+        if pos >= n or got >= most:
+            return parts[0] if len(parts) == 1 else b''.join(parts)
+        piece = FRAME_PIECE
 
 
 #: the largest zstd window the reference decoder (``compression.zstd``) accepts: zstd's default
