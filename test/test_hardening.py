@@ -460,10 +460,12 @@ def test_replay_params_of_the_wrong_type_are_named_before_use(bags, tmp_path, ca
     (['fleet-synth', '{out}', '--degrade', 'S02:inf'], ('degrade S02=inf',)),
     (['fleet-synth', '{out}', '--degrade', 'S02:1.5'], ('degrade S02=1.5',)),
     (['fleet-synth', '{out}', '--step', 'S02:1:nan'], ('step S02: size=nan must be finite',)),
-    (['fleet', '{bag}', '--out', '{out}', '--workers', '257'], ('--workers 257 must be <= 256',)),
+    (['fleet', '{bag}', '--out', '{out}', '--workers', '257'],
+     ('--workers 257 must be >= 1 and <= 256',)),
     (['fleet', '{bag}', '--out', '{out}', '--workers', '99999999999999999999'],
-     ('--workers 99999999999999999999 must be <= 256',)),
-    (['study', '{grid}', '--out', '{out}', '--workers', '257'], ('--workers 257 must be <= 256',)),
+     ('--workers 99999999999999999999 must be >= 1 and <= 256',)),
+    (['study', '{grid}', '--out', '{out}', '--workers', '257'],
+     ('--workers 257 must be >= 1 and <= 256',)),
     (['calibrate', '{bag}', '--line', 'x', '--vehicle', 'y', '--free', 'z', '--workers', '257'],
      ('--workers 257 must be >= 0 and <= 256',)),
 ])
@@ -476,6 +478,14 @@ def test_synthetic_fleet_and_worker_counts_are_bounded_before_any_work(bags, tmp
     values = {'out': str(out), 'bag': str(bags['mcap']), 'grid': str(_grid(tmp_path))}
     one_error(capsys, [a.format(**values) for a in argv], *words)
     assert not out.exists() or not any(out.iterdir())      # nothing written
+
+
+def test_a_local_cluster_of_more_workers_than_the_bound_is_refused_before_dask():
+    """The bound holds for a library call too (run_fleet, run_study start local_cluster)."""
+    from trc_monitor.app.cluster import local_cluster
+    for bad in (10**20, 257, 0, True):
+        with pytest.raises(InputError, match=f'--workers {bad!r} must be >= 1 and <= 256'):
+            local_cluster(bad)
 
 
 # -- 6. one writable check, before any work --------------------------------------------------

@@ -27,6 +27,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 from trc_monitor.base.errors import InputError
+from trc_monitor.base.limits import MAX_LOCAL_WORKERS
 
 #: how long a run on an existing scheduler waits for its first worker by default [s]: workers
 #: started after the scheduler (or by an autoscaler) have time to join; a cluster that never
@@ -46,6 +47,17 @@ def worker_wait(value: float) -> float:
         raise InputError(f'--worker-wait={value!r} must be > 0 and <= '
                          f'{MAX_WORKER_WAIT_S:g} s')
     return v
+
+
+def local_workers(value: int | None, *, minimum: int = 1) -> int | None:
+    """``--workers``: None (the cores), or an integer from ``minimum`` to
+    :data:`~trc_monitor.base.limits.MAX_LOCAL_WORKERS` (local processes; a larger cluster is
+    a ``--scheduler``)."""
+    if value is not None and not (not isinstance(value, bool) and isinstance(value, int)
+                                  and minimum <= value <= MAX_LOCAL_WORKERS):
+        raise InputError(f'--workers {value!r} must be >= {minimum} and <= {MAX_LOCAL_WORKERS} '
+                         '(local processes; a larger cluster is a --scheduler)')
+    return value
 
 
 def connect(address: str, *, timeout_s: float = 10.0) -> Any:
@@ -75,6 +87,7 @@ def local_cluster(workers: int) -> Any:
     Configured by :data:`LOCAL_SETTINGS` (the nanny hands the workers this config): no
     statistical profiler, no work stealing, housekeeping slowed down.
     """
+    local_workers(workers)
     import dask
     from dask.distributed import LocalCluster
     with dask.config.set(LOCAL_SETTINGS):

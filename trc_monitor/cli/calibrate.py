@@ -25,9 +25,8 @@ from trc_monitor.app.calibration.run import (
     report,
     serial_mapper,
 )
-from trc_monitor.app.cluster import WORKER_WAIT_S, worker_wait
+from trc_monitor.app.cluster import WORKER_WAIT_S, local_workers, worker_wait
 from trc_monitor.base.errors import InputError
-from trc_monitor.base.limits import MAX_LOCAL_WORKERS
 from trc_monitor.catalog.lines import get_line
 from trc_monitor.catalog.vehicles import get_vehicle
 from trc_monitor.cli.progress import Progress
@@ -69,9 +68,7 @@ def run(args: argparse.Namespace) -> int:
     if not 2 <= args.seeds <= MAX_SEEDS:
         raise InputError(f'--seeds {args.seeds!r} must be 2..{MAX_SEEDS} (the seed spread '
                          'weighs the misfit)')
-    if args.workers is not None and not 0 <= args.workers <= MAX_LOCAL_WORKERS:
-        raise InputError(f'--workers {args.workers!r} must be >= 0 and <= {MAX_LOCAL_WORKERS} '
-                         '(local processes; a larger cluster is a --scheduler)')
+    local_workers(args.workers, minimum=0)        # 0: in this process, no cluster
     worker_wait(args.worker_wait)
     line, vehicle = get_line(args.line), get_vehicle(args.vehicle)
     conf = load_sim_config()

@@ -12,9 +12,8 @@ import argparse
 import json
 from pathlib import Path
 
-from trc_monitor.app.cluster import WORKER_WAIT_S, worker_wait
+from trc_monitor.app.cluster import WORKER_WAIT_S, local_workers, worker_wait
 from trc_monitor.base.errors import InputError
-from trc_monitor.base.limits import MAX_LOCAL_WORKERS
 from trc_monitor.base.outputs import writable_dir, writable_file
 from trc_monitor.base.resources import sample_bag
 from trc_monitor.cli.progress import Progress
@@ -150,13 +149,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     from trc_monitor.app.fleet.pipeline import run_fleet
     from trc_monitor.app.fleet.sources import expand_inputs, load_mapping
-    for name in ('workers', 'max_bags'):
-        v = getattr(args, name)
-        if v is not None and v < 1:
-            raise InputError(f'--{name.replace("_", "-")} {v!r} must be >= 1')
-    if args.workers is not None and args.workers > MAX_LOCAL_WORKERS:
-        raise InputError(f'--workers {args.workers!r} must be <= {MAX_LOCAL_WORKERS} (local '
-                         'processes; a larger cluster is a --scheduler)')
+    if args.max_bags is not None and args.max_bags < 1:
+        raise InputError(f'--max-bags {args.max_bags!r} must be >= 1')
+    local_workers(args.workers)
     worker_wait(args.worker_wait)
     writable_dir('--out', args.out)
     bags = expand_inputs(args.inputs)

@@ -14,13 +14,12 @@ import time
 from dataclasses import replace
 from typing import Any
 
-from trc_monitor.app.cluster import WORKER_WAIT_S, worker_wait
+from trc_monitor.app.cluster import WORKER_WAIT_S, local_workers, worker_wait
 from trc_monitor.app.study.analyse import analyse
 from trc_monitor.app.study.grid import load_grid
 from trc_monitor.app.study.run import run_study
 from trc_monitor.app.study.table import cells, cells_csv
 from trc_monitor.base.errors import InputError
-from trc_monitor.base.limits import MAX_LOCAL_WORKERS
 from trc_monitor.base.outputs import writable_dir
 from trc_monitor.cli.progress import Progress
 
@@ -53,13 +52,9 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f'--seeds {args.seeds!r} must be >= 1')
         grid = replace(grid, seeds=args.seeds)
         grid.check_size()
-    for name in ('workers', 'max_cases'):
-        v = getattr(args, name)
-        if v is not None and v < 1:
-            raise InputError(f'--{name.replace("_", "-")} {v!r} must be >= 1')
-    if args.workers is not None and args.workers > MAX_LOCAL_WORKERS:
-        raise InputError(f'--workers {args.workers!r} must be <= {MAX_LOCAL_WORKERS} (local '
-                         'processes; a larger cluster is a --scheduler)')
+    if args.max_cases is not None and args.max_cases < 1:
+        raise InputError(f'--max-cases {args.max_cases!r} must be >= 1')
+    local_workers(args.workers)
     worker_wait(args.worker_wait)
     out = writable_dir('--out', args.out or f'study_{grid.name}')
     bar = Progress('study')
